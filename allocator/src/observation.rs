@@ -1,0 +1,59 @@
+//! What a deciding robot knows: the decision's input, free of any transport or map type.
+
+/// One open task as seen by the decider.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskView {
+    /// Task id.
+    pub id: u32,
+    /// Pickup point; metres, world frame.
+    pub origin: [f32; 2],
+    /// Delivery point; metres, world frame.
+    pub destination: [f32; 2],
+    /// `k`: path distance from the decider to the origin; metres (+inf when unreachable).
+    pub pickup_distance_m: f32,
+    /// `l`: path distance from origin to destination; metres (+inf when unreachable).
+    pub length_m: f32,
+    /// True when another robot's relayed claim already beats any claim the decider could make
+    /// now; a policy must not choose such a task.
+    pub claimed: bool,
+}
+
+impl TaskView {
+    /// True when a policy may choose this task.
+    pub fn is_available(&self) -> bool {
+        !self.claimed && self.pickup_distance_m.is_finite() && self.length_m.is_finite()
+    }
+}
+
+/// Another robot (or the decider itself) as the decider hears about it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotView {
+    /// Robot id.
+    pub id: u32,
+    /// Centre; metres, world frame.
+    pub position: [f32; 2],
+    /// Time until the robot is free again; seconds, 0 for an idle robot.
+    pub busy_s: f32,
+}
+
+/// The whole input of one decision.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// The deciding robot.
+    pub me: RobotView,
+    /// Its max speed; m/s, > 0.
+    pub max_speed: f32,
+    /// Simulated time of the decision; seconds.
+    pub time_s: f64,
+    /// The open tasks, ascending by id.
+    pub tasks: &'a [TaskView],
+    /// Every other active robot the decider hears about, ascending by id.
+    pub others: &'a [RobotView],
+}
+
+impl Observation<'_> {
+    /// The tasks a policy may choose.
+    pub fn available(&self) -> impl Iterator<Item = &TaskView> {
+        self.tasks.iter().filter(|t| t.is_available())
+    }
+}

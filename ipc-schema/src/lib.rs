@@ -1,0 +1,435 @@
+//! Message types and service names shared by every DC-MRTA process.
+//!
+//! The runtime has four iceoryx2 services per run, all below the prefix `dcmrta/<run-id>/`:
+//!
+//! | service    | pattern            | writers → readers  | payload / meaning                 |
+//! |------------|--------------------|--------------------|-----------------------------------|
+//! | `state`    | publish-subscribe  | each agent → world | [`AgentState`]                    |
+//! | `snapshot` | publish-subscribe  | world → all agents | [`WorldSnapshot`]                 |
+//! | `tick`     | event              | world → agents     | "snapshot k is ready"             |
+//! | `ready`    | event              | agents → world     | "my command for tick k is out"    |
+//!
+//! Every payload is `#[repr(C)]`, fixed size, without heap or pointers, so that it can live in
+//! shared memory and be read in place by any process. Sizes are pinned by a test; a change of
+//! layout must bump [`SCHEMA_VERSION`], which every message carries and every reader checks.
+//!
+//! The crate has no logic beyond layout, names and small conversions: it is the contract, and
+//! every other crate depends on it, never the other way.
+
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
+/// Version of the message layout; bumped on every change of any payload.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
+pub const MAX_ROBOTS: usize = 1024;
+
+/// Largest number of open tasks a snapshot carries (the visible window).
+pub const MAX_OPEN_TASKS: usize = 64;
+
+/// Largest number of cells of the snapshot's spatial index of bodies.
+pub const MAX_GRID_CELLS: usize = 64 * 64;
+
+/// "No task" in task-id fields.
+pub const NO_TASK: u32 = u32::MAX;
+
+/// "No robot" in robot-id fields.
+pub const NO_ROBOT: u32 = u32::MAX;
+
+/// Services of one run.
+pub mod service {
+    /// Agent → world: [`crate::AgentState`].
+    pub const STATE: &str = "state";
+    /// World → agents: [`crate::WorldSnapshot`].
+    pub const SNAPSHOT: &str = "snapshot";
+    /// World → agents event: a new snapshot is ready.
+    pub const TICK: &str = "tick";
+    /// Agents → world event: a new state is published.
+    pub const READY: &str = "ready";
+
+    /// The full service name of `service` in run `run_id`: `dcmrta/<run-id>/<service>`.
+    pub fn name(run_id: &str, service: &str) -> String {
+        format!("dcmrta/{run_id}/{service}")
+    }
+}
+
+/// What a robot is doing, as the world books it (authoritative) or as the agent reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum BodyStatus {
+    /// Listed in the scenario, its process has not joined yet.
+    Waiting = 0,
+    /// Alive, no task booked.
+    Idle = 1,
+    /// Alive, driving to the origin of its booked task.
+    ToPickup = 2,
+    /// Alive, carrying its task to the destination.
+    ToDelivery = 3,
+    /// Its process died or was removed; the body may remain as an obstacle.
+    Failed = 4,
+    /// The robot left cleanly (the episode ended for it).
+    Left = 5,
+}
+
+impl BodyStatus {
+    /// Decodes a status byte; `None` for an unknown value.
+    pub fn from_u8(v: u8) -> Option<Self> {
+        Some(match v {
+            0 => Self::Waiting,
+            1 => Self::Idle,
+            2 => Self::ToPickup,
+            3 => Self::ToDelivery,
+            4 => Self::Failed,
+            5 => Self::Left,
+            _ => return None,
+        })
+    }
+
+    /// True for a robot that moves and takes part in the episode.
+    pub fn is_active(self) -> bool {
+        matches!(self, Self::Idle | Self::ToPickup | Self::ToDelivery)
+    }
+}
+
+/// Whether the episode goes on; carried by every snapshot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum EpisodeState {
+    /// The world waits for agents to join.
+    Starting = 0,
+    /// Ticks are running.
+    Running = 1,
+    /// The episode is over; agents should leave.
+    Finished = 2,
+}
+
+impl EpisodeState {
+    /// Decodes an episode-state byte; `None` for an unknown value.
+    pub fn from_u8(v: u8) -> Option<Self> {
+        Some(match v {
+            0 => Self::Starting,
+            1 => Self::Running,
+            2 => Self::Finished,
+            _ => return None,
+        })
+    }
+}
+
+/// One agent's output for one tick (service [`service::STATE`]).
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("dcmrta::AgentState::v1")]
+pub struct AgentState {
+    /// Must equal [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The robot's id, `0..MAX_ROBOTS`.
+    pub robot_id: u32,
+    /// The tick of the snapshot this state answers.
+    pub tick: u64,
+    /// The sender's process id (the world watches it with a pidfd).
+    pub pid: u32,
+    /// [`BodyStatus`] as the agent believes it.
+    pub status: u8,
+    /// Reserved, zero.
+    pub reserved: [u8; 3],
+    /// Commanded velocity; m/s, world frame. Must be finite and at most the max speed.
+    pub cmd_velocity: [f32; 2],
+    /// The task this robot claims or works on; [`NO_TASK`] for none.
+    pub claim_task: u32,
+    /// Estimated travel time to the claimed task's origin; seconds, >= 0.
+    pub claim_eta_s: f32,
+    /// The tick at which the current claim was first made.
+    pub claim_tick: u64,
+    /// Wall-clock time the brain took for this tick; microseconds.
+    pub decision_us: u32,
+    /// Estimated time until this robot is free again (delivers its task); seconds, >= 0.
+    pub busy_s: f32,
+}
+
+impl Default for AgentState {
+    fn default() -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            robot_id: NO_ROBOT,
+            tick: 0,
+            pid: 0,
+            status: BodyStatus::Waiting as u8,
+            reserved: [0; 3],
+            cmd_velocity: [0.0; 2],
+            claim_task: NO_TASK,
+            claim_eta_s: 0.0,
+            claim_tick: 0,
+            decision_us: 0,
+            busy_s: 0.0,
+        }
+    }
+}
+
+/// One robot's body as the world sees it.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("dcmrta::Body::v1")]
+pub struct Body {
+    /// Robot id; equals the index in [`WorldSnapshot::bodies`].
+    pub id: u32,
+    /// [`BodyStatus`] booked by the world.
+    pub status: u8,
+    /// Reserved, zero.
+    pub reserved: [u8; 3],
+    /// Centre; metres, world frame.
+    pub position: [f32; 2],
+    /// Velocity integrated in the last tick; m/s, world frame.
+    pub velocity: [f32; 2],
+    /// Disc radius; metres.
+    pub radius: f32,
+    /// The task booked for this robot by the claim rule; [`NO_TASK`] for none.
+    pub task_id: u32,
+    /// The task the robot claims in its last state (relayed for the claim rule).
+    pub claim_task: u32,
+    /// The relayed claim's travel-time estimate; seconds.
+    pub claim_eta_s: f32,
+    /// The relayed claim's first tick.
+    pub claim_tick: u64,
+    /// The robot's relayed estimate of its time until free; seconds.
+    pub busy_s: f32,
+    /// Reserved, zero.
+    pub reserved2: u32,
+}
+
+impl Default for Body {
+    fn default() -> Self {
+        Self {
+            id: NO_ROBOT,
+            status: BodyStatus::Waiting as u8,
+            reserved: [0; 3],
+            position: [0.0; 2],
+            velocity: [0.0; 2],
+            radius: 0.0,
+            task_id: NO_TASK,
+            claim_task: NO_TASK,
+            claim_eta_s: 0.0,
+            claim_tick: 0,
+            busy_s: 0.0,
+            reserved2: 0,
+        }
+    }
+}
+
+/// One open (released, unbooked) task.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("dcmrta::TaskEntry::v1")]
+pub struct TaskEntry {
+    /// Task id, unique in the episode.
+    pub id: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// Pickup point; metres, world frame.
+    pub origin: [f32; 2],
+    /// Delivery point; metres, world frame.
+    pub destination: [f32; 2],
+    /// When the task entered the open window; seconds of simulated time.
+    pub release_s: f32,
+    /// Reserved, zero.
+    pub reserved2: u32,
+}
+
+impl Default for TaskEntry {
+    fn default() -> Self {
+        Self {
+            id: NO_TASK,
+            reserved: 0,
+            origin: [0.0; 2],
+            destination: [0.0; 2],
+            release_s: 0.0,
+            reserved2: 0,
+        }
+    }
+}
+
+/// A uniform grid over the bodies: cell `c` holds `items[cell_start[c]..cell_start[c + 1]]`,
+/// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("dcmrta::GridIndex::v1")]
+pub struct GridIndex {
+    /// Lower corner of cell (0, 0); metres, world frame.
+    pub origin: [f32; 2],
+    /// Cell edge; metres, > 0.
+    pub cell_size: f32,
+    /// Number of columns, >= 1.
+    pub cols: u32,
+    /// Number of rows, >= 1; `cols * rows <= MAX_GRID_CELLS`.
+    pub rows: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// Prefix offsets into `items`, `cols * rows + 1` of them used.
+    pub cell_start: [u32; MAX_GRID_CELLS + 1],
+    /// Robot ids grouped by cell.
+    pub items: [u32; MAX_ROBOTS],
+}
+
+/// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("dcmrta::WorldSnapshot::v1")]
+pub struct WorldSnapshot {
+    /// Must equal [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// [`EpisodeState`].
+    pub episode: u8,
+    /// Reserved, zero.
+    pub reserved: [u8; 3],
+    /// Tick number k; agents answer with `AgentState::tick == k`.
+    pub tick: u64,
+    /// Simulated time at this tick; seconds (`tick * dt`).
+    pub time_s: f64,
+    /// Tick length; seconds.
+    pub dt: f32,
+    /// Number of used entries of `bodies` (max robot id + 1).
+    pub n_bodies: u32,
+    /// Number of used entries of `tasks`.
+    pub n_tasks: u32,
+    /// Reserved, zero.
+    pub reserved2: u32,
+    /// Every robot, indexed by id.
+    pub bodies: [Body; MAX_ROBOTS],
+    /// The open tasks, ascending by id.
+    pub tasks: [TaskEntry; MAX_OPEN_TASKS],
+    /// Spatial index of the active bodies.
+    pub grid: GridIndex,
+}
+
+impl WorldSnapshot {
+    /// A zeroed snapshot on the heap (it is ~60 KiB: never build one on the stack).
+    pub fn boxed() -> Box<Self> {
+        // SAFETY: every field is an integer, float or array of them (or of such structs), for
+        // which all-zero bytes are a valid value.
+        unsafe { Box::<Self>::new_zeroed().assume_init() }
+    }
+
+    /// The used bodies.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies[..(self.n_bodies as usize).min(MAX_ROBOTS)]
+    }
+
+    /// The used open tasks.
+    pub fn tasks(&self) -> &[TaskEntry] {
+        &self.tasks[..(self.n_tasks as usize).min(MAX_OPEN_TASKS)]
+    }
+
+    /// Calls `f` with the id of every body in grid cells overlapping the disc `(center, r)`,
+    /// cell by cell; bodies outside the disc may be included, the caller filters by distance.
+    pub fn for_each_near(&self, center: [f32; 2], r: f32, mut f: impl FnMut(u32)) {
+        let g = &self.grid;
+        if g.cols == 0 || g.rows == 0 || !(g.cell_size > 0.0) {
+            return;
+        }
+        let cell = |v: f32, o: f32, n: u32| -> u32 {
+            let c = ((v - o) / g.cell_size).floor();
+            if c.is_nan() || c < 0.0 {
+                0
+            } else {
+                (c as u32).min(n - 1)
+            }
+        };
+        let (c0, c1) = (
+            cell(center[0] - r, g.origin[0], g.cols),
+            cell(center[0] + r, g.origin[0], g.cols),
+        );
+        let (r0, r1) = (
+            cell(center[1] - r, g.origin[1], g.rows),
+            cell(center[1] + r, g.origin[1], g.rows),
+        );
+        for row in r0..=r1 {
+            for col in c0..=c1 {
+                let c = (row * g.cols + col) as usize;
+                if c + 1 >= g.cell_start.len() {
+                    continue;
+                }
+                let a = (g.cell_start[c] as usize).min(MAX_ROBOTS);
+                let b = (g.cell_start[c + 1] as usize).min(MAX_ROBOTS);
+                for &id in g.items.get(a..b).unwrap_or(&[]) {
+                    f(id);
+                }
+            }
+        }
+    }
+}
+
+/// Compile-time check that every payload is shareable.
+const _: () = {
+    const fn zero_copy<T: ZeroCopySend>() {}
+    zero_copy::<AgentState>();
+    zero_copy::<WorldSnapshot>();
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{align_of, size_of};
+
+    #[test]
+    fn layouts_are_pinned_for_schema_version_1() {
+        assert_eq!(SCHEMA_VERSION, 1);
+        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (56, 8));
+        assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
+        assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
+        assert_eq!(size_of::<GridIndex>(), 24 + 4 * (MAX_GRID_CELLS + 1) + 4 * MAX_ROBOTS);
+        assert_eq!(align_of::<WorldSnapshot>(), 8);
+        assert_eq!(
+            size_of::<WorldSnapshot>(),
+            40 + 56 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+        );
+    }
+
+    #[test]
+    fn type_names_are_explicit_and_versioned() {
+        // SAFETY: type_name only returns a static string.
+        unsafe {
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v1");
+            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v1");
+        }
+    }
+
+    #[test]
+    fn status_bytes_round_trip_and_reject_unknown() {
+        for s in [
+            BodyStatus::Waiting,
+            BodyStatus::Idle,
+            BodyStatus::ToPickup,
+            BodyStatus::ToDelivery,
+            BodyStatus::Failed,
+            BodyStatus::Left,
+        ] {
+            assert_eq!(BodyStatus::from_u8(s as u8), Some(s));
+        }
+        assert_eq!(BodyStatus::from_u8(200), None);
+        assert_eq!(EpisodeState::from_u8(3), None);
+    }
+
+    #[test]
+    fn grid_query_visits_only_overlapping_cells_and_survives_garbage() {
+        let mut s = WorldSnapshot::boxed();
+        s.grid.origin = [0.0, 0.0];
+        s.grid.cell_size = 1.0;
+        s.grid.cols = 3;
+        s.grid.rows = 1;
+        // cell 0: robot 4, cell 1: none, cell 2: robot 7
+        s.grid.cell_start[..4].copy_from_slice(&[0, 1, 1, 2]);
+        s.grid.items[..2].copy_from_slice(&[4, 7]);
+        let mut seen = Vec::new();
+        s.for_each_near([0.5, 0.5], 0.4, |id| seen.push(id));
+        assert_eq!(seen, vec![4]);
+        seen.clear();
+        s.for_each_near([1.5, 0.5], 1.0, |id| seen.push(id));
+        assert_eq!(seen, vec![4, 7]);
+        seen.clear();
+        s.for_each_near([f32::NAN, 0.5], 1.0, |id| seen.push(id));
+        assert!(seen.len() <= 2);
+        // hostile offsets never index out of bounds
+        s.grid.cell_start[1] = u32::MAX;
+        s.for_each_near([0.5, 0.5], 5.0, |_| {});
+    }
+}

@@ -1,0 +1,3 @@
+//! world
+pub mod map;
+pub mod map;
