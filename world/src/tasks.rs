@@ -1,0 +1,300 @@
+//! The lifelong task stream: generation of pickup-and-delivery tasks and the book of their fate.
+//!
+//! Tasks are drawn once, up front, from the episode's seed, so the whole stream is reproducible.
+//! They enter a visible window of `window` open tasks in id order; a task leaves the window when
+//! the claim rule books it to a robot, and the next one is released. A task whose robot fails is
+//! **re-opened**: it goes back into the open set (ahead of the window limit) with its original
+//! origin, also when the cargo had been picked up — the cargo is considered returned to its shelf,
+//! since the failed robot's body may itself be blocking the spot where it stopped.
+
+use glam::Vec2;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::map::{Cell, GridMap};
+use crate::scenario::{Generator, TasksSection};
+
+/// RNG stream of task generation (see [`crate::rng_for`]).
+pub const TASK_STREAM: u64 = 1;
+
+/// A task as generated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskSpec {
+    /// Task id, `0..count`.
+    pub id: u32,
+    /// Pickup point (a cell centre); metres, world frame.
+    pub origin: Vec2,
+    /// Delivery point (a cell centre); metres, world frame.
+    pub destination: Vec2,
+}
+
+/// Where a task is in its life.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TaskPhase {
+    /// Not yet released into the window.
+    Pending,
+    /// Released, waiting for a robot.
+    Open,
+    /// Booked to a robot that drives to the origin.
+    Booked,
+    /// Picked up, on its way to the destination.
+    Carried,
+    /// Delivered.
+    Delivered,
+}
+
+/// Everything that happened to one task; times in seconds of simulated time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskRecord {
+    /// The task.
+    pub spec: TaskSpec,
+    /// Current phase.
+    pub phase: TaskPhase,
+    /// First release into the window.
+    pub release_s: Option<f64>,
+    /// Time of the winning claim's tick (the last booking, if re-opened).
+    pub claim_s: Option<f64>,
+    /// Pickup time.
+    pub pickup_s: Option<f64>,
+    /// Delivery time.
+    pub delivery_s: Option<f64>,
+    /// The robot it is booked to / was delivered by.
+    pub robot: Option<u32>,
+    /// How often it was re-opened after its robot failed.
+    pub reopened: u32,
+}
+
+/// Draws `cfg.count` tasks on `map`. Points are cell centres of `reachable` (the largest
+/// connected free region); origin and destination always differ.
+pub fn generate(map: &GridMap, reachable: &[Cell], cfg: &TasksSection, seed: u64) -> Vec<TaskSpec> {
+    let mut rng = crate::rng_for(seed, TASK_STREAM);
+    let mut free = vec![false; map.width * map.height];
+    for &(c, r) in reachable {
+        free[r * map.width + c] = true;
+    }
+    let draw = |rng: &mut ChaCha8Rng| -> Cell {
+        match cfg.generator {
+            Generator::Uniform => reachable[rng.random_range(0..reachable.len())],
+            Generator::Hotspots => loop {
+                let h = cfg.hotspots[rng.random_range(0..cfg.hotspots.len())];
+                let (gx, gy) = gaussian_pair(rng);
+                let c = (h[0] + gx * cfg.sigma_cells).round();
+                let r = (h[1] + gy * cfg.sigma_cells).round();
+                if c >= 0.0 && r >= 0.0 && (c as usize) < map.width && (r as usize) < map.height
+                {
+                    let cell = (c as usize, r as usize);
+                    if free[cell.1 * map.width + cell.0] {
+                        break cell;
+                    }
+                }
+            },
+        }
+    };
+    (0..cfg.count as u32)
+        .map(|id| {
+            let origin = draw(&mut rng);
+            let destination = loop {
+                let d = draw(&mut rng);
+                if d != origin || reachable.len() < 2 {
+                    break d;
+                }
+            };
+            TaskSpec {
+                id,
+                origin: map.cell_center(origin),
+                destination: map.cell_center(destination),
+            }
+        })
+        .collect()
+}
+
+/// Two independent standard normal draws (Box–Muller).
+fn gaussian_pair(rng: &mut ChaCha8Rng) -> (f32, f32) {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random();
+    let r = (-2.0 * u1.ln()).sqrt();
+    let a = std::f64::consts::TAU * u2;
+    ((r * a.cos()) as f32, (r * a.sin()) as f32)
+}
+
+/// The book of all tasks of an episode and the open window.
+#[derive(Clone, Debug)]
+pub struct TaskBook {
+    records: Vec<TaskRecord>,
+    /// Open task ids, ascending.
+    open: Vec<u32>,
+    next_release: usize,
+    window: usize,
+    delivered: usize,
+}
+
+impl TaskBook {
+    /// A book for `specs` (ids must be `0..len`) with a window of `window` open tasks.
+    pub fn new(specs: Vec<TaskSpec>, window: usize) -> Self {
+        let records = specs
+            .into_iter()
+            .map(|spec| TaskRecord {
+                spec,
+                phase: TaskPhase::Pending,
+                release_s: None,
+                claim_s: None,
+                pickup_s: None,
+                delivery_s: None,
+                robot: None,
+                reopened: 0,
+            })
+            .collect();
+        Self {
+            records,
+            open: Vec::new(),
+            next_release: 0,
+            window,
+            delivered: 0,
+        }
+    }
+
+    /// Releases pending tasks until the window is full.
+    pub fn refill(&mut self, now_s: f64) {
+        while self.open.len() < self.window && self.next_release < self.records.len() {
+            let rec = &mut self.records[self.next_release];
+            rec.phase = TaskPhase::Open;
+            rec.release_s = Some(now_s);
+            self.open.push(rec.spec.id);
+            self.next_release += 1;
+        }
+        self.open.sort_unstable();
+    }
+
+    /// The open task ids, ascending.
+    pub fn open(&self) -> &[u32] {
+        &self.open
+    }
+
+    /// The record of task `id`, if it exists.
+    pub fn get(&self, id: u32) -> Option<&TaskRecord> {
+        self.records.get(id as usize)
+    }
+
+    /// All records, by id.
+    pub fn records(&self) -> &[TaskRecord] {
+        &self.records
+    }
+
+    /// Books open task `id` to `robot`, claimed at `claim_s`. Returns false if it is not open.
+    pub fn book(&mut self, id: u32, robot: u32, claim_s: f64) -> bool {
+        let Ok(pos) = self.open.binary_search(&id) else {
+            return false;
+        };
+        self.open.remove(pos);
+        let rec = &mut self.records[id as usize];
+        rec.phase = TaskPhase::Booked;
+        rec.robot = Some(robot);
+        rec.claim_s = Some(claim_s);
+        true
+    }
+
+    /// Marks booked task `id` picked up.
+    pub fn pick_up(&mut self, id: u32, now_s: f64) {
+        let rec = &mut self.records[id as usize];
+        debug_assert_eq!(rec.phase, TaskPhase::Booked);
+        rec.phase = TaskPhase::Carried;
+        rec.pickup_s = Some(now_s);
+    }
+
+    /// Marks carried task `id` delivered.
+    pub fn deliver(&mut self, id: u32, now_s: f64) {
+        let rec = &mut self.records[id as usize];
+        debug_assert_eq!(rec.phase, TaskPhase::Carried);
+        rec.phase = TaskPhase::Delivered;
+        rec.delivery_s = Some(now_s);
+        self.delivered += 1;
+    }
+
+    /// Puts booked or carried task `id` back into the open set (its robot failed or released
+    /// it). The original origin stays; times of the failed attempt are cleared.
+    pub fn reopen(&mut self, id: u32) {
+        let rec = &mut self.records[id as usize];
+        if !matches!(rec.phase, TaskPhase::Booked | TaskPhase::Carried) {
+            return;
+        }
+        rec.phase = TaskPhase::Open;
+        rec.robot = None;
+        rec.claim_s = None;
+        rec.pickup_s = None;
+        rec.reopened += 1;
+        if let Err(pos) = self.open.binary_search(&id) {
+            self.open.insert(pos, id);
+        }
+    }
+
+    /// Number of delivered tasks.
+    pub fn delivered(&self) -> usize {
+        self.delivered
+    }
+
+    /// Total number of tasks.
+    pub fn total(&self) -> usize {
+        self.records.len()
+    }
+
+    /// True when every task is delivered.
+    pub fn all_delivered(&self) -> bool {
+        self.delivered == self.records.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn tight() -> GridMap {
+        GridMap::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/tight_64.map"),
+            0.5,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn generation_is_seeded_free_and_reachable() {
+        let map = tight();
+        let reach = map.largest_component();
+        let cfg = TasksSection::default();
+        let a = generate(&map, &reach, &cfg, 7);
+        assert_eq!(a, generate(&map, &reach, &cfg, 7));
+        assert_ne!(a, generate(&map, &reach, &cfg, 8));
+        assert_eq!(a.len(), 500);
+        for t in &a {
+            let o = map.cell_of(t.origin).unwrap();
+            let d = map.cell_of(t.destination).unwrap();
+            assert!(reach.contains(&o) && reach.contains(&d));
+            assert_ne!(o, d);
+        }
+    }
+
+    #[test]
+    fn window_refills_and_reopened_tasks_are_not_lost() {
+        let map = GridMap::empty(8, 8, 1.0);
+        let reach = map.largest_component();
+        let cfg = TasksSection {
+            count: 5,
+            window: 2,
+            generator: Generator::Uniform,
+            ..TasksSection::default()
+        };
+        let mut book = TaskBook::new(generate(&map, &reach, &cfg, 1), 2);
+        book.refill(0.0);
+        assert_eq!(book.open(), &[0, 1]);
+        assert!(book.book(1, 9, 0.5));
+        assert!(!book.book(1, 8, 0.5), "booked twice");
+        book.refill(1.0);
+        assert_eq!(book.open(), &[0, 2]);
+        book.pick_up(1, 2.0);
+        book.reopen(1);
+        assert_eq!(book.open(), &[0, 1, 2]);
+        let r = book.get(1).unwrap();
+        assert_eq!((r.phase, r.reopened, r.robot, r.pickup_s), (TaskPhase::Open, 1, None, None));
+        assert_eq!(r.release_s, Some(0.0));
+    }
+}
