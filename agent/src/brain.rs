@@ -1,0 +1,420 @@
+//! The robot's brain: a pure function of what the robot perceives, `Brain::step(&snapshot) ->
+//! AgentState`. The `agent` process wraps it with iceoryx2; the in-process simulator calls the
+//! very same code for every robot — so both hosts produce the same trajectories for a seed.
+//!
+//! Per tick, in order:
+//! 1. **Task state.** The world's booking (the snapshot's `task_id` of this robot) is the truth.
+//!    A pending claim is settled with the shared claim rule over the relayed claims: if another
+//!    robot wins, the claim is dropped and the robot chooses again at once.
+//! 2. **Decision.** An idle robot without a claim builds an [`Observation`] (path distance `k`
+//!    to each open origin, task length `l`, the other robots and their busy times) and asks its
+//!    [`Policy`]; the proposal becomes its claim.
+//! 3. **Navigation.** The goal (claimed/booked origin, or destination once carrying) gets an A*
+//!    path, kept until the goal changes or the robot is stuck; the path gives the preferred
+//!    velocity; ORCA over the neighbours inside the sensing radius (read from the snapshot's grid
+//!    index) and the static obstacle edges gives the command.
+//! 4. **Stuck recovery.** No progress toward the goal for [`STUCK_TICKS`] ticks → replan and, for
+//!    a few ticks, rotate the preferred velocity by a deterministic angle (symmetry breaking).
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use allocator::{Claim, Observation, Policy, RobotView, TaskView, resolve};
+use glam::Vec2;
+use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, SCHEMA_VERSION, WorldSnapshot};
+use world::map::GridMap;
+use world::scenario::ScenarioFile;
+
+use crate::nav::astar::AStar;
+use crate::nav::grid::PlanningGrid;
+use crate::nav::path::{GlobalPath, path_distance, plan_path};
+use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
+
+/// Ticks without progress before a robot counts as stuck.
+pub const STUCK_TICKS: u64 = 24;
+/// Progress below this is no progress; metres.
+pub const PROGRESS_EPS_M: f32 = 0.05;
+/// Ticks of perturbed preferred velocity after getting stuck.
+pub const PERTURB_TICKS: u64 = 8;
+
+/// Static knowledge shared by every brain of one map: built once per process (or once for all
+/// robots of an in-process simulation).
+#[derive(Debug)]
+pub struct NavContext {
+    /// Occupancy inflated by the robot radius, for A*.
+    pub grid: PlanningGrid,
+    /// Obstacle polygons for ORCA.
+    pub obstacles: ObstacleSet,
+}
+
+impl NavContext {
+    /// Builds the navigation context of `map` for robots of `radius_m`.
+    pub fn new(map: &GridMap, radius_m: f32) -> Self {
+        Self {
+            grid: PlanningGrid::new(map, radius_m),
+            obstacles: ObstacleSet::from_grid(map),
+        }
+    }
+}
+
+/// A robot's fixed parameters, taken from the scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BrainConfig {
+    /// Robot id.
+    pub id: u32,
+    /// The episode's seed (for the deterministic perturbation).
+    pub seed: u64,
+    /// Max speed; m/s.
+    pub max_speed: f32,
+    /// Perception radius; metres.
+    pub sensing_radius: f32,
+    /// Tick length; seconds.
+    pub dt: f32,
+    /// ORCA parameters.
+    pub orca: OrcaParams,
+}
+
+impl BrainConfig {
+    /// The configuration of robot `id` in scenario `f`.
+    pub fn from_scenario(f: &ScenarioFile, id: u32) -> Self {
+        Self {
+            id,
+            seed: f.seed,
+            max_speed: f.robots.max_speed_mps,
+            sensing_radius: f.robots.sensing_radius_m,
+            dt: f.sim.dt_s,
+            orca: OrcaParams {
+                neighbor_dist: f.robots.sensing_radius_m,
+                max_neighbors: f.orca.max_neighbors,
+                time_horizon: f.orca.time_horizon_s,
+                time_horizon_obst: f.orca.time_horizon_obst_s,
+                radius: f.robots.radius_m,
+                max_speed: f.robots.max_speed_mps,
+            },
+        }
+    }
+}
+
+/// A task the robot claims or works on, as it saw it in the open window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Job {
+    task: u32,
+    origin: Vec2,
+    destination: Vec2,
+    length_m: f32,
+    claim_tick: u64,
+    eta_s: f32,
+}
+
+/// One robot's decision-making state.
+pub struct Brain {
+    cfg: BrainConfig,
+    nav: Arc<NavContext>,
+    policy: Box<dyn Policy>,
+    planner: AStar,
+    orca: Orca,
+    job: Option<Job>,
+    path: Option<(Vec2, GlobalPath)>,
+    task_length: BTreeMap<u32, f32>,
+    best_dist: f32,
+    best_tick: u64,
+    perturb_until: u64,
+    neighbors: Vec<Neighbor>,
+    views: Vec<TaskView>,
+    others: Vec<RobotView>,
+    claims_lost: u64,
+}
+
+impl Brain {
+    /// A brain for robot `cfg.id` that chooses tasks with `policy`.
+    pub fn new(cfg: BrainConfig, nav: Arc<NavContext>, policy: Box<dyn Policy>) -> Self {
+        Self {
+            cfg,
+            nav,
+            policy,
+            planner: AStar::new(),
+            orca: Orca::default(),
+            job: None,
+            path: None,
+            task_length: BTreeMap::new(),
+            best_dist: f32::INFINITY,
+            best_tick: 0,
+            perturb_until: 0,
+            neighbors: Vec::new(),
+            views: Vec::new(),
+            others: Vec::new(),
+            claims_lost: 0,
+        }
+    }
+
+    /// The robot's id.
+    pub fn id(&self) -> u32 {
+        self.cfg.id
+    }
+
+    /// How many of this robot's claims another robot won.
+    pub fn claims_lost(&self) -> u64 {
+        self.claims_lost
+    }
+
+    /// Who wins `task` by the claim rule, from the claims relayed in `snap` — the same
+    /// computation the world makes when it books.
+    pub fn claim_winner(snap: &WorldSnapshot, task: u32) -> Option<u32> {
+        resolve(snap.bodies().iter().filter_map(|b| {
+            let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+            (active && b.claim_task == task && (b.task_id == NO_TASK || b.task_id == task)).then(
+                || Claim {
+                    robot: b.id,
+                    tick: b.claim_tick,
+                    eta_s: b.claim_eta_s,
+                },
+            )
+        }))
+        .map(|c| c.robot)
+    }
+
+    /// One tick: reads the snapshot, returns this robot's answer.
+    pub fn step(&mut self, snap: &WorldSnapshot) -> AgentState {
+        let started = Instant::now();
+        let id = self.cfg.id;
+        let mut out = AgentState {
+            schema_version: SCHEMA_VERSION,
+            robot_id: id,
+            tick: snap.tick,
+            ..AgentState::default()
+        };
+        let Some(me) = snap.bodies().get(id as usize).copied() else {
+            return out;
+        };
+        let status = BodyStatus::from_u8(me.status).unwrap_or(BodyStatus::Failed);
+        out.status = status as u8;
+        if !status.is_active() {
+            self.job = None;
+            self.path = None;
+            return out;
+        }
+        let pos = Vec2::from(me.position);
+
+        self.settle_task(snap, &me, status);
+        if self.job.is_none() && status == BodyStatus::Idle {
+            self.decide(snap, pos);
+        }
+
+        // Goal: the job's origin until picked up, then its destination.
+        let goal = self.job.map(|j| {
+            if status == BodyStatus::ToDelivery {
+                j.destination
+            } else {
+                j.origin
+            }
+        });
+        let pref = match goal {
+            Some(g) => self.preferred_velocity(snap.tick, pos, g),
+            None => {
+                self.path = None;
+                Vec2::ZERO
+            }
+        };
+
+        self.neighbors.clear();
+        let r2 = self.cfg.sensing_radius * self.cfg.sensing_radius;
+        let bodies = snap.bodies();
+        snap.for_each_near(me.position, self.cfg.sensing_radius, |other| {
+            if other == id {
+                return;
+            }
+            let Some(b) = bodies.get(other as usize) else {
+                return;
+            };
+            let p = Vec2::from(b.position);
+            if p.is_finite() && p.distance_squared(pos) <= r2 {
+                self.neighbors.push(Neighbor {
+                    id: b.id,
+                    position: p,
+                    velocity: Vec2::from(b.velocity),
+                    radius: b.radius,
+                });
+            }
+        });
+        let v = self.orca.compute_velocity(
+            pos,
+            Vec2::from(me.velocity),
+            pref,
+            &self.neighbors,
+            &self.nav.obstacles,
+            &self.cfg.orca,
+            self.cfg.dt,
+        );
+        let v = if v.is_finite() {
+            v.clamp_length_max(self.cfg.max_speed)
+        } else {
+            Vec2::ZERO
+        };
+
+        out.cmd_velocity = v.into();
+        if let Some(j) = self.job {
+            out.claim_task = j.task;
+            out.claim_tick = j.claim_tick;
+            out.claim_eta_s = j.eta_s;
+            let remaining = match status {
+                BodyStatus::ToDelivery => pos.distance(j.destination),
+                _ => pos.distance(j.origin) + j.length_m,
+            };
+            out.busy_s = remaining / self.cfg.max_speed;
+        }
+        out.decision_us = started.elapsed().as_micros().clamp(1, u32::MAX as u128) as u32;
+        out
+    }
+
+    /// Reconciles the job with the world's booking and settles a pending claim by the rule.
+    fn settle_task(&mut self, snap: &WorldSnapshot, me: &Body, status: BodyStatus) {
+        if me.task_id != NO_TASK {
+            match self.job {
+                Some(j) if j.task == me.task_id => {}
+                _ => {
+                    // Booked to a task we do not know (we never claimed it): release it.
+                    self.job = None;
+                }
+            }
+            return;
+        }
+        let Some(j) = self.job else {
+            return;
+        };
+        if status != BodyStatus::Idle {
+            return;
+        }
+        let open = snap.tasks().iter().any(|t| t.id == j.task);
+        if open {
+            // Not booked yet: the world has not seen our claim (we were late). Keep it.
+            return;
+        }
+        // The task left the window without being booked to us: delivered by us last tick
+        // (then our relayed claim is gone), or won by another robot.
+        let winner = Self::claim_winner(snap, j.task);
+        if winner != Some(self.cfg.id) && me.claim_task == j.task {
+            self.claims_lost += 1;
+        }
+        self.job = None;
+        self.path = None;
+    }
+
+    /// Asks the policy for a task and makes the claim.
+    fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
+        let nav = Arc::clone(&self.nav);
+        self.views.clear();
+        for t in snap.tasks() {
+            let origin = Vec2::from(t.origin);
+            let destination = Vec2::from(t.destination);
+            let k = path_distance(&mut self.planner, &nav.grid, pos, origin).unwrap_or(f32::INFINITY);
+            let l = match self.task_length.get(&t.id) {
+                Some(&l) => l,
+                None => {
+                    let l = path_distance(&mut self.planner, &nav.grid, origin, destination)
+                        .unwrap_or(f32::INFINITY);
+                    if self.task_length.len() > 4096 {
+                        self.task_length.clear();
+                    }
+                    self.task_length.insert(t.id, l);
+                    l
+                }
+            };
+            // A relayed claim of another robot made before now beats any claim we could make.
+            let claimed = snap.bodies().iter().any(|b| {
+                b.id != self.cfg.id && b.claim_task == t.id && b.claim_tick < snap.tick
+            });
+            self.views.push(TaskView {
+                id: t.id,
+                origin: t.origin,
+                destination: t.destination,
+                pickup_distance_m: k,
+                length_m: l,
+                claimed,
+            });
+        }
+        self.others.clear();
+        for b in snap.bodies() {
+            let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+            if active && b.id != self.cfg.id {
+                self.others.push(RobotView {
+                    id: b.id,
+                    position: b.position,
+                    busy_s: b.busy_s,
+                });
+            }
+        }
+        let obs = Observation {
+            me: RobotView {
+                id: self.cfg.id,
+                position: pos.into(),
+                busy_s: 0.0,
+            },
+            max_speed: self.cfg.max_speed,
+            time_s: snap.time_s,
+            tasks: &self.views,
+            others: &self.others,
+        };
+        let Some(task) = self.policy.choose(&obs) else {
+            return;
+        };
+        let Some(v) = self.views.iter().find(|v| v.id == task && v.is_available()) else {
+            return; // a policy bug must not become a bad claim
+        };
+        self.job = Some(Job {
+            task,
+            origin: Vec2::from(v.origin),
+            destination: Vec2::from(v.destination),
+            length_m: v.length_m,
+            claim_tick: snap.tick,
+            eta_s: v.pickup_distance_m / self.cfg.max_speed,
+        });
+        self.path = None;
+    }
+
+    /// Path following with replanning on goal change and stuck recovery.
+    fn preferred_velocity(&mut self, tick: u64, pos: Vec2, goal: Vec2) -> Vec2 {
+        let replan = match &self.path {
+            Some((g, _)) => *g != goal,
+            None => true,
+        };
+        let dist = pos.distance(goal);
+        if replan {
+            self.best_dist = dist;
+            self.best_tick = tick;
+        } else if dist < self.best_dist - PROGRESS_EPS_M {
+            self.best_dist = dist;
+            self.best_tick = tick;
+        }
+        let stuck = tick.saturating_sub(self.best_tick) >= STUCK_TICKS;
+        if replan || stuck {
+            let nav = &self.nav;
+            self.path = plan_path(&mut self.planner, &nav.grid, pos, goal).map(|p| (goal, p));
+            if stuck {
+                self.best_tick = tick;
+                self.best_dist = dist;
+                self.perturb_until = tick + PERTURB_TICKS;
+            }
+        }
+        let Some((_, path)) = &mut self.path else {
+            return Vec2::ZERO;
+        };
+        let v = path.preferred_velocity(&self.nav.grid, pos, self.cfg.max_speed, self.cfg.dt);
+        if tick < self.perturb_until && v != Vec2::ZERO {
+            // Deterministic symmetry breaking: rotate by ±(20..60)° from (seed, id, tick).
+            let h = splitmix(self.cfg.seed ^ ((self.cfg.id as u64) << 32) ^ tick);
+            let sign = if h & 1 == 0 { 1.0 } else { -1.0 };
+            let angle = sign * (20.0 + (h >> 1) as f32 / (u64::MAX >> 1) as f32 * 40.0);
+            Vec2::from_angle(angle.to_radians()).rotate(v)
+        } else {
+            v
+        }
+    }
+}
+
+fn splitmix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
+}

@@ -1,0 +1,482 @@
+//! The iceoryx2 side of DC-MRTA, shared by the `world` and `agent` processes.
+//!
+//! - [`RunSpace`]: where a run's files live. Every run has its own id, its own root folder on
+//!   tmpfs (`/dev/shm/dcmrta/<run-id>/`, for iceoryx2's files and sockets) and its own shared-memory
+//!   prefix (`dcmrta_<run-id>_`, since POSIX shm objects always live flat in `/dev/shm`), so
+//!   runs and tests never collide and "nothing left behind" is a listing of two places.
+//! - [`Endpoints`]: the four services of `ipc_schema::service`, opened with QoS sized for
+//!   `MAX_ROBOTS` plus a margin (iceoryx2's defaults of 2–16 fail at a few robots), automatic
+//!   dead-node scans off (they make start and stop O(N²)), signal handling left to us.
+//! - [`PidFd`]: a process handle the world puts in its WaitSet, so an agent's death wakes it
+//!   at once.
+//!
+//! Lessons measured with a prototype are built in: root on tmpfs (a node starts in ~1 ms
+//! instead of ~0.5 s on disk), explicit cleanup in one place ([`RunSpace::remove_stale`]), and
+//! a raised fd limit for the world ([`raise_fd_limit`]; the world needs ~6 fds per agent and
+//! running out is silent in iceoryx2).
+
+use std::path::{Path, PathBuf};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use ipc_schema::{AgentState, MAX_ROBOTS, WorldSnapshot, service};
+
+pub use iceoryx2;
+
+/// Ports beyond `MAX_ROBOTS` that every service admits (tools, tests, a second world attempt).
+pub const PORT_MARGIN: usize = 16;
+
+/// Event id of the `tick` service: a new snapshot is out.
+pub const EVENT_TICK: EventId = EventId::new(0);
+/// Event id of the `ready` service: a new state is out.
+pub const EVENT_READY: EventId = EventId::new(0);
+
+/// Boxed error of the transport layer (iceoryx2's errors are many distinct types).
+pub type Error = Box<dyn std::error::Error + Send + Sync>;
+
+/// Where one run's iceoryx2 resources live.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunSpace {
+    /// The run id: `[a-z0-9-]`, at most 24 characters.
+    pub run_id: String,
+}
+
+/// Base folder of all runs' root folders (tmpfs).
+pub const SHM_BASE: &str = "/dev/shm/dcmrta";
+
+impl RunSpace {
+    /// The space of run `run_id`; the id must be 1–24 characters of `[a-z0-9-]` (it becomes
+    /// part of file names and unix socket paths, which are limited to 108 bytes).
+    pub fn new(run_id: &str) -> Result<Self, Error> {
+        let ok = !run_id.is_empty()
+            && run_id.len() <= 24
+            && run_id
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
+        if !ok {
+            return Err(format!(
+                "run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'"
+            )
+            .into());
+        }
+        Ok(Self {
+            run_id: run_id.to_string(),
+        })
+    }
+
+    /// A fresh run id from the process id and the clock.
+    pub fn fresh_id() -> String {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        format!("{:x}-{:x}", std::process::id(), (nanos as u64) & 0xff_ffff)
+    }
+
+    /// The run's root folder for iceoryx2 files and sockets.
+    pub fn root(&self) -> PathBuf {
+        Path::new(SHM_BASE).join(&self.run_id)
+    }
+
+    /// The run's prefix of shared-memory objects in `/dev/shm`.
+    pub fn prefix(&self) -> String {
+        format!("dcmrta_{}_", self.run_id.replace('-', "_"))
+    }
+
+    /// The iceoryx2 configuration of this run: root and prefix as above, no automatic
+    /// dead-node cleanup.
+    pub fn config(&self) -> Config {
+        let mut config = Config::default();
+        let root = format!("{}/", self.root().display());
+        config
+            .global
+            .set_root_path(&iceoryx2::prelude::Path::new(root.as_bytes()).expect("checked run id"));
+        config.global.prefix = FileName::new(self.prefix().as_bytes()).expect("checked run id");
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
+        config
+    }
+
+    /// Creates a node named `name` in this run, with iceoryx2's own signal handling disabled
+    /// (the processes install their own handlers).
+    pub fn node(&self, name: &str) -> Result<Node<ipc::Service>, Error> {
+        Ok(NodeBuilder::new()
+            .name(&NodeName::new(name)?)
+            .config(&self.config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()?)
+    }
+
+    /// Every file and shared-memory object of this run that still exists.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let root = self.root();
+        if root.exists() {
+            let mut stack = vec![root];
+            while let Some(dir) = stack.pop() {
+                out.push(dir.clone());
+                if let Ok(rd) = std::fs::read_dir(&dir) {
+                    for e in rd.flatten() {
+                        let p = e.path();
+                        if p.is_dir() {
+                            stack.push(p);
+                        } else {
+                            out.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        let prefix = self.prefix();
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    out.push(e.path());
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// Removes the resources of dead nodes of this run (a process killed without cleanup).
+    /// Returns the number of dead nodes cleaned. Off the tick path: call it at start, on stop,
+    /// or from `dcmrta clean`.
+    pub fn remove_stale(&self) -> Result<usize, Error> {
+        if !self.root().exists() {
+            return Ok(0);
+        }
+        let mut cleaned = 0;
+        Node::<ipc::Service>::list(&self.config(), |state| {
+            if let NodeState::Dead(view) = state
+                && view.try_remove_stale_resources().is_ok()
+            {
+                cleaned += 1;
+            }
+            CallbackProgression::Continue
+        })?;
+        Ok(cleaned)
+    }
+
+    /// Removes everything of this run that is left. Only call when no process of the run is
+    /// alive (after a clean stop, or from `dcmrta clean` after a crash).
+    pub fn remove_all(&self) -> Result<(), Error> {
+        self.remove_stale()?;
+        // SAFETY: no process of this run (same root and prefix) is running, as required above.
+        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config()) };
+        for p in self.leftovers() {
+            if p.starts_with("/dev/shm") && p.parent() == Some(Path::new("/dev/shm")) {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
+        let root = self.root();
+        if root.exists() {
+            std::fs::remove_dir_all(&root)?;
+        }
+        // The shared base folder goes when the last run's folder is gone.
+        let _ = std::fs::remove_dir(SHM_BASE);
+        Ok(())
+    }
+
+    /// The ids of every run with a root folder or shared-memory objects on this machine.
+    pub fn list_runs() -> Vec<String> {
+        let mut ids: Vec<String> = std::fs::read_dir(SHM_BASE)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        ids.sort();
+        ids.dedup();
+        ids
+    }
+}
+
+/// The run's four services, opened (or created) with QoS sized for `MAX_ROBOTS`.
+pub struct Services {
+    /// Agents → world.
+    pub state: PubSubFactory<ipc::Service, AgentState, ()>,
+    /// World → agents.
+    pub snapshot: PubSubFactory<ipc::Service, WorldSnapshot, ()>,
+    /// World → agents: tick event.
+    pub tick: EventFactory<ipc::Service>,
+    /// Agents → world: ready event.
+    pub ready: EventFactory<ipc::Service>,
+}
+
+impl Services {
+    /// Opens the services of `space` through `node`, creating them if they do not exist.
+    pub fn open(space: &RunSpace, node: &Node<ipc::Service>) -> Result<Self, Error> {
+        let n = MAX_ROBOTS + PORT_MARGIN;
+        let name = |s: &str| ServiceName::new(&service::name(&space.run_id, s));
+        let state = node
+            .service_builder(&name(service::STATE)?)
+            .publish_subscribe::<AgentState>()
+            .max_publishers(n)
+            .max_subscribers(2)
+            .max_nodes(n + 2)
+            .history_size(0)
+            .subscriber_max_buffer_size(1)
+            .subscriber_max_borrowed_samples(1)
+            .enable_safe_overflow(true)
+            .open_or_create()?;
+        let snapshot = node
+            .service_builder(&name(service::SNAPSHOT)?)
+            .publish_subscribe::<WorldSnapshot>()
+            .max_publishers(2)
+            .max_subscribers(n)
+            .max_nodes(n + 2)
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .subscriber_max_borrowed_samples(1)
+            .enable_safe_overflow(true)
+            .open_or_create()?;
+        let tick = node
+            .service_builder(&name(service::TICK)?)
+            .event()
+            .max_notifiers(2)
+            .max_listeners(n)
+            .max_nodes(n + 2)
+            .open_or_create()?;
+        let ready = node
+            .service_builder(&name(service::READY)?)
+            .event()
+            .max_notifiers(n)
+            .max_listeners(2)
+            .max_nodes(n + 2)
+            .open_or_create()?;
+        Ok(Self {
+            state,
+            snapshot,
+            tick,
+            ready,
+        })
+    }
+}
+
+/// The world's ports.
+pub struct WorldPorts {
+    /// Publishes snapshots.
+    pub snapshot: Publisher<ipc::Service, WorldSnapshot, ()>,
+    /// Receives agents' states.
+    pub state: Subscriber<ipc::Service, AgentState, ()>,
+    /// Notifies agents of a new snapshot.
+    pub tick: Notifier<ipc::Service>,
+    /// Wakes the world when agents published.
+    pub ready: Listener<ipc::Service>,
+}
+
+impl WorldPorts {
+    /// Creates the world's ports on `services`.
+    pub fn new(services: &Services) -> Result<Self, Error> {
+        Ok(Self {
+            snapshot: services
+                .snapshot
+                .publisher_builder()
+                .max_loaned_samples(1)
+                .create()?,
+            state: services.state.subscriber_builder().create()?,
+            tick: services
+                .tick
+                .notifier_builder()
+                .default_event_id(EVENT_TICK)
+                .create()?,
+            ready: services.ready.listener_builder().create()?,
+        })
+    }
+
+    /// Publishes a snapshot written in place by `fill` (no 80 KiB copy on the stack). `fill`
+    /// gets a zeroed snapshot. Returns the number of subscribers reached.
+    pub fn publish(&self, fill: impl FnOnce(&mut WorldSnapshot)) -> Result<usize, Error> {
+        let mut sample = self.snapshot.loan_uninit()?;
+        let p: *mut WorldSnapshot = sample.payload_mut().as_mut_ptr();
+        // SAFETY: the chunk is at least size_of::<WorldSnapshot>() and aligned for it; all-zero
+        // bytes are a valid WorldSnapshot (plain integers and floats only), so after the write it
+        // is initialised and `fill` may treat it as a normal value.
+        let sample = unsafe {
+            std::ptr::write_bytes(p, 0, 1);
+            fill(&mut *p);
+            sample.assume_init()
+        };
+        Ok(sample.send()?)
+    }
+}
+
+/// An agent's ports.
+pub struct AgentPorts {
+    /// Publishes this robot's state.
+    pub state: Publisher<ipc::Service, AgentState, ()>,
+    /// Receives snapshots.
+    pub snapshot: Subscriber<ipc::Service, WorldSnapshot, ()>,
+    /// Wakes the agent on a new snapshot.
+    pub tick: Listener<ipc::Service>,
+    /// Tells the world a state is out.
+    pub ready: Notifier<ipc::Service>,
+}
+
+impl AgentPorts {
+    /// Creates an agent's ports on `services`.
+    pub fn new(services: &Services) -> Result<Self, Error> {
+        Ok(Self {
+            state: services
+                .state
+                .publisher_builder()
+                .max_loaned_samples(1)
+                .create()?,
+            snapshot: services.snapshot.subscriber_builder().create()?,
+            tick: services.tick.listener_builder().create()?,
+            ready: services
+                .ready
+                .notifier_builder()
+                .default_event_id(EVENT_READY)
+                .create()?,
+        })
+    }
+
+    /// Publishes `state` and notifies the world.
+    pub fn send(&self, state: &AgentState) -> Result<(), Error> {
+        self.state.send_copy(*state)?;
+        // A missed-deadline error still delivers; there is no deadline on `ready`.
+        self.ready.notify()?;
+        Ok(())
+    }
+}
+
+/// A pidfd: a file descriptor that becomes readable when the process exits. Attach it to a
+/// WaitSet with `attach_notification`.
+#[derive(Debug)]
+pub struct PidFd {
+    fd: FileDescriptor,
+    /// The watched process.
+    pub pid: u32,
+}
+
+impl PidFd {
+    /// Opens a pidfd for `pid`; fails if the process does not exist.
+    pub fn open(pid: u32) -> std::io::Result<Self> {
+        // SAFETY: pidfd_open takes a pid and flags and returns a new fd or -1.
+        let raw = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0 as libc::c_uint) };
+        if raw < 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        let fd = FileDescriptor::new(raw as i32)
+            .ok_or_else(|| std::io::Error::other("pidfd_open returned an invalid fd"))?;
+        Ok(Self { fd, pid })
+    }
+
+    /// True when the process has exited (non-blocking poll of the fd).
+    pub fn has_exited(&self) -> bool {
+        // SAFETY: the raw fd is only used for this poll while `self` owns it.
+        let raw = unsafe { self.fd.native_handle() };
+        let mut pfd = libc::pollfd {
+            fd: raw,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd, zero timeout.
+        let n = unsafe { libc::poll(&mut pfd, 1, 0) };
+        n > 0 && pfd.revents & libc::POLLIN != 0
+    }
+}
+
+impl FileDescriptorBased for PidFd {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.fd
+    }
+}
+
+impl SynchronousMultiplexing for PidFd {}
+
+/// Raises the soft `RLIMIT_NOFILE` to the hard limit; returns the new soft limit.
+pub fn raise_fd_limit() -> u64 {
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: plain getrlimit/setrlimit on a local struct.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
+            return 0;
+        }
+        lim.rlim_cur = lim.rlim_max;
+        libc::setrlimit(libc::RLIMIT_NOFILE, &lim);
+        libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim);
+    }
+    lim.rlim_cur
+}
+
+/// Quiets iceoryx2's console logging to warnings and errors (`IOX2_LOG_LEVEL` overrides).
+pub fn quiet_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_checked() {
+        assert!(RunSpace::new("abc-12").is_ok());
+        for bad in ["", "ABC", "a/b", "a_b", &"x".repeat(25)] {
+            let e = RunSpace::new(bad).unwrap_err().to_string();
+            assert!(e.contains("run id"), "{e}");
+        }
+        let s = RunSpace::new(&RunSpace::fresh_id()).unwrap();
+        assert!(s.prefix().starts_with("dcmrta_"));
+        assert!(s.root().starts_with(SHM_BASE));
+    }
+
+    #[test]
+    fn services_open_and_a_clean_stop_leaves_nothing() {
+        quiet_logs();
+        let space = RunSpace::new(&format!("t{}", std::process::id())).unwrap();
+        {
+            let node = space.node("world").unwrap();
+            let services = Services::open(&space, &node).unwrap();
+            let world = WorldPorts::new(&services).unwrap();
+            let agent_node = space.node("agent-0").unwrap();
+            let agent_services = Services::open(&space, &agent_node).unwrap();
+            let agent = AgentPorts::new(&agent_services).unwrap();
+            world
+                .publish(|s| {
+                    s.tick = 7;
+                    s.n_bodies = 3;
+                })
+                .unwrap();
+            let got = agent.snapshot.receive().unwrap().expect("snapshot");
+            assert_eq!((got.tick, got.n_bodies), (7, 3));
+            drop(got);
+            let st = AgentState {
+                robot_id: 2,
+                tick: 7,
+                ..AgentState::default()
+            };
+            agent.send(&st).unwrap();
+            let got = world.state.receive().unwrap().expect("state");
+            assert_eq!(*got.payload(), st);
+            assert!(!space.leftovers().is_empty());
+        }
+        space.remove_all().unwrap();
+        assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
+    }
+
+    #[test]
+    fn pidfd_sees_a_child_exit() {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let fd = PidFd::open(child.id()).unwrap();
+        child.wait().unwrap();
+        assert!(fd.has_exited());
+        let mut sleeper = std::process::Command::new("sleep").arg("5").spawn().unwrap();
+        let fd = PidFd::open(sleeper.id()).unwrap();
+        assert!(!fd.has_exited());
+        sleeper.kill().unwrap();
+        sleeper.wait().unwrap();
+        assert!(fd.has_exited());
+    }
+}
