@@ -53,7 +53,7 @@ impl NavContext {
     pub fn new(map: &GridMap, radius_m: f32) -> Self {
         Self {
             grid: PlanningGrid::new(map, radius_m),
-            obstacles: ObstacleSet::from_grid(map),
+            obstacles: ObstacleSet::from_grid_map(map),
         }
     }
 }
@@ -307,7 +307,8 @@ impl Brain {
         for t in snap.tasks() {
             let origin = Vec2::from(t.origin);
             let destination = Vec2::from(t.destination);
-            let k = path_distance(&mut self.planner, &nav.grid, pos, origin).unwrap_or(f32::INFINITY);
+            let k =
+                path_distance(&mut self.planner, &nav.grid, pos, origin).unwrap_or(f32::INFINITY);
             let l = match self.task_length.get(&t.id) {
                 Some(&l) => l,
                 None => {
@@ -321,9 +322,10 @@ impl Brain {
                 }
             };
             // A relayed claim of another robot made before now beats any claim we could make.
-            let claimed = snap.bodies().iter().any(|b| {
-                b.id != self.cfg.id && b.claim_task == t.id && b.claim_tick < snap.tick
-            });
+            let claimed = snap
+                .bodies()
+                .iter()
+                .any(|b| b.id != self.cfg.id && b.claim_task == t.id && b.claim_tick < snap.tick);
             self.views.push(TaskView {
                 id: t.id,
                 origin: t.origin,

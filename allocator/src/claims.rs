@@ -60,9 +60,17 @@ mod tests {
 
     #[test]
     fn hostile_eta_loses_and_never_breaks_the_order() {
-        assert_eq!(resolve([c(0, 1, f32::NAN), c(9, 1, 100.0)]).unwrap().robot, 9);
+        assert_eq!(
+            resolve([c(0, 1, f32::NAN), c(9, 1, 100.0)]).unwrap().robot,
+            9
+        );
         assert_eq!(resolve([c(0, 1, -1.0), c(9, 1, 100.0)]).unwrap().robot, 9);
-        assert_eq!(resolve([c(0, 1, f32::NAN), c(9, 1, f32::INFINITY)]).unwrap().robot, 0);
+        assert_eq!(
+            resolve([c(0, 1, f32::NAN), c(9, 1, f32::INFINITY)])
+                .unwrap()
+                .robot,
+            0
+        );
     }
 
     #[test]

@@ -376,7 +376,10 @@ mod tests {
         assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (56, 8));
         assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
-        assert_eq!(size_of::<GridIndex>(), 24 + 4 * (MAX_GRID_CELLS + 1) + 4 * MAX_ROBOTS);
+        assert_eq!(
+            size_of::<GridIndex>(),
+            24 + 4 * (MAX_GRID_CELLS + 1) + 4 * MAX_ROBOTS
+        );
         assert_eq!(align_of::<WorldSnapshot>(), 8);
         assert_eq!(
             size_of::<WorldSnapshot>(),

@@ -59,10 +59,9 @@ impl RunSpace {
                 .bytes()
                 .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
         if !ok {
-            return Err(format!(
-                "run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'"
-            )
-            .into());
+            return Err(
+                format!("run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'").into(),
+            );
         }
         Ok(Self {
             run_id: run_id.to_string(),
@@ -164,12 +163,29 @@ impl RunSpace {
         Ok(cleaned)
     }
 
+    /// Number of alive nodes of this run (processes still attached).
+    pub fn alive_nodes(&self) -> Result<usize, Error> {
+        if !self.root().exists() {
+            return Ok(0);
+        }
+        let mut alive = 0;
+        Node::<ipc::Service>::list(&self.config(), |state| {
+            if let NodeState::Alive(_) = state {
+                alive += 1;
+            }
+            CallbackProgression::Continue
+        })?;
+        Ok(alive)
+    }
+
     /// Removes everything of this run that is left. Only call when no process of the run is
     /// alive (after a clean stop, or from `dcmrta clean` after a crash).
     pub fn remove_all(&self) -> Result<(), Error> {
         self.remove_stale()?;
         // SAFETY: no process of this run (same root and prefix) is running, as required above.
-        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config()) };
+        let _ = unsafe {
+            iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config())
+        };
         for p in self.leftovers() {
             if p.starts_with("/dev/shm") && p.parent() == Some(Path::new("/dev/shm")) {
                 let _ = std::fs::remove_file(&p);
@@ -361,7 +377,8 @@ impl PidFd {
     /// Opens a pidfd for `pid`; fails if the process does not exist.
     pub fn open(pid: u32) -> std::io::Result<Self> {
         // SAFETY: pidfd_open takes a pid and flags and returns a new fd or -1.
-        let raw = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0 as libc::c_uint) };
+        let raw =
+            unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0 as libc::c_uint) };
         if raw < 0 {
             return Err(std::io::Error::last_os_error());
         }
@@ -393,6 +410,128 @@ impl FileDescriptorBased for PidFd {
 
 impl SynchronousMultiplexing for PidFd {}
 
+/// A set of watched processes behind one epoll fd, so a single WaitSet attachment covers all
+/// agents: the fd becomes readable when any watched process exits. Level-triggered: a robot
+/// stays reported by [`PidWatch::exited`] until it is [`PidWatch::unwatch`]ed.
+#[derive(Debug)]
+pub struct PidWatch {
+    epoll: FileDescriptor,
+    // Interior mutability: the WaitSet holds a shared borrow while robots come and go.
+    fds: std::cell::RefCell<std::collections::BTreeMap<u32, PidFd>>,
+}
+
+impl PidWatch {
+    /// An empty watch.
+    pub fn new() -> std::io::Result<Self> {
+        // SAFETY: epoll_create1 returns a new fd or -1.
+        let raw = unsafe { libc::epoll_create1(libc::EPOLL_CLOEXEC) };
+        if raw < 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        let epoll = FileDescriptor::new(raw)
+            .ok_or_else(|| std::io::Error::other("epoll_create1 returned an invalid fd"))?;
+        Ok(Self {
+            epoll,
+            fds: std::cell::RefCell::new(std::collections::BTreeMap::new()),
+        })
+    }
+
+    fn raw(fd: &FileDescriptor) -> i32 {
+        // SAFETY: the raw fd is only passed to epoll_ctl/epoll_wait while its owner lives.
+        unsafe { fd.native_handle() }
+    }
+
+    /// Watches process `pid` as robot `key` (replacing an earlier watch of `key`). Fails when the
+    /// process does not exist.
+    pub fn watch(&self, key: u32, pid: u32) -> std::io::Result<()> {
+        self.unwatch(key);
+        let pidfd = PidFd::open(pid)?;
+        let mut ev = libc::epoll_event {
+            events: libc::EPOLLIN as u32,
+            u64: key as u64,
+        };
+        // SAFETY: valid epoll fd, valid pidfd, a live event struct.
+        let rc = unsafe {
+            libc::epoll_ctl(
+                Self::raw(&self.epoll),
+                libc::EPOLL_CTL_ADD,
+                Self::raw(&pidfd.fd),
+                &mut ev,
+            )
+        };
+        if rc != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        self.fds.borrow_mut().insert(key, pidfd);
+        Ok(())
+    }
+
+    /// Stops watching robot `key`.
+    pub fn unwatch(&self, key: u32) {
+        let removed = self.fds.borrow_mut().remove(&key);
+        if let Some(pidfd) = removed {
+            // SAFETY: both fds are valid; the event argument may be null for DEL.
+            unsafe {
+                libc::epoll_ctl(
+                    Self::raw(&self.epoll),
+                    libc::EPOLL_CTL_DEL,
+                    Self::raw(&pidfd.fd),
+                    std::ptr::null_mut(),
+                );
+            }
+        }
+    }
+
+    /// The watched robots whose process has exited, ascending (does not block).
+    pub fn exited(&self) -> Vec<u32> {
+        let mut events = [libc::epoll_event { events: 0, u64: 0 }; 64];
+        let mut out = Vec::new();
+        loop {
+            // SAFETY: a valid epoll fd and a buffer of 64 events; zero timeout.
+            let n = unsafe { libc::epoll_wait(Self::raw(&self.epoll), events.as_mut_ptr(), 64, 0) };
+            if n <= 0 {
+                break;
+            }
+            for e in &events[..n as usize] {
+                out.push(e.u64 as u32);
+            }
+            if (n as usize) < events.len() {
+                break;
+            }
+            // Level-triggered: a full buffer may repeat keys; stop once no new ones appear.
+            if out.len() > 4 * self.len() {
+                break;
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// Number of watched processes.
+    pub fn len(&self) -> usize {
+        self.fds.borrow().len()
+    }
+
+    /// True when nothing is watched.
+    pub fn is_empty(&self) -> bool {
+        self.fds.borrow().is_empty()
+    }
+
+    /// The watched robots, ascending.
+    pub fn keys(&self) -> Vec<u32> {
+        self.fds.borrow().keys().copied().collect()
+    }
+}
+
+impl FileDescriptorBased for PidWatch {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.epoll
+    }
+}
+
+impl SynchronousMultiplexing for PidWatch {}
+
 /// Raises the soft `RLIMIT_NOFILE` to the hard limit; returns the new soft limit.
 pub fn raise_fd_limit() -> u64 {
     let mut lim = libc::rlimit {
@@ -409,6 +548,32 @@ pub fn raise_fd_limit() -> u64 {
         libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim);
     }
     lim.rlim_cur
+}
+
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_stop_signal(_: libc::c_int) {
+    STOP.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Installs a SIGINT/SIGTERM handler that only sets a flag ([`stop_requested`]). Without
+/// `SA_RESTART`, a blocking WaitSet wait returns early, so the process stops promptly and still
+/// cleans up its shared memory.
+pub fn install_stop_handler() {
+    // SAFETY: a zeroed sigaction with a handler that only stores to an atomic.
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = on_stop_signal as *const () as usize;
+        sa.sa_flags = 0;
+        libc::sigemptyset(&mut sa.sa_mask);
+        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
+        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
+    }
+}
+
+/// True once SIGINT or SIGTERM arrived (after [`install_stop_handler`]).
+pub fn stop_requested() -> bool {
+    STOP.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Quiets iceoryx2's console logging to warnings and errors (`IOX2_LOG_LEVEL` overrides).
@@ -472,11 +637,41 @@ mod tests {
         let fd = PidFd::open(child.id()).unwrap();
         child.wait().unwrap();
         assert!(fd.has_exited());
-        let mut sleeper = std::process::Command::new("sleep").arg("5").spawn().unwrap();
+        let mut sleeper = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
         let fd = PidFd::open(sleeper.id()).unwrap();
         assert!(!fd.has_exited());
         sleeper.kill().unwrap();
         sleeper.wait().unwrap();
         assert!(fd.has_exited());
+    }
+
+    #[test]
+    fn pidwatch_reports_exactly_the_dead() {
+        let mut a = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let mut b = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let w = PidWatch::new().unwrap();
+        w.watch(3, a.id()).unwrap();
+        w.watch(9, b.id()).unwrap();
+        assert!(w.exited().is_empty());
+        b.kill().unwrap();
+        b.wait().unwrap();
+        assert_eq!(w.exited(), vec![9]);
+        assert_eq!(w.exited(), vec![9], "level-triggered until unwatched");
+        w.unwatch(9);
+        assert!(w.exited().is_empty());
+        assert_eq!(w.len(), 1);
+        a.kill().unwrap();
+        a.wait().unwrap();
+        assert_eq!(w.exited(), vec![3]);
+        assert!(w.watch(4, 999_999_999).is_err(), "no such process");
     }
 }

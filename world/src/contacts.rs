@@ -212,7 +212,11 @@ mod tests {
     fn grazing_is_not_a_contact() {
         let map = GridMap::empty(10, 10, 1.0);
         let mut t = ContactTracker::default();
-        assert_eq!(t.check(&[disc(0, 2.0, 2.0), disc(1, 3.0, 2.0)], &map).new_agent_agent, 0);
+        assert_eq!(
+            t.check(&[disc(0, 2.0, 2.0), disc(1, 3.0, 2.0)], &map)
+                .new_agent_agent,
+            0
+        );
     }
 
     #[test]

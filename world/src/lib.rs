@@ -5,6 +5,7 @@
 //! - [`referee`] is the simulation loop, written once: validate answers → book claims with the
 //!   shared rule (`allocator::claims`) → integrate → [`contacts`] → pickups/deliveries →
 //!   [`metrics`]. [`snapshot`] publishes the state, with a grid index of bodies.
+//! - [`results`] writes `summary.json`, `tasks.csv` and `positions.csv`.
 //! - [`process`] hosts the referee as the `world` OS process over iceoryx2.
 //!
 //! The referee never decides for a robot: it only validates, integrates and books outcomes that
@@ -15,7 +16,9 @@
 pub mod contacts;
 pub mod map;
 pub mod metrics;
+pub mod process;
 pub mod referee;
+pub mod results;
 pub mod scenario;
 pub mod snapshot;
 pub mod tasks;

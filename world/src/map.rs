@@ -100,14 +100,16 @@ impl GridMap {
             match (words.next(), words.next()) {
                 (Some("type"), Some(_)) => {}
                 (Some("height"), Some(v)) => {
-                    height = Some(v.parse::<usize>().map_err(|_| {
-                        err(n, format!("key `height`: not a whole number: {v:?}"))
-                    })?)
+                    height =
+                        Some(v.parse::<usize>().map_err(|_| {
+                            err(n, format!("key `height`: not a whole number: {v:?}"))
+                        })?)
                 }
                 (Some("width"), Some(v)) => {
-                    width = Some(v.parse::<usize>().map_err(|_| {
-                        err(n, format!("key `width`: not a whole number: {v:?}"))
-                    })?)
+                    width =
+                        Some(v.parse::<usize>().map_err(|_| {
+                            err(n, format!("key `width`: not a whole number: {v:?}"))
+                        })?)
                 }
                 (Some("map"), None) => break,
                 (None, _) => {}
@@ -347,7 +349,11 @@ mod tests {
         let rects = map.obstacle_rects();
         let area: f32 = rects.iter().map(|(a, b)| (b.x - a.x) * (b.y - a.y)).sum();
         assert!((area - map.blocked_count() as f32 * 0.25).abs() < 1e-3);
-        assert!(rects.len() < map.blocked_count() / 2, "{} rects", rects.len());
+        assert!(
+            rects.len() < map.blocked_count() / 2,
+            "{} rects",
+            rects.len()
+        );
         for row in 0..map.height {
             for col in 0..map.width {
                 let p = map.cell_center((col, row));
@@ -361,17 +367,29 @@ mod tests {
 
     #[test]
     fn bad_header_names_the_key_and_line() {
-        let e = GridMap::parse("type octile\nheight x\nwidth 2\nmap\n..\n", Path::new("m"), 1.0)
-            .unwrap_err()
-            .to_string();
+        let e = GridMap::parse(
+            "type octile\nheight x\nwidth 2\nmap\n..\n",
+            Path::new("m"),
+            1.0,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("m:2") && e.contains("height"), "{e}");
-        let e = GridMap::parse("type octile\nheight 1\nwidth 3\nmap\n..\n", Path::new("m"), 1.0)
-            .unwrap_err()
-            .to_string();
+        let e = GridMap::parse(
+            "type octile\nheight 1\nwidth 3\nmap\n..\n",
+            Path::new("m"),
+            1.0,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("m:5") && e.contains("width"), "{e}");
-        let e = GridMap::parse("type octile\nheight 1\nwidth 2\nmap\n.x\n", Path::new("m"), 1.0)
-            .unwrap_err()
-            .to_string();
+        let e = GridMap::parse(
+            "type octile\nheight 1\nwidth 2\nmap\n.x\n",
+            Path::new("m"),
+            1.0,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("column 2"), "{e}");
     }
 
@@ -387,6 +405,9 @@ mod tests {
     #[test]
     fn largest_component_skips_islands() {
         let map = GridMap::from_rows(&["..@.", "..@.", "@@@@"], 1.0).unwrap();
-        assert_eq!(map.largest_component(), vec![(0, 0), (1, 0), (0, 1), (1, 1)]);
+        assert_eq!(
+            map.largest_component(),
+            vec![(0, 0), (1, 0), (0, 1), (1, 1)]
+        );
     }
 }

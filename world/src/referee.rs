@@ -59,6 +59,8 @@ pub enum Receipt {
     Stale,
     /// A second answer for the same tick; ignored.
     Duplicate,
+    /// A hello (status `Waiting`) from a robot that is already admitted; ignored.
+    Hello,
     /// Rejected whole.
     Rejected(Violation),
 }
@@ -262,6 +264,9 @@ impl World {
         if slot.pid != 0 && msg.pid != slot.pid {
             self.metrics.violation(Violation::ForeignSender);
             return Receipt::Rejected(Violation::ForeignSender);
+        }
+        if msg.status == BodyStatus::Waiting as u8 {
+            return Receipt::Hello;
         }
         if msg.tick < self.tick {
             return Receipt::Stale;

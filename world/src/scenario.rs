@@ -346,7 +346,11 @@ impl Scenario {
     }
 
     /// Parses scenario text; `path` names the file in errors and anchors a relative map path.
-    pub fn from_toml(text: &str, path: &Path, overrides: &Overrides) -> Result<Self, ScenarioError> {
+    pub fn from_toml(
+        text: &str,
+        path: &Path,
+        overrides: &Overrides,
+    ) -> Result<Self, ScenarioError> {
         let mut file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -411,24 +415,39 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     positive("robots.max_speed_mps", f.robots.max_speed_mps as f64)?;
     positive("robots.sensing_radius_m", f.robots.sensing_radius_m as f64)?;
     positive("orca.time_horizon_s", f.orca.time_horizon_s as f64)?;
-    positive("orca.time_horizon_obst_s", f.orca.time_horizon_obst_s as f64)?;
+    positive(
+        "orca.time_horizon_obst_s",
+        f.orca.time_horizon_obst_s as f64,
+    )?;
     positive("sim.dt_s", f.sim.dt_s as f64)?;
     positive("sim.deadline_ms", f.sim.deadline_ms as f64)?;
     positive("sim.max_time_s", f.sim.max_time_s)?;
     positive("sim.join_timeout_s", f.sim.join_timeout_s)?;
     positive("tasks.sigma_cells", f.tasks.sigma_cells as f64)?;
-    positive("tasks.arrival_tolerance_m", f.tasks.arrival_tolerance_m as f64)?;
+    positive(
+        "tasks.arrival_tolerance_m",
+        f.tasks.arrival_tolerance_m as f64,
+    )?;
     let range = |key: &'static str, v: usize, lo: usize, hi: usize| {
         if (lo..=hi).contains(&v) {
             Ok(())
         } else {
-            Err(invalid(path, key, format!("must be in {lo}..={hi}, got {v}")))
+            Err(invalid(
+                path,
+                key,
+                format!("must be in {lo}..={hi}, got {v}"),
+            ))
         }
     };
     range("robots.count", f.robots.count, 1, ipc_schema::MAX_ROBOTS)?;
     range("orca.max_neighbors", f.orca.max_neighbors, 1, 64)?;
     range("tasks.count", f.tasks.count, 1, 100_000)?;
-    range("tasks.window", f.tasks.window, 1, ipc_schema::MAX_OPEN_TASKS)?;
+    range(
+        "tasks.window",
+        f.tasks.window,
+        1,
+        ipc_schema::MAX_OPEN_TASKS,
+    )?;
     if f.robots.radius_m >= 2.0 * f.map.cell_size_m {
         return Err(invalid(
             path,
@@ -477,7 +496,10 @@ mod tests {
         let e = load("[map]\npath = \"../maps/tight_64.map\"\n[robots]\ncount = 3\nradius = 0.2\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("x.toml") && e.contains("line 5") && e.contains("radius"), "{e}");
+        assert!(
+            e.contains("x.toml") && e.contains("line 5") && e.contains("radius"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -498,7 +520,9 @@ mod tests {
 
     #[test]
     fn missing_map_names_the_map_file() {
-        let e = load("[map]\npath = \"nope.map\"\n").unwrap_err().to_string();
+        let e = load("[map]\npath = \"nope.map\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("nope.map"), "{e}");
         let e = load("seed = 3\n").unwrap_err().to_string();
         assert!(e.contains("map.path"), "{e}");

@@ -72,7 +72,8 @@ impl World {
         }
         // Grid index: counting sort of present bodies by cell, ids ascending within a cell.
         let keep_dead = f.failure.dead_body == DeadBody::Obstacle;
-        let (cell, cols, rows) = grid_shape(self.scenario().map.size_m(), f.robots.sensing_radius_m);
+        let (cell, cols, rows) =
+            grid_shape(self.scenario().map.size_m(), f.robots.sensing_radius_m);
         let g = &mut out.grid;
         g.origin = [0.0, 0.0];
         g.cell_size = cell;
@@ -86,8 +87,7 @@ impl World {
             (r * cols + c) as usize
         };
         let present = |r: &crate::referee::RobotSlot| {
-            r.status.is_active()
-                || (keep_dead && r.status == ipc_schema::BodyStatus::Failed)
+            r.status.is_active() || (keep_dead && r.status == ipc_schema::BodyStatus::Failed)
         };
         g.cell_start[..=ncell].fill(0);
         for r in robots.iter().filter(|r| present(r)) {

@@ -80,8 +80,7 @@ pub fn generate(map: &GridMap, reachable: &[Cell], cfg: &TasksSection, seed: u64
                 let (gx, gy) = gaussian_pair(rng);
                 let c = (h[0] + gx * cfg.sigma_cells).round();
                 let r = (h[1] + gy * cfg.sigma_cells).round();
-                if c >= 0.0 && r >= 0.0 && (c as usize) < map.width && (r as usize) < map.height
-                {
+                if c >= 0.0 && r >= 0.0 && (c as usize) < map.width && (r as usize) < map.height {
                     let cell = (c as usize, r as usize);
                     if free[cell.1 * map.width + cell.0] {
                         break cell;
@@ -294,7 +293,10 @@ mod tests {
         book.reopen(1);
         assert_eq!(book.open(), &[0, 1, 2]);
         let r = book.get(1).unwrap();
-        assert_eq!((r.phase, r.reopened, r.robot, r.pickup_s), (TaskPhase::Open, 1, None, None));
+        assert_eq!(
+            (r.phase, r.reopened, r.robot, r.pickup_s),
+            (TaskPhase::Open, 1, None, None)
+        );
         assert_eq!(r.release_s, Some(0.0));
     }
 }

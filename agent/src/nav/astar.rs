@@ -223,7 +223,10 @@ mod tests {
                 w[1].0 as isize - w[0].0 as isize,
                 w[1].1 as isize - w[0].1 as isize,
             );
-            assert!(dc.abs() <= 1 && dr.abs() <= 1 && (dc, dr) != (0, 0), "{w:?}");
+            assert!(
+                dc.abs() <= 1 && dr.abs() <= 1 && (dc, dr) != (0, 0),
+                "{w:?}"
+            );
             if dc != 0 && dr != 0 {
                 assert!(g.is_free_at(w[0].0 as isize + dc, w[0].1 as isize), "{w:?}");
                 assert!(g.is_free_at(w[0].0 as isize, w[0].1 as isize + dr), "{w:?}");
@@ -246,7 +249,10 @@ mod tests {
         assert_eq!((path[0], *path.last().unwrap()), ((0, 2), (4, 2)));
         // (2,0) can only be entered and left straight (diagonals would cut (2,1)'s corner):
         // (0,2) -> (1,0) is 1 + √2, then 2 straight, then (3,0) -> (4,2) is 1 + √2.
-        assert!((path_cost(&path) - (4.0 + 2.0 * SQRT_2)).abs() < 1e-5, "{path:?}");
+        assert!(
+            (path_cost(&path) - (4.0 + 2.0 * SQRT_2)).abs() < 1e-5,
+            "{path:?}"
+        );
     }
 
     #[test]
@@ -314,7 +320,11 @@ mod tests {
                     continue;
                 }
                 let j = nr as usize * w + nc as usize;
-                let cost = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 };
+                let cost = if diagonal {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
                 dist[j] = dist[j].min(dist[i] + cost);
             }
         }
@@ -356,6 +366,9 @@ mod tests {
                 }
             }
         }
-        assert!(found > 100 && missing > 0, "{found} found, {missing} unreachable");
+        assert!(
+            found > 100 && missing > 0,
+            "{found} found, {missing} unreachable"
+        );
     }
 }

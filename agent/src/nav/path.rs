@@ -130,7 +130,12 @@ pub fn plan_path(
 
 /// Length of the smoothed path from `from` to `to` (metres), as task policies' "path distance";
 /// `None` when there is no path.
-pub fn path_distance(planner: &mut AStar, grid: &PlanningGrid, from: Vec2, to: Vec2) -> Option<f32> {
+pub fn path_distance(
+    planner: &mut AStar,
+    grid: &PlanningGrid,
+    from: Vec2,
+    to: Vec2,
+) -> Option<f32> {
     plan_path(planner, grid, from, to).map(|p| p.length_m())
 }
 
@@ -218,12 +223,21 @@ mod tests {
     fn preferred_velocity_degenerate_input_is_zero() {
         let g = grid(&["...."], 0.2);
         let mut p = GlobalPath::from_waypoints(vec![Vec2::new(0.5, 0.5)]).unwrap();
-        assert_eq!(p.preferred_velocity(&g, Vec2::new(0.5, 0.5), 1.0, 0.1), Vec2::ZERO);
-        let mut p = GlobalPath::from_waypoints(vec![Vec2::new(0.5, 0.5), Vec2::new(3.5, 0.5)])
-            .unwrap();
+        assert_eq!(
+            p.preferred_velocity(&g, Vec2::new(0.5, 0.5), 1.0, 0.1),
+            Vec2::ZERO
+        );
+        let mut p =
+            GlobalPath::from_waypoints(vec![Vec2::new(0.5, 0.5), Vec2::new(3.5, 0.5)]).unwrap();
         assert_eq!(p.preferred_velocity(&g, Vec2::NAN, 1.0, 0.1), Vec2::ZERO);
-        assert_eq!(p.preferred_velocity(&g, Vec2::new(1.0, 0.5), f32::NAN, 0.1), Vec2::ZERO);
-        assert_eq!(p.preferred_velocity(&g, Vec2::new(1.0, 0.5), 1.0, 0.0), Vec2::ZERO);
+        assert_eq!(
+            p.preferred_velocity(&g, Vec2::new(1.0, 0.5), f32::NAN, 0.1),
+            Vec2::ZERO
+        );
+        assert_eq!(
+            p.preferred_velocity(&g, Vec2::new(1.0, 0.5), 1.0, 0.0),
+            Vec2::ZERO
+        );
         assert!(GlobalPath::from_waypoints(Vec::new()).is_none());
         let v = p.preferred_velocity(&g, Vec2::new(1.0, 0.5), 1.0, 0.1);
         assert!((v - Vec2::X).length() < 1e-6, "{v}");

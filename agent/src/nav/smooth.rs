@@ -171,7 +171,7 @@ mod tests {
         assert_eq!(d(Vec2::new(-1.0, 0.5), Vec2::new(2.0, 0.5)), 0.0);
         assert!((d(Vec2::new(-1.0, 2.0), Vec2::new(2.0, 2.0)) - 1.0).abs() < 1e-6);
         // Passing a corner diagonally: the corner is the nearest point.
-        let dd = d(Vec2::new(2.0, 0.0), Vec2::new(0.0, 2.0));
+        let dd = d(Vec2::new(3.0, 0.0), Vec2::new(0.0, 3.0));
         assert!((dd - 0.5f32.sqrt()).abs() < 1e-6, "{dd}");
         // Degenerate segment (a point).
         assert!((d(Vec2::new(3.0, 0.5), Vec2::new(3.0, 0.5)) - 2.0).abs() < 1e-6);

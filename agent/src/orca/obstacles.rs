@@ -417,7 +417,10 @@ mod tests {
                 };
                 let (fc, fr) = cell(mid + right);
                 let (bc, br) = cell(mid - right);
-                assert!(!m.is_blocked(fc, fr), "edge {e} {a}->{b}: right side blocked");
+                assert!(
+                    !m.is_blocked(fc, fr),
+                    "edge {e} {a}->{b}: right side blocked"
+                );
                 assert!(m.is_blocked(bc, br), "edge {e} {a}->{b}: left side free");
             }
         }

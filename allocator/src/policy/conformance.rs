@@ -34,7 +34,11 @@ fn random_case(seed: u64) -> (Vec<TaskView>, Vec<RobotView>) {
         .map(|id| RobotView {
             id: id + 100,
             position: [rng(&mut s) * 30.0, rng(&mut s) * 30.0],
-            busy_s: if rng(&mut s) < 0.5 { 0.0 } else { rng(&mut s) * 20.0 },
+            busy_s: if rng(&mut s) < 0.5 {
+                0.0
+            } else {
+                rng(&mut s) * 20.0
+            },
         })
         .collect();
     (tasks, others)
@@ -114,5 +118,8 @@ fn nearest_picks_smallest_k_and_regret_prefers_the_uncontested_task() {
 #[test]
 fn unknown_name_lists_the_known_ones() {
     let e = by_name("greedy").err().unwrap().to_string();
-    assert!(e.contains("greedy") && e.contains("nearest") && e.contains("regret"), "{e}");
+    assert!(
+        e.contains("greedy") && e.contains("nearest") && e.contains("regret"),
+        "{e}"
+    );
 }

@@ -1,0 +1,566 @@
+//! Tests of [`Orca::compute_velocity`]: degenerate input, reciprocity in small simulations,
+//! obstacles from grid maps, and a seeded randomized invariant test.
+
+use super::lp::linear_program_2;
+use super::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use world::map::GridMap;
+
+fn params() -> OrcaParams {
+    OrcaParams {
+        neighbor_dist: 5.0,
+        max_neighbors: 10,
+        time_horizon: 2.0,
+        time_horizon_obst: 1.0,
+        radius: 0.25,
+        max_speed: 1.0,
+    }
+}
+
+/// Towards `goal` at `max_speed`, never overshooting within `dt`.
+fn toward(pos: Vec2, goal: Vec2, max_speed: f32, dt: f32) -> Vec2 {
+    let d = goal - pos;
+    let len = d.length();
+    if len < 1e-6 {
+        Vec2::ZERO
+    } else {
+        d * (max_speed.min(len / dt) / len)
+    }
+}
+
+/// Runs every agent through ORCA from the same snapshot, then moves them all (two phases).
+/// With `perturb` > 0 (m/s), each preferred velocity gets a seeded random nudge of at most that
+/// size, as RVO2's examples do "to avoid deadlocks due to equilibria".
+/// Returns the final positions and the smallest centre distance seen after any step.
+fn simulate(
+    starts: &[Vec2],
+    goals: &[Vec2],
+    obstacles: &ObstacleSet,
+    p: &OrcaParams,
+    dt: f32,
+    steps: usize,
+    perturb: f32,
+) -> (Vec<Vec2>, f32) {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5EED);
+    let n = starts.len();
+    let mut pos = starts.to_vec();
+    let mut vel = vec![Vec2::ZERO; n];
+    let mut solvers = vec![Orca::new(); n];
+    let mut min_dist = f32::INFINITY;
+    let mut neighbors = Vec::with_capacity(n);
+    for _ in 0..steps {
+        let mut new_vel = vel.clone();
+        for i in 0..n {
+            neighbors.clear();
+            neighbors.extend((0..n).filter(|&j| j != i).map(|j| Neighbor {
+                id: j as u32,
+                position: pos[j],
+                velocity: vel[j],
+                radius: p.radius,
+            }));
+            let mut pref = toward(pos[i], goals[i], p.max_speed, dt);
+            if perturb > 0.0 && pref != Vec2::ZERO {
+                let angle = rng.random_range(0.0..std::f32::consts::TAU);
+                pref += Vec2::from_angle(angle) * rng.random_range(0.0..perturb);
+            }
+            new_vel[i] =
+                solvers[i].compute_velocity(pos[i], vel[i], pref, &neighbors, obstacles, p, dt);
+        }
+        vel = new_vel;
+        for i in 0..n {
+            pos[i] += vel[i] * dt;
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                min_dist = min_dist.min(pos[i].distance(pos[j]));
+            }
+        }
+    }
+    (pos, min_dist)
+}
+
+/// Distance from `p` to the nearest blocked cell of `map` (the outside counts as blocked).
+fn wall_distance(map: &GridMap, p: Vec2) -> f32 {
+    let s = map.cell_size;
+    let mut best = f32::INFINITY;
+    for row in -1..=map.height as isize {
+        for col in -1..=map.width as isize {
+            if map.is_blocked(col, row) {
+                let lo = Vec2::new(col as f32 * s, row as f32 * s);
+                let d = (lo - p).max(p - lo - Vec2::splat(s)).max(Vec2::ZERO);
+                best = best.min(d.length());
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn no_neighbours_gives_the_preferred_velocity_clamped() {
+    let mut orca = Orca::new();
+    let none = ObstacleSet::empty();
+    let p = params();
+    let v = orca.compute_velocity(
+        Vec2::ZERO,
+        Vec2::ZERO,
+        Vec2::new(0.3, 0.4),
+        &[],
+        &none,
+        &p,
+        0.1,
+    );
+    assert_eq!(v, Vec2::new(0.3, 0.4));
+    let v = orca.compute_velocity(
+        Vec2::ZERO,
+        Vec2::ZERO,
+        Vec2::new(3.0, 4.0),
+        &[],
+        &none,
+        &p,
+        0.1,
+    );
+    assert!((v - Vec2::new(0.6, 0.8)).length() < 1e-6, "{v}");
+    assert!(!orca.used_lp3() && orca.lines().is_empty());
+    // A zero-speed robot stands still.
+    let still = OrcaParams {
+        max_speed: 0.0,
+        ..p
+    };
+    let v = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &[], &none, &still, 0.1);
+    assert_eq!(v, Vec2::ZERO);
+}
+
+#[test]
+fn non_finite_input_gives_zero_and_non_finite_neighbours_are_ignored() {
+    let mut orca = Orca::new();
+    let none = ObstacleSet::empty();
+    let p = params();
+    let call = |orca: &mut Orca, pos: Vec2, vel: Vec2, pref: Vec2, dt: f32| {
+        orca.compute_velocity(pos, vel, pref, &[], &none, &p, dt)
+    };
+    assert_eq!(
+        call(&mut orca, Vec2::ZERO, Vec2::ZERO, Vec2::NAN, 0.1),
+        Vec2::ZERO
+    );
+    assert_eq!(
+        call(&mut orca, Vec2::NAN, Vec2::ZERO, Vec2::X, 0.1),
+        Vec2::ZERO
+    );
+    assert_eq!(
+        call(&mut orca, Vec2::ZERO, Vec2::INFINITY, Vec2::X, 0.1),
+        Vec2::ZERO
+    );
+    assert_eq!(
+        call(&mut orca, Vec2::ZERO, Vec2::ZERO, Vec2::X, 0.0),
+        Vec2::ZERO
+    );
+    assert_eq!(
+        call(&mut orca, Vec2::ZERO, Vec2::ZERO, Vec2::X, f32::NAN),
+        Vec2::ZERO
+    );
+    let bad = OrcaParams {
+        time_horizon: 0.0,
+        ..p
+    };
+    let v = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &[], &none, &bad, 0.1);
+    assert_eq!(v, Vec2::ZERO);
+    let ghost = Neighbor {
+        id: 1,
+        position: Vec2::new(0.3, f32::NAN),
+        velocity: Vec2::ZERO,
+        radius: 0.25,
+    };
+    let v = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &[ghost], &none, &p, 0.1);
+    assert_eq!(v, Vec2::X);
+}
+
+#[test]
+fn coincident_agents_give_a_finite_velocity() {
+    let mut orca = Orca::new();
+    let none = ObstacleSet::empty();
+    let p = params();
+    for (vel, pref) in [
+        (Vec2::ZERO, Vec2::ZERO),
+        (Vec2::ZERO, Vec2::X),
+        (Vec2::new(0.5, 0.0), Vec2::Y),
+    ] {
+        let other = Neighbor {
+            id: 2,
+            position: Vec2::new(1.0, 1.0),
+            velocity: vel,
+            radius: 0.25,
+        };
+        let v = orca.compute_velocity(Vec2::new(1.0, 1.0), vel, pref, &[other], &none, &p, 0.25);
+        assert!(v.is_finite() && v.length() <= p.max_speed + 1e-6, "{v}");
+    }
+}
+
+#[test]
+fn head_on_pair_deflects_and_never_gets_closer_than_two_radii() {
+    let p = params();
+    let starts = [Vec2::new(-5.0, 0.0), Vec2::new(5.0, 0.0)];
+    let goals = [starts[1], starts[0]];
+    let none = ObstacleSet::empty();
+    let mut pos = starts.to_vec();
+    let mut vel = [Vec2::ZERO; 2];
+    let mut solvers = [Orca::new(), Orca::new()];
+    let (dt, mut min_dist, mut max_deflection) = (0.25, f32::INFINITY, 0.0f32);
+    for _ in 0..200 {
+        let mut new_vel = vel;
+        for i in 0..2 {
+            let j = 1 - i;
+            let other = Neighbor {
+                id: j as u32,
+                position: pos[j],
+                velocity: vel[j],
+                radius: p.radius,
+            };
+            let pref = toward(pos[i], goals[i], p.max_speed, dt);
+            new_vel[i] = solvers[i].compute_velocity(pos[i], vel[i], pref, &[other], &none, &p, dt);
+        }
+        vel = new_vel;
+        for i in 0..2 {
+            pos[i] += vel[i] * dt;
+            max_deflection = max_deflection.max(pos[i].y.abs());
+        }
+        min_dist = min_dist.min(pos[0].distance(pos[1]));
+    }
+    assert!(
+        min_dist >= 2.0 * p.radius * (1.0 - 1e-4),
+        "min distance {min_dist}"
+    );
+    assert!(max_deflection > 0.1, "no deflection: {max_deflection}");
+    assert!(
+        pos[0].distance(goals[0]) < 1e-2 && pos[1].distance(goals[1]) < 1e-2,
+        "{pos:?}"
+    );
+}
+
+#[test]
+fn circle_of_eight_swaps_antipodes_with_separation() {
+    let env = |k: &str, d: f32| std::env::var(k).map(|v| v.parse().unwrap()).unwrap_or(d);
+    let p = OrcaParams {
+        time_horizon: env("TAU", 2.0),
+        neighbor_dist: env("ND", 5.0),
+        ..params()
+    };
+    let n = 8;
+    let starts: Vec<Vec2> = (0..n)
+        .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
+        .collect();
+    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
+    let perturb: f32 = std::env::var("PERTURB")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(0.0);
+    let (pos, min_dist) = simulate(
+        &starts,
+        &goals,
+        &ObstacleSet::empty(),
+        &p,
+        0.25,
+        400,
+        perturb,
+    );
+    eprintln!("min_dist {min_dist} pos {pos:?}");
+    assert!(
+        min_dist >= 0.99 * 2.0 * p.radius,
+        "min separation {min_dist}"
+    );
+    for (i, (p, g)) in pos.iter().zip(&goals).enumerate() {
+        assert!(p.distance(*g) < 0.05, "agent {i} at {p}, goal {g}");
+    }
+}
+
+#[test]
+fn result_does_not_depend_on_candidate_order() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let p = params();
+    let none = ObstacleSet::empty();
+    let mut cands: Vec<Neighbor> = (0..12)
+        .map(|id| Neighbor {
+            id,
+            position: Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)),
+            velocity: Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
+            radius: 0.25,
+        })
+        .collect();
+    // Two at exactly the same distance, to exercise the id tie-break.
+    cands[3].position = Vec2::new(1.0, 0.0);
+    cands[7].position = Vec2::new(0.0, 1.0);
+    let mut orca = Orca::new();
+    let a = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &cands, &none, &p, 0.1);
+    cands.reverse();
+    cands.swap(2, 9);
+    let b = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &cands, &none, &p, 0.1);
+    assert_eq!(
+        a.to_array().map(f32::to_bits),
+        b.to_array().map(f32::to_bits)
+    );
+}
+
+#[test]
+fn only_the_nearest_max_neighbors_count_ties_by_id() {
+    let p = OrcaParams {
+        max_neighbors: 2,
+        ..params()
+    };
+    let none = ObstacleSet::empty();
+    let at = |id: u32, pos: Vec2| Neighbor {
+        id,
+        position: pos,
+        velocity: Vec2::ZERO,
+        radius: 0.25,
+    };
+    let all = [
+        at(9, Vec2::new(0.0, 0.8)),
+        at(4, Vec2::new(0.8, 0.0)),
+        at(5, Vec2::new(0.0, -0.8)),
+        at(1, Vec2::new(4.9, 0.0)),
+        at(0, Vec2::new(5.0, 0.0)), // not closer than neighbor_dist
+    ];
+    let mut orca = Orca::new();
+    let v_all = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &all, &none, &p, 0.1);
+    assert_eq!(orca.lines().len(), 2);
+    let v_two = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &all[1..3], &none, &p, 0.1);
+    assert_eq!(v_all, v_two);
+    let p0 = OrcaParams {
+        max_neighbors: 0,
+        ..p
+    };
+    let v = orca.compute_velocity(Vec2::ZERO, Vec2::ZERO, Vec2::X, &all, &none, &p0, 0.1);
+    assert_eq!(v, Vec2::X);
+}
+
+#[test]
+fn buffers_do_not_grow_after_warm_up() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let p = params();
+    let map = GridMap::from_rows(&["........", "..@@....", "........", "....@..."], 1.0).unwrap();
+    let obstacles = ObstacleSet::from_grid_map(&map);
+    let cands: Vec<Neighbor> = (0..30)
+        .map(|id| Neighbor {
+            id,
+            position: Vec2::new(rng.random_range(0.0..8.0), rng.random_range(0.0..4.0)),
+            velocity: Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
+            radius: 0.25,
+        })
+        .collect();
+    let mut orca = Orca::new();
+    let pos = Vec2::new(4.0, 2.0);
+    orca.compute_velocity(pos, Vec2::X, Vec2::X, &cands, &obstacles, &p, 0.1);
+    let caps = |o: &Orca| {
+        (
+            o.agent_neighbors.capacity(),
+            o.obstacle_neighbors.capacity(),
+            o.lines.capacity(),
+            o.proj_lines.capacity(),
+        )
+    };
+    let before = caps(&orca);
+    for _ in 0..10 {
+        orca.compute_velocity(pos, Vec2::X, Vec2::X, &cands, &obstacles, &p, 0.1);
+    }
+    assert_eq!(caps(&orca), before);
+}
+
+#[test]
+fn agent_driving_at_a_grid_wall_stops_before_it() {
+    let rows = [
+        "..........",
+        "..........",
+        "..........",
+        "@@@@@@@@@@",
+        "..........",
+    ];
+    let map = GridMap::from_rows(&rows, 0.5).unwrap();
+    let obstacles = ObstacleSet::from_grid_map(&map);
+    let p = params();
+    // Straight at the wall (y = 1.5) from y = 0.5, and obliquely.
+    for pref in [
+        Vec2::new(0.0, 1.0),
+        Vec2::new(0.6, 0.8),
+        Vec2::new(-0.8, 0.6),
+    ] {
+        let (mut pos, mut vel, dt) = (Vec2::new(2.5, 0.5), Vec2::ZERO, 0.1);
+        let mut orca = Orca::new();
+        let mut closest = f32::INFINITY;
+        for _ in 0..200 {
+            vel = orca.compute_velocity(pos, vel, pref, &[], &obstacles, &p, dt);
+            pos += vel * dt;
+            closest = closest.min(wall_distance(&map, pos));
+        }
+        assert!(
+            closest >= p.radius - 1e-3,
+            "pref {pref}: {closest} m from the wall at {pos}"
+        );
+        // It did drive up to the wall (or into a corner), not stop short.
+        assert!(
+            wall_distance(&map, pos) < p.radius + 0.05,
+            "pref {pref}: stopped at {pos}"
+        );
+    }
+}
+
+#[test]
+fn agent_near_wall_corners_keeps_clearance_and_slides_past() {
+    // A block in the middle of a room: convex corners, and the room's concave corners.
+    let rows = [
+        "............",
+        "............",
+        "....@@@@....",
+        "....@@@@....",
+        "............",
+        "............",
+    ];
+    let map = GridMap::from_rows(&rows, 0.5).unwrap();
+    let obstacles = ObstacleSet::from_grid_map(&map);
+    let p = params();
+    let dt = 0.1;
+    let cases = [
+        // Past the block's convex corner (2, 1) towards the far side: slides around it.
+        (Vec2::new(1.0, 0.6), Vec2::new(3.2, 2.4), true),
+        // Into the room's concave corner at (6, 3): stops with clearance from both walls.
+        (Vec2::new(5.0, 2.5), Vec2::new(6.0, 3.0), false),
+        // Into the concave corner at the origin.
+        (Vec2::new(1.5, 1.5), Vec2::new(0.0, 0.0), false),
+    ];
+    for (start, goal, reachable) in cases {
+        let (mut pos, mut vel) = (start, Vec2::ZERO);
+        let mut orca = Orca::new();
+        let mut closest = f32::INFINITY;
+        for _ in 0..300 {
+            let pref = toward(pos, goal, p.max_speed, dt);
+            vel = orca.compute_velocity(pos, vel, pref, &[], &obstacles, &p, dt);
+            pos += vel * dt;
+            closest = closest.min(wall_distance(&map, pos));
+        }
+        assert!(
+            closest >= p.radius - 1e-3,
+            "{start}->{goal}: {closest} m at {pos}"
+        );
+        if reachable {
+            assert!(pos.distance(goal) < 1e-2, "{start}->{goal}: stuck at {pos}");
+        } else {
+            assert!(
+                wall_distance(&map, pos) < p.radius + 0.05,
+                "{start}->{goal}: at {pos}"
+            );
+        }
+    }
+}
+
+#[test]
+fn randomized_lines_are_satisfied_or_lp3_was_taken() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x0DCA_2011);
+    let mut orca = Orca::new();
+    let (mut lp3_taken, mut with_obstacle_lines) = (0, 0);
+    let mut scratch = Vec2::ZERO;
+    for case in 0..1000 {
+        let p = OrcaParams {
+            neighbor_dist: rng.random_range(1.0..8.0),
+            max_neighbors: rng.random_range(0..12),
+            time_horizon: rng.random_range(0.5..5.0),
+            time_horizon_obst: rng.random_range(0.3..3.0),
+            radius: rng.random_range(0.1..0.6),
+            max_speed: rng.random_range(0.2..2.0),
+        };
+        let dt = rng.random_range(0.05..0.3);
+        let mut square = |rng: &mut ChaCha8Rng| {
+            let c = Vec2::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
+            let h = rng.random_range(0.1..1.0);
+            vec![
+                c + Vec2::new(-h, -h),
+                c + Vec2::new(h, -h),
+                c + Vec2::new(h, h),
+                c + Vec2::new(-h, h),
+            ]
+        };
+        let squares: Vec<Vec<Vec2>> = (0..rng.random_range(0..4))
+            .map(|_| square(&mut rng))
+            .collect();
+        let obstacles = ObstacleSet::from_polygons(&squares, None);
+        let random_vec = |rng: &mut ChaCha8Rng, r: f32| {
+            Vec2::new(rng.random_range(-r..r), rng.random_range(-r..r))
+        };
+        let position = random_vec(&mut rng, 3.0);
+        let velocity = random_vec(&mut rng, p.max_speed);
+        let pref = random_vec(&mut rng, 2.0 * p.max_speed);
+        let cands: Vec<Neighbor> = (0..rng.random_range(0..16))
+            .map(|id| Neighbor {
+                id,
+                position: position + random_vec(&mut rng, 5.0),
+                velocity: random_vec(&mut rng, 1.5),
+                radius: rng.random_range(0.1..0.6),
+            })
+            .collect();
+        let v = orca.compute_velocity(position, velocity, pref, &cands, &obstacles, &p, dt);
+        assert!(
+            v.is_finite() && v.length() <= p.max_speed * (1.0 + 1e-5),
+            "case {case}: {v}"
+        );
+        let lines = orca.lines();
+        let num_obst = orca.num_obstacle_lines();
+        if orca.used_lp3() {
+            lp3_taken += 1;
+        } else {
+            for (i, line) in lines.iter().enumerate() {
+                assert!(
+                    line.violation(v) <= 1e-3,
+                    "case {case}: line {i} violated by {v}"
+                );
+            }
+        }
+        if num_obst > 0 {
+            with_obstacle_lines += 1;
+        }
+        let obstacle_only = &lines[..num_obst];
+        let feasible =
+            linear_program_2(obstacle_only, p.max_speed, pref, false, &mut scratch) == num_obst;
+        if feasible {
+            for (i, line) in obstacle_only.iter().enumerate() {
+                assert!(
+                    line.violation(v) <= 1e-3,
+                    "case {case}: obstacle line {i} violated"
+                );
+            }
+        }
+    }
+    assert!(
+        lp3_taken > 10 && lp3_taken < 900,
+        "LP3 taken {lp3_taken} times"
+    );
+    assert!(
+        with_obstacle_lines > 50,
+        "only {with_obstacle_lines} cases with obstacles"
+    );
+}
+
+#[test]
+fn agents_in_a_grid_corridor_pass_without_touching_walls_or_each_other() {
+    let rows = [
+        "@@@@@@@@@@@@@@@@",
+        "................",
+        "................",
+        "................",
+        "@@@@@@@@@@@@@@@@",
+    ];
+    let map = GridMap::from_rows(&rows, 0.5).unwrap();
+    let obstacles = ObstacleSet::from_grid_map(&map);
+    let p = params();
+    let starts = [
+        Vec2::new(1.0, 1.1),
+        Vec2::new(7.0, 1.3),
+        Vec2::new(1.0, 1.6),
+    ];
+    let goals = [
+        Vec2::new(7.0, 1.2),
+        Vec2::new(1.0, 1.2),
+        Vec2::new(7.0, 1.4),
+    ];
+    let (pos, min_dist) = simulate(&starts, &goals, &obstacles, &p, 0.1, 400, 0.0);
+    assert!(min_dist >= 0.99 * 2.0 * p.radius, "{min_dist}");
+    for q in &pos {
+        assert!(wall_distance(&map, *q) >= p.radius - 1e-3, "{q}");
+    }
+}

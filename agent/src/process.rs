@@ -1,0 +1,152 @@
+//! The `agent` OS process: one robot. It hosts a [`Brain`] over iceoryx2.
+//!
+//! It opens the run's services (retrying while the world starts), says hello (a state with
+//! status `Waiting` and its pid) until the world admits it, then sleeps in a WaitSet on the
+//! `tick` event: on each new snapshot it runs the brain once and publishes its state. It leaves
+//! cleanly when the world says the episode is finished, on SIGINT/SIGTERM, or when the world has
+//! been silent for [`AgentOptions::world_timeout`] (the world died).
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
+use ipc_transport::iceoryx2::prelude::*;
+use ipc_transport::{AgentPorts, Error, RunSpace, Services};
+use world::scenario::Scenario;
+
+use crate::brain::{Brain, BrainConfig, NavContext};
+
+/// How the agent process runs.
+#[derive(Clone, Debug)]
+pub struct AgentOptions {
+    /// The run's id.
+    pub run_id: String,
+    /// This robot's id.
+    pub id: u32,
+    /// The agent leaves when no snapshot arrived for this long.
+    pub world_timeout: Duration,
+}
+
+/// Why the agent process stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AgentExit {
+    /// The world finished the episode.
+    Finished,
+    /// SIGINT or SIGTERM.
+    Signalled,
+    /// The world fell silent (died).
+    WorldGone,
+}
+
+/// How often a not-yet-admitted agent repeats its hello.
+const HELLO_PERIOD: Duration = Duration::from_millis(100);
+
+/// Runs robot `opts.id` of `scenario` until the episode ends.
+pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, Error> {
+    ipc_transport::quiet_logs();
+    ipc_transport::install_stop_handler();
+    let f = &scenario.file;
+    if opts.id as usize >= f.robots.count {
+        return Err(format!(
+            "agent id {} is outside the scenario's robots 0..{}",
+            opts.id, f.robots.count
+        )
+        .into());
+    }
+    let space = RunSpace::new(&opts.run_id)?;
+    let node = space.node(&format!("agent-{}", opts.id))?;
+    let opened = Instant::now();
+    let services = loop {
+        match Services::open(&space, &node) {
+            Ok(s) => break s,
+            Err(e) if opened.elapsed() < opts.world_timeout => {
+                let _ = e;
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => {
+                return Err(format!("cannot open the services of run {}: {e}", opts.run_id).into());
+            }
+        }
+    };
+    let ports = AgentPorts::new(&services)?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()?;
+    let tick_guard = waitset.attach_notification(&ports.tick)?;
+
+    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
+    let policy = allocator::by_name(&f.policy.name)?;
+    let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
+    let pid = std::process::id();
+    let hello = AgentState {
+        schema_version: SCHEMA_VERSION,
+        robot_id: opts.id,
+        pid,
+        status: BodyStatus::Waiting as u8,
+        ..AgentState::default()
+    };
+
+    let mut last_answered: Option<u64> = None;
+    let mut last_hello = Instant::now() - HELLO_PERIOD;
+    let mut last_seen = Instant::now();
+    let exit = loop {
+        if ipc_transport::stop_requested() {
+            break AgentExit::Signalled;
+        }
+        if let Some(sample) = ports.snapshot.receive()? {
+            last_seen = Instant::now();
+            let snap = sample.payload();
+            if snap.schema_version != SCHEMA_VERSION {
+                return Err(format!(
+                    "the world speaks schema version {}, this agent {SCHEMA_VERSION}",
+                    snap.schema_version
+                )
+                .into());
+            }
+            let me = snap
+                .bodies()
+                .get(opts.id as usize)
+                .and_then(|b| BodyStatus::from_u8(b.status));
+            match EpisodeState::from_u8(snap.episode) {
+                Some(EpisodeState::Finished) => break AgentExit::Finished,
+                Some(EpisodeState::Running) if me.is_some_and(|s| s.is_active()) => {
+                    if last_answered != Some(snap.tick) {
+                        let mut state = brain.step(snap);
+                        drop(sample);
+                        state.pid = pid;
+                        ports.send(&state)?;
+                        last_answered = Some(state.tick);
+                    }
+                }
+                _ => {
+                    drop(sample);
+                    if last_hello.elapsed() >= HELLO_PERIOD {
+                        ports.send(&hello)?;
+                        last_hello = Instant::now();
+                    }
+                }
+            }
+        } else if last_answered.is_none() && last_hello.elapsed() >= HELLO_PERIOD {
+            ports.send(&hello)?;
+            last_hello = Instant::now();
+        }
+        if last_seen.elapsed() >= opts.world_timeout {
+            break AgentExit::WorldGone;
+        }
+        waitset.wait_and_process_once_with_timeout(
+            |id| {
+                if id.has_event_from(&tick_guard) {
+                    let _ = ports.tick.try_wait(|_| {});
+                }
+                CallbackProgression::Continue
+            },
+            HELLO_PERIOD,
+        )?;
+    };
+    drop(tick_guard);
+    drop(waitset);
+    drop(ports);
+    drop(services);
+    drop(node);
+    Ok(exit)
+}

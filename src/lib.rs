@@ -1,0 +1,9 @@
+//! `dcmrta`, the front door of the DC-MRTA runtime: `run` (one world process and N agent
+//! processes over iceoryx2), `sim` (the same code in one process), `clean`, and the hidden role
+//! commands `world` and `agent` that `run` and `scripts/launch` start.
+//!
+//! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
+
+pub mod launch;
+pub mod outdir;
+pub mod sim;

@@ -1,0 +1,259 @@
+//! The `world` OS process: hosts the [`World`] referee over iceoryx2.
+//!
+//! Phases: **join** (publish `Starting` snapshots, admit every agent that says hello, watch its
+//! process with a pidfd) → **ticks** (publish snapshot k, notify `tick`, collect answers until all
+//! live agents answered or the deadline passed, step) → **finish** (publish `Finished`, wait for
+//! the agents to leave, write the result files, remove the run's shared memory).
+//!
+//! The world sleeps in one WaitSet on two attachments: the `ready` listener (an agent published)
+//! and a [`PidWatch`] epoll fd (an agent process died), with the tick deadline as timeout. It
+//! never busy-polls, and a dead agent is noticed the moment it dies.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use ipc_schema::{AgentState, BodyStatus, EpisodeState};
+use ipc_transport::iceoryx2::prelude::*;
+use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
+use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
+
+use crate::referee::{Outcome, Receipt, World};
+use crate::results::{RunInfo, Summary, write_all};
+use crate::scenario::{Mode, Scenario};
+
+/// How the world process runs.
+#[derive(Clone, Debug)]
+pub struct WorldOptions {
+    /// The run's id (names its shared memory).
+    pub run_id: String,
+    /// Where the result files go.
+    pub out: PathBuf,
+    /// Progress lines on stderr every this many seconds; `None` for none.
+    pub progress_every_s: Option<f64>,
+}
+
+/// What the world process reports at the end.
+#[derive(Clone, Debug)]
+pub struct WorldReport {
+    /// The summary written to `summary.json`.
+    pub summary: Summary,
+    /// Shared-memory files of the run still present after the world's cleanup.
+    pub leftovers: Vec<PathBuf>,
+    /// Ticks at which a notify reached fewer listeners than live agents.
+    pub notify_mismatches: u64,
+}
+
+/// Seconds the world waits for agents to leave after the episode.
+const LEAVE_TIMEOUT: Duration = Duration::from_secs(10);
+/// Period of `Starting` snapshots while agents join.
+const JOIN_PERIOD: Duration = Duration::from_millis(50);
+
+/// Runs the episode of `scenario` as the world process; returns when it is over.
+pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport, Error> {
+    ipc_transport::quiet_logs();
+    ipc_transport::install_stop_handler();
+    ipc_transport::raise_fd_limit();
+    let f = &scenario.file;
+    let space = RunSpace::new(&opts.run_id)?;
+    space.remove_stale()?;
+    let mut world = World::new(scenario)?;
+    let n = f.robots.count;
+
+    let node = space.node("world")?;
+    let services = Services::open(&space, &node)?;
+    let ports = WorldPorts::new(&services)?;
+    let pids = PidWatch::new()?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()?;
+
+    let mut notify_mismatches = 0;
+    let summary;
+    {
+        let ready_guard = waitset.attach_notification(&ports.ready)?;
+        let pid_guard = waitset.attach_notification(&pids)?;
+        let wait = |timeout: Duration| -> Result<bool, Error> {
+            let r = waitset.wait_and_process_once_with_timeout(
+                |id| {
+                    if id.has_event_from(&ready_guard) {
+                        let _ = ports.ready.try_wait(|_| {});
+                    }
+                    let _ = id.has_event_from(&pid_guard);
+                    CallbackProgression::Continue
+                },
+                timeout,
+            )?;
+            Ok(!matches!(r, WaitSetRunResult::TerminationRequest))
+        };
+
+        // --- join ---
+        let join_deadline = Instant::now() + Duration::from_secs_f64(f.sim.join_timeout_s);
+        let mut last_publish = Instant::now() - JOIN_PERIOD;
+        while world.active_count() < n {
+            if ipc_transport::stop_requested() {
+                return Err("interrupted while agents were joining".into());
+            }
+            if Instant::now() >= join_deadline {
+                return Err(format!(
+                    "only {} of {n} agents joined within sim.join_timeout_s = {} s",
+                    world.active_count(),
+                    f.sim.join_timeout_s
+                )
+                .into());
+            }
+            if last_publish.elapsed() >= JOIN_PERIOD {
+                ports.publish(|s| world.write_snapshot(EpisodeState::Starting, s))?;
+                ports.tick.notify()?;
+                last_publish = Instant::now();
+            }
+            drain(&ports, &mut world, &pids, false)?;
+            for id in pids.exited() {
+                pids.unwatch(id);
+                world.fail(id);
+            }
+            wait(JOIN_PERIOD)?;
+        }
+
+        // --- ticks ---
+        let started = Instant::now();
+        let period = Duration::from_secs_f64(f.sim.dt_s as f64);
+        let deadline_len = match f.sim.mode {
+            Mode::Lockstep => Duration::from_millis(f.sim.deadline_ms),
+            Mode::Realtime => period,
+        };
+        let mut last_progress = Instant::now();
+        let mut interrupted = false;
+        loop {
+            let tick_start = Instant::now();
+            ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
+            let reached = ports.tick.notify()?;
+            if reached < world.active_count() {
+                notify_mismatches += 1;
+            }
+            let deadline = tick_start + deadline_len;
+            loop {
+                drain(&ports, &mut world, &pids, true)?;
+                for id in pids.exited() {
+                    pids.unwatch(id);
+                    world.fail(id);
+                }
+                if ipc_transport::stop_requested() {
+                    interrupted = true;
+                    break;
+                }
+                let now = Instant::now();
+                let all_in = world.missing_answers() == 0;
+                if (f.sim.mode == Mode::Lockstep && all_in) || now >= deadline {
+                    break;
+                }
+                if !wait(deadline - now)? {
+                    interrupted = true;
+                    break;
+                }
+            }
+            if interrupted {
+                break;
+            }
+            if f.sim.mode == Mode::Realtime {
+                let next = started + period.mul_f64((world.tick() + 1) as f64);
+                let now = Instant::now();
+                if next > now {
+                    std::thread::sleep(next - now);
+                }
+            }
+            world.step();
+            if let Some(every) = opts.progress_every_s
+                && last_progress.elapsed().as_secs_f64() >= every
+            {
+                let t = world.task_figures();
+                eprintln!(
+                    "[world] tick {} t={:.1}s delivered {}/{} alive {} {:.0} ticks/s",
+                    world.tick(),
+                    world.time_s(),
+                    t.delivered,
+                    world.book().total(),
+                    world.active_count(),
+                    world.tick() as f64 / started.elapsed().as_secs_f64()
+                );
+                last_progress = Instant::now();
+            }
+            if world.outcome() != Outcome::Running {
+                break;
+            }
+        }
+        let wall_s = started.elapsed().as_secs_f64();
+        summary = Summary::of(
+            &world,
+            &RunInfo {
+                mode: f.sim.mode.to_string(),
+                run_id: opts.run_id.clone(),
+                wall_s,
+                agents: n,
+            },
+        );
+
+        // --- finish: tell agents, wait for them to leave ---
+        let leave_deadline = Instant::now() + LEAVE_TIMEOUT;
+        let mut last_publish = Instant::now() - JOIN_PERIOD;
+        loop {
+            for id in pids.exited() {
+                pids.unwatch(id);
+            }
+            if pids.is_empty() || Instant::now() >= leave_deadline {
+                break;
+            }
+            if last_publish.elapsed() >= JOIN_PERIOD {
+                ports.publish(|s| world.write_snapshot(EpisodeState::Finished, s))?;
+                ports.tick.notify()?;
+                last_publish = Instant::now();
+            }
+            while let Some(s) = ports.state.receive()? {
+                drop(s);
+            }
+            wait(JOIN_PERIOD)?;
+        }
+    }
+    write_all(&opts.out, &world, &summary)?;
+    let agents_left = pids.is_empty();
+    drop(waitset);
+    drop(ports);
+    drop(services);
+    drop(node);
+    if agents_left {
+        space.remove_all()?;
+    }
+    Ok(WorldReport {
+        summary,
+        leftovers: space.leftovers(),
+        notify_mismatches,
+    })
+}
+
+/// Takes every pending agent message: hellos admit robots, answers go to the referee.
+fn drain(
+    ports: &WorldPorts,
+    world: &mut World,
+    pids: &PidWatch,
+    running: bool,
+) -> Result<(), Error> {
+    while let Some(sample) = ports.state.receive()? {
+        let msg: AgentState = *sample.payload();
+        drop(sample);
+        let id = msg.robot_id;
+        let waiting = world
+            .robots()
+            .get(id as usize)
+            .is_some_and(|r| matches!(r.status, BodyStatus::Waiting | BodyStatus::Failed));
+        if waiting && msg.schema_version == ipc_schema::SCHEMA_VERSION {
+            if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
+                continue;
+            }
+            pids.unwatch(id);
+            continue;
+        }
+        if running {
+            let _: Receipt = world.receive(&msg);
+        }
+    }
+    Ok(())
+}

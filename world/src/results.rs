@@ -1,0 +1,244 @@
+//! Result files of an episode: `summary.json` (one object, keys documented in
+//! `docs/outputs.md`) and `tasks.csv` (one row per task). Both hosts write them with this code,
+//! so `sim` and `run` results compare byte for byte where they should (the task table and the
+//! final positions), and differ only in wall-clock figures.
+
+use std::fmt::Write as _;
+use std::io;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::metrics::Violation;
+use crate::referee::{Outcome, World};
+
+/// The git revision the binary was built from.
+pub const GIT_REV: &str = env!("DCMRTA_GIT_REV");
+
+/// How the episode was hosted and how fast it went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunInfo {
+    /// `sim`, `lockstep` or `realtime`.
+    pub mode: String,
+    /// The run id (`sim` for in-process runs).
+    pub run_id: String,
+    /// Wall-clock duration of the tick loop; seconds.
+    pub wall_s: f64,
+    /// Number of agent processes (or in-process robots) admitted at start.
+    pub agents: usize,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name and file.
+    pub scenario: String,
+    /// The scenario file.
+    pub scenario_file: String,
+    /// The episode's seed.
+    pub seed: u64,
+    /// Task-allocation policy.
+    pub policy: String,
+    /// `sim`, `lockstep` or `realtime`.
+    pub mode: String,
+    /// Robots in the scenario.
+    pub agents: usize,
+    /// The map file.
+    pub map: String,
+    /// `completed`, `timed_out` or `no_robots`.
+    pub outcome: String,
+    /// Tasks in the episode.
+    pub tasks_total: usize,
+    /// Delivered tasks.
+    pub tasks_delivered: usize,
+    /// Tasks unaccounted for (must be 0).
+    pub tasks_lost: usize,
+    /// Tasks not delivered but still booked (open/booked/carried) at the end.
+    pub tasks_undelivered: usize,
+    /// Re-openings after a robot failed or released its task.
+    pub tasks_reopened: u64,
+    /// Time until all tasks were delivered; seconds (null when not completed).
+    pub makespan_s: Option<f64>,
+    /// Total travel delay: sum over tasks of pickup − claim; seconds.
+    pub ttd_s: f64,
+    /// Delivered tasks per minute of simulated time.
+    pub throughput_per_min: f64,
+    /// Robot–robot collisions (contact episodes).
+    pub collisions_agent_agent: u64,
+    /// Robot–map collisions (contact episodes).
+    pub collisions_agent_obstacle: u64,
+    /// Smallest centre distance of two robots; metres (null if never two were near).
+    pub min_separation_m: Option<f32>,
+    /// Deepest robot–map overlap; metres.
+    pub max_obstacle_penetration_m: f32,
+    /// Agent answers that missed their deadline.
+    pub deadline_misses: u64,
+    /// Violations by kind.
+    pub violations: std::collections::BTreeMap<String, u64>,
+    /// Robots that failed.
+    pub robots_failed: u32,
+    /// Mean brain time per tick reported by agents; microseconds.
+    pub decision_us_mean: f64,
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Simulated time; seconds.
+    pub sim_time_s: f64,
+    /// Wall-clock time of the tick loop; seconds.
+    pub wall_s: f64,
+    /// Ticks per wall-clock second.
+    pub ticks_per_s: f64,
+    /// The run id.
+    pub run_id: String,
+    /// Git revision of the binary.
+    pub git_rev: String,
+}
+
+impl Summary {
+    /// The summary of `world` at its current state.
+    pub fn of(world: &World, info: &RunInfo) -> Self {
+        let s = world.scenario();
+        let m = world.metrics();
+        let t = world.task_figures();
+        let outcome = match world.outcome() {
+            Outcome::Running => "interrupted".to_string(),
+            o => o.name().to_string(),
+        };
+        Self {
+            scenario: s.file.name.clone(),
+            scenario_file: s.source.display().to_string(),
+            seed: s.file.seed,
+            policy: s.file.policy.name.clone(),
+            mode: info.mode.clone(),
+            agents: s.file.robots.count,
+            map: s.file.map.path.display().to_string(),
+            outcome,
+            tasks_total: world.book().total(),
+            tasks_delivered: t.delivered,
+            tasks_lost: t.lost,
+            tasks_undelivered: t.undelivered,
+            tasks_reopened: m.tasks_reopened,
+            makespan_s: t.makespan_s,
+            ttd_s: t.ttd_s,
+            throughput_per_min: t.throughput_per_min,
+            collisions_agent_agent: m.collisions_agent_agent,
+            collisions_agent_obstacle: m.collisions_agent_obstacle,
+            min_separation_m: m.min_separation_m.is_finite().then_some(m.min_separation_m),
+            max_obstacle_penetration_m: m.max_obstacle_penetration_m,
+            deadline_misses: m.deadline_misses,
+            violations: Violation::ALL
+                .iter()
+                .map(|v| (v.name().to_string(), m.violations[*v as usize]))
+                .collect(),
+            robots_failed: m.robots_failed,
+            decision_us_mean: if m.decisions > 0 {
+                m.decision_us_sum as f64 / m.decisions as f64
+            } else {
+                0.0
+            },
+            ticks: world.tick(),
+            sim_time_s: world.time_s(),
+            wall_s: info.wall_s,
+            ticks_per_s: if info.wall_s > 0.0 {
+                world.tick() as f64 / info.wall_s
+            } else {
+                0.0
+            },
+            run_id: info.run_id.clone(),
+            git_rev: GIT_REV.to_string(),
+        }
+    }
+
+    /// A short human summary, a few lines.
+    pub fn human(&self) -> String {
+        let mut s = String::new();
+        let makespan = self
+            .makespan_s
+            .map_or("-".to_string(), |m| format!("{m:.2} s"));
+        let _ = writeln!(
+            s,
+            "{} ({}, {} robots, policy {}, seed {}): {}",
+            self.scenario, self.mode, self.agents, self.policy, self.seed, self.outcome
+        );
+        let _ = writeln!(
+            s,
+            "  tasks     {}/{} delivered, {} lost, {} re-opened",
+            self.tasks_delivered, self.tasks_total, self.tasks_lost, self.tasks_reopened
+        );
+        let _ = writeln!(
+            s,
+            "  makespan  {makespan}   TTD {:.1} s   throughput {:.2} tasks/min",
+            self.ttd_s, self.throughput_per_min
+        );
+        let _ = writeln!(
+            s,
+            "  safety    {} robot-robot, {} robot-obstacle collisions, min separation {}",
+            self.collisions_agent_agent,
+            self.collisions_agent_obstacle,
+            self.min_separation_m
+                .map_or("-".to_string(), |m| format!("{m:.3} m"))
+        );
+        let violations: u64 = self.violations.values().sum();
+        let _ = write!(
+            s,
+            "  runtime   {} ticks in {:.2} s ({:.0} ticks/s), {} deadline misses, {} violations, {} failed",
+            self.ticks,
+            self.wall_s,
+            self.ticks_per_s,
+            self.deadline_misses,
+            violations,
+            self.robots_failed
+        );
+        s
+    }
+}
+
+/// `tasks.csv`: header and one row per task, times in seconds with 3 decimals (empty when the
+/// event did not happen), points in metres.
+pub fn tasks_csv(world: &World) -> String {
+    let mut s = String::from(
+        "id,origin_x,origin_y,destination_x,destination_y,release_s,claim_s,pickup_s,delivery_s,robot,reopened\n",
+    );
+    let t = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.3}"));
+    for r in world.book().records() {
+        let _ = writeln!(
+            s,
+            "{},{:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{}",
+            r.spec.id,
+            r.spec.origin.x,
+            r.spec.origin.y,
+            r.spec.destination.x,
+            r.spec.destination.y,
+            t(r.release_s),
+            t(r.claim_s),
+            t(r.pickup_s),
+            t(r.delivery_s),
+            r.robot.map_or(String::new(), |x| x.to_string()),
+            r.reopened
+        );
+    }
+    s
+}
+
+/// `positions.csv`: the final pose of every robot (id, status, x, y, vx, vy), full precision,
+/// for the lockstep-equivalence check.
+pub fn positions_csv(world: &World) -> String {
+    let mut s = String::from("id,status,x,y,vx,vy\n");
+    for (id, r) in world.robots().iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{id},{:?},{:?},{:?},{:?},{:?}",
+            r.status, r.position.x, r.position.y, r.velocity.x, r.velocity.y
+        );
+    }
+    s
+}
+
+/// Writes `summary.json`, `tasks.csv` and `positions.csv` into `dir` (created if missing).
+pub fn write_all(dir: &Path, world: &World, summary: &Summary) -> io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let json = serde_json::to_string_pretty(summary).map_err(io::Error::other)?;
+    std::fs::write(dir.join("summary.json"), json + "\n")?;
+    std::fs::write(dir.join("tasks.csv"), tasks_csv(world))?;
+    std::fs::write(dir.join("positions.csv"), positions_csv(world))?;
+    Ok(())
+}
