@@ -205,9 +205,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     report.notify_mismatches
                 );
             }
-            if !common.quiet {
-                eprintln!("{}", report.summary.human());
-            }
+            println!("{}", report.summary.human());
             Ok(finished(&report.summary.outcome))
         }
         Cmd::Agent {

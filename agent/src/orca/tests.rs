@@ -40,6 +40,7 @@ fn simulate(
     p: &OrcaParams,
     dt: f32,
     steps: usize,
+    pref_speed: f32,
     perturb: f32,
 ) -> (Vec<Vec2>, f32) {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5EED);
@@ -59,7 +60,7 @@ fn simulate(
                 velocity: vel[j],
                 radius: p.radius,
             }));
-            let mut pref = toward(pos[i], goals[i], p.max_speed, dt);
+            let mut pref = toward(pos[i], goals[i], pref_speed, dt);
             if perturb > 0.0 && pref != Vec2::ZERO {
                 let angle = rng.random_range(0.0..std::f32::consts::TAU);
                 pref += Vec2::from_angle(angle) * rng.random_range(0.0..perturb);
@@ -260,6 +261,7 @@ fn circle_of_eight_swaps_antipodes_with_separation() {
         &p,
         0.25,
         400,
+        env("PS", 1.0),
         perturb,
     );
     eprintln!("min_dist {min_dist} pos {pos:?}");
@@ -558,9 +560,60 @@ fn agents_in_a_grid_corridor_pass_without_touching_walls_or_each_other() {
         Vec2::new(1.0, 1.2),
         Vec2::new(7.0, 1.4),
     ];
-    let (pos, min_dist) = simulate(&starts, &goals, &obstacles, &p, 0.1, 400, 0.0);
+    let (pos, min_dist) = simulate(&starts, &goals, &obstacles, &p, 0.1, 400, p.max_speed, 0.0);
     assert!(min_dist >= 0.99 * 2.0 * p.radius, "{min_dist}");
     for q in &pos {
         assert!(wall_distance(&map, *q) >= p.radius - 1e-3, "{q}");
+    }
+}
+
+#[test]
+#[ignore]
+fn tmp_rvo2_circle_demo() {
+    let p = OrcaParams {
+        neighbor_dist: 15.0,
+        max_neighbors: 10,
+        time_horizon: 10.0,
+        time_horizon_obst: 10.0,
+        radius: 1.5,
+        max_speed: 2.0,
+    };
+    let n: usize = std::env::var("N")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(250);
+    let rr: f32 = std::env::var("R")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(200.0);
+    let starts: Vec<Vec2> = (0..n)
+        .map(|i| {
+            Vec2::new(
+                (i as f32 * 2.0 * std::f32::consts::PI / n as f32).cos(),
+                (i as f32 * 2.0 * std::f32::consts::PI / n as f32).sin(),
+            ) * rr
+        })
+        .collect();
+    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
+    for steps in [200, 400, 800, 1600] {
+        let (pos, min_dist) = simulate(
+            &starts,
+            &goals,
+            &ObstacleSet::empty(),
+            &p,
+            0.25,
+            steps,
+            1.0,
+            0.0,
+        );
+        let reached = pos
+            .iter()
+            .zip(&goals)
+            .filter(|(p, g)| p.distance(**g) < 1.5)
+            .count();
+        let maxd = pos
+            .iter()
+            .zip(&goals)
+            .map(|(p, g)| p.distance(*g))
+            .fold(0.0f32, f32::max);
+        eprintln!("steps {steps}: reached {reached}/{n}, max dist {maxd}, min sep {min_dist}");
     }
 }

@@ -1,0 +1,130 @@
+//! The command line: bad input gets one clear error naming file, line and key.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+const WATCHDOG: Duration = Duration::from_secs(60);
+
+fn stderr_of(args: &[&str]) -> (i32, String) {
+    let mut c = dcmrta();
+    c.args(args);
+    let out = run_watched(c, WATCHDOG);
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn misspelt_scenario_key_names_file_line_and_key() {
+    let dir = scratch("badkey");
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[map]\npath = \"{}\"\n[robots]\ncuont = 4\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    let (code, err) = stderr_of(&["sim", file.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("line 4") && err.contains("cuont"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_map_names_map_file_and_line() {
+    let dir = scratch("badmap");
+    std::fs::write(
+        dir.join("m.map"),
+        "type octile\nheight 2\nwidth 2\nmap\n..\n.x\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("s.toml"), "[map]\npath = \"m.map\"\n").unwrap();
+    let (code, err) = stderr_of(&["sim", dir.join("s.toml").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("m.map:6") && err.contains("column 2"), "{err}");
+}
+
+#[test]
+fn bad_flags_are_refused() {
+    let (code, err) = stderr_of(&["run", "scenarios/quick.toml", "--mode", "fast"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("fast") && err.contains("lockstep"), "{err}");
+    let (code, err) = stderr_of(&["sim", "scenarios/quick.toml", "--policy", "psychic"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("policy.name") && err.contains("psychic"),
+        "{err}"
+    );
+    let (code, err) = stderr_of(&["sim", "scenarios/quick.toml", "--agents", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("robots.count"), "{err}");
+    let (code, err) = stderr_of(&["sim", "no/such.toml"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no/such.toml"), "{err}");
+}
+
+#[test]
+fn sim_writes_every_result_file_with_seed_and_scenario() {
+    let dir = scratch("simout");
+    let mut c = dcmrta();
+    c.args([
+        "sim",
+        "scenarios/quick.toml",
+        "--quiet",
+        "--seed",
+        "5",
+        "--policy",
+        "regret",
+        "--out",
+    ])
+    .arg(&dir);
+    let out = run_watched(c, WATCHDOG);
+    assert_ok(&out, "sim");
+    let s = summary(&dir);
+    for key in [
+        "scenario",
+        "seed",
+        "policy",
+        "mode",
+        "agents",
+        "tasks_total",
+        "tasks_delivered",
+        "tasks_lost",
+        "makespan_s",
+        "ttd_s",
+        "throughput_per_min",
+        "collisions_agent_agent",
+        "collisions_agent_obstacle",
+        "min_separation_m",
+        "deadline_misses",
+        "ticks",
+        "wall_s",
+        "ticks_per_s",
+        "git_rev",
+    ] {
+        assert!(s.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(s["seed"], 5);
+    assert_eq!(s["policy"], "regret");
+    assert_eq!(s["scenario"], "quick");
+    let tasks = std::fs::read_to_string(dir.join("tasks.csv")).unwrap();
+    let header = tasks.lines().next().unwrap();
+    assert!(header.starts_with("id,origin_x,origin_y,destination_x,destination_y,release_s,claim_s,pickup_s,delivery_s,robot"));
+    assert_eq!(
+        tasks.lines().count(),
+        1 + s["tasks_total"].as_u64().unwrap() as usize
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("delivered") && stdout.contains("makespan"),
+        "{stdout}"
+    );
+}

@@ -1,0 +1,107 @@
+//! End-to-end tests with real processes: one world and N agents over iceoryx2.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+const WATCHDOG: Duration = Duration::from_secs(240);
+
+#[test]
+fn lockstep_run_matches_sim_exactly() {
+    let dir = scratch("equiv");
+    let (sim, run) = (dir.join("sim"), dir.join("run"));
+    let mut c = dcmrta();
+    c.args(["sim", "scenarios/quick.toml", "--quiet", "--out"])
+        .arg(&sim);
+    assert_ok(&run_watched(c, WATCHDOG), "sim");
+    let mut c = dcmrta();
+    c.args([
+        "run",
+        "scenarios/quick.toml",
+        "--quiet",
+        "--mode",
+        "lockstep",
+        "--out",
+    ])
+    .arg(&run);
+    assert_ok(&run_watched(c, WATCHDOG), "run");
+    for file in ["tasks.csv", "positions.csv"] {
+        let a = std::fs::read_to_string(sim.join(file)).unwrap();
+        let b = std::fs::read_to_string(run.join(file)).unwrap();
+        assert!(a.lines().count() > 10, "{file} too short");
+        assert_eq!(a, b, "{file} differs between sim and run");
+    }
+    let (s, r) = (summary(&sim), summary(&run));
+    for key in [
+        "ticks",
+        "makespan_s",
+        "ttd_s",
+        "collisions_agent_agent",
+        "tasks_delivered",
+    ] {
+        assert_eq!(s[key], r[key], "{key}");
+    }
+    assert_eq!(s["mode"], "sim");
+    assert_eq!(r["mode"], "lockstep");
+}
+
+#[test]
+fn ten_agent_processes_deliver_every_task_and_leave_nothing_behind_even_two_runs_at_once() {
+    let dir = scratch("pair");
+    let outs = [dir.join("a"), dir.join("b")];
+    // Two runs at once, different seeds: they must not see each other's processes.
+    let handles: Vec<_> = outs
+        .iter()
+        .enumerate()
+        .map(|(i, out)| {
+            let mut c = dcmrta();
+            c.args(["run", "scenarios/quick.toml", "--quiet", "--agents", "12"])
+                .args(["--seed", &(10 + i).to_string(), "--out"])
+                .arg(out);
+            std::thread::spawn(move || run_watched(c, WATCHDOG))
+        })
+        .collect();
+    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    for (i, (out, res)) in outs.iter().zip(&results).enumerate() {
+        assert_ok(res, &format!("run {i}"));
+        let s = summary(out);
+        assert_eq!(s["outcome"], "completed");
+        assert_eq!(s["agents"], 12);
+        assert_eq!(s["seed"], 10 + i as u64);
+        assert_eq!(s["tasks_delivered"], s["tasks_total"]);
+        assert_eq!(s["tasks_lost"], 0);
+        assert_eq!(s["deadline_misses"], 0);
+        let v: u64 = s["violations"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(v, 0, "violations in a clean run");
+        let run_id = s["run_id"].as_str().unwrap();
+        assert_eq!(
+            shm_files_of(run_id),
+            Vec::<std::path::PathBuf>::new(),
+            "leftovers"
+        );
+        let stderr = String::from_utf8_lossy(&res.stderr);
+        assert!(!stderr.contains("left behind"), "{stderr}");
+        // Every robot of the run delivered through its own process.
+        let tasks = std::fs::read_to_string(out.join("tasks.csv")).unwrap();
+        let robots: std::collections::BTreeSet<&str> = tasks
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(9).unwrap())
+            .collect();
+        assert!(robots.len() >= 10, "only robots {robots:?} delivered");
+        assert_eq!(
+            std::fs::read_dir(out.join("logs")).unwrap().count(),
+            12,
+            "one log per agent"
+        );
+    }
+    let (a, b) = (summary(&outs[0]), summary(&outs[1]));
+    assert_ne!(a["run_id"], b["run_id"]);
+}
