@@ -376,6 +376,7 @@ impl Scenario {
         }
         check(&file, path)?;
         let map = GridMap::load(&file.map.path, file.map.cell_size_m)?;
+        check_against_map(&file, &map, path)?;
         Ok(Self {
             source: path.to_path_buf(),
             file,
@@ -386,6 +387,7 @@ impl Scenario {
     /// A scenario built in code (tests, generated runs); checked like a file.
     pub fn from_parts(file: ScenarioFile, map: GridMap) -> Result<Self, ScenarioError> {
         check(&file, Path::new("<code>"))?;
+        check_against_map(&file, &map, Path::new("<code>"))?;
         Ok(Self {
             source: PathBuf::from("<code>"),
             file,
@@ -400,6 +402,36 @@ fn invalid(path: &Path, key: &'static str, message: String) -> ScenarioError {
         key,
         message,
     }
+}
+
+/// Checks that need the map: hotspots inside it, cell size consistent.
+fn check_against_map(f: &ScenarioFile, map: &GridMap, path: &Path) -> Result<(), ScenarioError> {
+    if f.tasks.generator == Generator::Hotspots {
+        for (i, h) in f.tasks.hotspots.iter().enumerate() {
+            let inside = h[0] >= 0.0
+                && h[1] >= 0.0
+                && h[0] < map.width as f32
+                && h[1] < map.height as f32;
+            if !inside {
+                return Err(invalid(
+                    path,
+                    "tasks.hotspots",
+                    format!(
+                        "hotspot {i} at cell [{}, {}] is outside the {}x{} map",
+                        h[0], h[1], map.width, map.height
+                    ),
+                ));
+            }
+        }
+    }
+    if map.largest_component().len() < 2 {
+        return Err(invalid(
+            path,
+            "map.path",
+            "the map has fewer than two connected free cells".into(),
+        ));
+    }
+    Ok(())
 }
 
 fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
@@ -526,6 +558,14 @@ mod tests {
         assert!(e.contains("nope.map"), "{e}");
         let e = load("seed = 3\n").unwrap_err().to_string();
         assert!(e.contains("map.path"), "{e}");
+    }
+
+    #[test]
+    fn hotspot_outside_the_map_is_named() {
+        let e = load("[map]\npath = \"../maps/empty-32-32.map\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("tasks.hotspots") && e.contains("32x32"), "{e}");
     }
 
     #[test]

@@ -43,7 +43,7 @@ fn simulate(
     pref_speed: f32,
     perturb: f32,
 ) -> (Vec<Vec2>, f32) {
-    let mut rng = ChaCha8Rng::seed_from_u64(0x5EED);
+    let mut rng = ChaCha8Rng::seed_from_u64(std::env::var("SEED").map(|v| v.parse().unwrap()).unwrap_or(0x5EED));
     let n = starts.len();
     let mut pos = starts.to_vec();
     let mut vel = vec![Vec2::ZERO; n];
@@ -615,5 +615,69 @@ fn tmp_rvo2_circle_demo() {
             .map(|(p, g)| p.distance(*g))
             .fold(0.0f32, f32::max);
         eprintln!("steps {steps}: reached {reached}/{n}, max dist {maxd}, min sep {min_dist}");
+    }
+}
+
+#[test]
+#[ignore]
+fn tmp_debug_overlap() {
+    let p = params();
+    let n = 8;
+    let starts: Vec<Vec2> = (0..n)
+        .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
+        .collect();
+    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
+    let perturb = 0.2;
+    let dt = 0.25;
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5EED);
+    let mut pos = starts.to_vec();
+    let mut vel = vec![Vec2::ZERO; n];
+    let mut solvers = vec![Orca::new(); n];
+    let mut neighbors = Vec::new();
+    for step in 0..400 {
+        let mut new_vel = vel.clone();
+        let mut lp3 = vec![false; n];
+        for i in 0..n {
+            neighbors.clear();
+            neighbors.extend((0..n).filter(|&j| j != i).map(|j| Neighbor { id: j as u32, position: pos[j], velocity: vel[j], radius: p.radius }));
+            let mut pref = toward(pos[i], goals[i], 1.0, dt);
+            if pref != Vec2::ZERO {
+                let angle = rng.random_range(0.0..std::f32::consts::TAU);
+                pref += Vec2::from_angle(angle) * rng.random_range(0.0..perturb);
+            }
+            new_vel[i] = solvers[i].compute_velocity(pos[i], vel[i], pref, &neighbors, &ObstacleSet::empty(), &p, dt);
+            lp3[i] = solvers[i].used_lp3();
+            // check lines satisfied
+            if !lp3[i] {
+                for l in solvers[i].lines() { assert!(l.violation(new_vel[i]) < 1e-3); }
+            }
+        }
+        let old = pos.clone();
+        vel = new_vel;
+        for i in 0..n { pos[i] += vel[i] * dt; }
+        for i in 0..n { for j in i+1..n {
+            let d = pos[i].distance(pos[j]);
+            if d < 0.495 { eprintln!("step {step}: {i}-{j} d {d} (was {}) lp3 {} {}", old[i].distance(old[j]), lp3[i], lp3[j]); }
+        }}
+    }
+}
+
+#[test]
+#[ignore]
+fn tmp_sweep() {
+    let n = 8;
+    let starts: Vec<Vec2> = (0..n)
+        .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
+        .collect();
+    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
+    for ms in [1.0f32, 2.0] {
+        for tau in [2.0f32] {
+            for pt in [0.05f32, 0.1] {
+                let p = OrcaParams { max_speed: ms, time_horizon: tau, ..params() };
+                let (pos, md) = simulate(&starts, &goals, &ObstacleSet::empty(), &p, 0.25, 400, 1.0, pt);
+                let reached = pos.iter().zip(&goals).filter(|(p, g)| p.distance(**g) < 0.05).count();
+                eprintln!("ms {ms} tau {tau} pt {pt}: min {md:.4} reached {reached}");
+            }
+        }
     }
 }

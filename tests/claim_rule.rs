@@ -1,0 +1,81 @@
+//! The claim rule is evaluated identically by every agent and by the world: after each tick,
+//! the robot each agent computes as the winner of a freshly booked task (from the relayed claims
+//! in the snapshot) is the robot the world booked it to.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use agent::brain::{Brain, BrainConfig, NavContext};
+use ipc_schema::{EpisodeState, NO_TASK, WorldSnapshot};
+use world::referee::{Outcome, World};
+use world::scenario::{Overrides, Scenario};
+
+#[test]
+fn agents_and_world_agree_on_every_booking() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
+    for policy in ["nearest", "regret"] {
+        let overrides = Overrides {
+            agents: Some(16),
+            policy: Some(policy.into()),
+            ..Overrides::default()
+        };
+        let scenario = Scenario::load(&path, &overrides).unwrap();
+        let f = &scenario.file;
+        let mut world = World::new(&scenario).unwrap();
+        let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
+        let mut brains: Vec<Brain> = (0..f.robots.count as u32)
+            .map(|id| {
+                world.join(id, 0).unwrap();
+                Brain::new(
+                    BrainConfig::from_scenario(f, id),
+                    Arc::clone(&nav),
+                    allocator::by_name(policy).unwrap(),
+                )
+            })
+            .collect();
+        let mut snap = WorldSnapshot::boxed();
+        let mut contested = 0;
+        let mut booked = 0;
+        while world.outcome() == Outcome::Running {
+            world.write_snapshot(EpisodeState::Running, &mut snap);
+            let open_before: Vec<u32> = snap.tasks().iter().map(|t| t.id).collect();
+            for b in &mut brains {
+                let s = b.step(&snap);
+                world.receive(&s);
+            }
+            world.step();
+            world.write_snapshot(EpisodeState::Running, &mut snap);
+            for &task in &open_before {
+                let holder = snap.bodies().iter().find(|b| b.task_id == task).map(|b| b.id);
+                let still_open = snap.tasks().iter().any(|t| t.id == task);
+                if let Some(robot) = holder {
+                    booked += 1;
+                    let claimants =
+                        snap.bodies().iter().filter(|b| b.claim_task == task).count();
+                    if claimants > 1 {
+                        contested += 1;
+                    }
+                    // Every agent evaluates the rule on the same relayed claims.
+                    assert_eq!(
+                        Brain::claim_winner(&snap, task),
+                        Some(robot),
+                        "{policy}: task {task} booked to {robot} at tick {}",
+                        snap.tick
+                    );
+                } else if !still_open {
+                    // Left the window without a holder: delivered within one tick of booking
+                    // never happens (pickup needs driving), so this must not occur.
+                    let rec = world.book().get(task).unwrap();
+                    assert!(rec.delivery_s.is_some(), "{policy}: task {task} vanished");
+                }
+            }
+            assert!(snap.bodies().iter().all(|b| b.task_id == NO_TASK
+                || world.book().get(b.task_id).unwrap().robot == Some(b.id)));
+        }
+        assert_eq!(world.outcome(), Outcome::Completed, "{policy}");
+        assert!(booked >= f.tasks.count, "{policy}: {booked} bookings");
+        assert!(contested > 0, "{policy}: the test never saw two robots claim one task");
+        let lost: u64 = brains.iter().map(|b| b.claims_lost()).sum();
+        assert!(lost > 0, "{policy}: no robot ever lost a claim");
+    }
+}
