@@ -17,7 +17,7 @@
 //!    a few ticks, rotate the preferred velocity by a deterministic angle (symmetry breaking).
 
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use allocator::{Claim, Observation, Policy, RobotView, TaskView, resolve};
@@ -27,6 +27,7 @@ use world::map::GridMap;
 use world::scenario::ScenarioFile;
 
 use crate::nav::astar::AStar;
+use crate::nav::field::FieldCache;
 use crate::nav::grid::PlanningGrid;
 use crate::nav::path::{GlobalPath, path_distance, plan_path};
 use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
@@ -38,6 +39,9 @@ pub const PROGRESS_EPS_M: f32 = 0.05;
 /// Ticks of perturbed preferred velocity after getting stuck.
 pub const PERTURB_TICKS: u64 = 8;
 
+/// Extra clearance of planned paths beyond the robot radius; metres.
+pub const PLANNING_MARGIN_M: f32 = 0.1;
+
 /// Static knowledge shared by every brain of one map: built once per process (or once for all
 /// robots of an in-process simulation).
 #[derive(Debug)]
@@ -46,13 +50,24 @@ pub struct NavContext {
     pub grid: PlanningGrid,
     /// Obstacle polygons for ORCA.
     pub obstacles: ObstacleSet,
+    /// Distance fields of open task origins, shared by the brains of this context (tasks are
+    /// immutable, so sharing changes no result); `None` on maps too large for fields.
+    pub fields: Option<Mutex<FieldCache>>,
 }
 
 impl NavContext {
-    /// Builds the navigation context of `map` for robots of `radius_m`.
+    /// Builds the navigation context of `map` for robots of `radius_m`. Paths are planned with
+    /// [`PLANNING_MARGIN_M`] of clearance beyond the radius where the cells allow it (never so
+    /// much that a one-cell aisle closes), so that string-pulled waypoints do not sit on shelf
+    /// corners where ORCA's obstacle lines would hold the robot back from them.
     pub fn new(map: &GridMap, radius_m: f32) -> Self {
+        let planning_radius = (radius_m + PLANNING_MARGIN_M)
+            .min(0.49 * map.cell_size)
+            .max(radius_m);
+        let grid = PlanningGrid::new(map, planning_radius);
         Self {
-            grid: PlanningGrid::new(map, radius_m),
+            fields: FieldCache::usable(&grid).then(|| Mutex::new(FieldCache::default())),
+            grid,
             obstacles: ObstacleSet::from_grid_map(map),
         }
     }
@@ -117,6 +132,8 @@ pub struct Brain {
     job: Option<Job>,
     path: Option<(Vec2, GlobalPath)>,
     task_length: BTreeMap<u32, f32>,
+    open_ids: Vec<u32>,
+    claimed_ids: Vec<u32>,
     best_dist: f32,
     best_tick: u64,
     perturb_until: u64,
@@ -130,6 +147,8 @@ impl Brain {
     /// A brain for robot `cfg.id` that chooses tasks with `policy`.
     pub fn new(cfg: BrainConfig, nav: Arc<NavContext>, policy: Box<dyn Policy>) -> Self {
         Self {
+            open_ids: Vec::new(),
+            claimed_ids: Vec::new(),
             cfg,
             nav,
             policy,
@@ -304,16 +323,44 @@ impl Brain {
     fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
         let nav = Arc::clone(&self.nav);
         self.views.clear();
+        self.open_ids.clear();
+        self.open_ids.extend(snap.tasks().iter().map(|t| t.id));
+        self.open_ids.sort_unstable();
+        let mut fields = nav
+            .fields
+            .as_ref()
+            .map(|m| m.lock().unwrap_or_else(|p| p.into_inner()));
+        if let Some(f) = &mut fields {
+            f.trim(&self.open_ids, 2 * ipc_schema::MAX_OPEN_TASKS);
+        }
+        // Tasks with a relayed claim of another robot made before now: such a claim beats any
+        // claim we could make (one pass over the bodies, not one per task).
+        self.claimed_ids.clear();
+        for b in snap.bodies() {
+            if b.id != self.cfg.id
+                && b.claim_tick < snap.tick
+                && self.open_ids.binary_search(&b.claim_task).is_ok()
+            {
+                self.claimed_ids.push(b.claim_task);
+            }
+        }
+        self.claimed_ids.sort_unstable();
         for t in snap.tasks() {
             let origin = Vec2::from(t.origin);
             let destination = Vec2::from(t.destination);
-            let k =
-                path_distance(&mut self.planner, &nav.grid, pos, origin).unwrap_or(f32::INFINITY);
+            let k = match &mut fields {
+                Some(fields) => fields.distance(&nav.grid, t.id, origin, pos),
+                None => path_distance(&mut self.planner, &nav.grid, pos, origin)
+                    .unwrap_or(f32::INFINITY),
+            };
             let l = match self.task_length.get(&t.id) {
                 Some(&l) => l,
                 None => {
-                    let l = path_distance(&mut self.planner, &nav.grid, origin, destination)
-                        .unwrap_or(f32::INFINITY);
+                    let l = match &mut fields {
+                        Some(fields) => fields.distance(&nav.grid, t.id, origin, destination),
+                        None => path_distance(&mut self.planner, &nav.grid, origin, destination)
+                            .unwrap_or(f32::INFINITY),
+                    };
                     if self.task_length.len() > 4096 {
                         self.task_length.clear();
                     }
@@ -321,11 +368,7 @@ impl Brain {
                     l
                 }
             };
-            // A relayed claim of another robot made before now beats any claim we could make.
-            let claimed = snap
-                .bodies()
-                .iter()
-                .any(|b| b.id != self.cfg.id && b.claim_task == t.id && b.claim_tick < snap.tick);
+            let claimed = self.claimed_ids.binary_search(&t.id).is_ok();
             self.views.push(TaskView {
                 id: t.id,
                 origin: t.origin,

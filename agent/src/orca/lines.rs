@@ -283,7 +283,7 @@ pub fn obstacle_lines(
         }
 
         // Project on left leg, right leg, or cut-off line, whichever is closest to velocity.
-        let dist_sq_cutoff = if t < 0.0 || t > 1.0 || same_vertex {
+        let dist_sq_cutoff = if !(0.0..=1.0).contains(&t) || same_vertex {
             f32::INFINITY
         } else {
             velocity.distance_squared(left_cutoff + t * cutoff_vector)

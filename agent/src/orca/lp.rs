@@ -69,10 +69,15 @@ pub fn linear_program_1(
             t_left
         }
     } else {
-        // Optimise closest point.
-        line.direction
-            .dot(opt_velocity - line.point)
-            .clamp(t_left, t_right)
+        // Optimise closest point (compared by hand: `f32::clamp` would panic on NaN bounds).
+        let t = line.direction.dot(opt_velocity - line.point);
+        if t < t_left {
+            t_left
+        } else if t > t_right {
+            t_right
+        } else {
+            t
+        }
     };
     *result = line.point + t * line.direction;
     true

@@ -232,7 +232,7 @@ impl Orca {
                 continue;
             }
             let dist_sq = position.distance_squared(other.position);
-            if !(dist_sq < range_sq) {
+            if dist_sq >= range_sq {
                 continue;
             }
             let key = (dist_sq, other.id);

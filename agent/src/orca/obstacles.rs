@@ -280,7 +280,7 @@ impl ObstacleSet {
     /// by edge id. `out` is cleared first; no allocation once it has grown.
     pub fn query(&self, point: Vec2, range: f32, out: &mut Vec<ObstacleNeighbor>) {
         out.clear();
-        if self.vertices.is_empty() || !point.is_finite() || !(range > 0.0) {
+        if self.vertices.is_empty() || !point.is_finite() || range.is_nan() || range <= 0.0 {
             return;
         }
         let far = self.origin + Vec2::new(self.cols as f32, self.rows as f32) * self.bucket_size;

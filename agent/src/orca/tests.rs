@@ -30,9 +30,10 @@ fn toward(pos: Vec2, goal: Vec2, max_speed: f32, dt: f32) -> Vec2 {
 }
 
 /// Runs every agent through ORCA from the same snapshot, then moves them all (two phases).
-/// With `perturb` > 0 (m/s), each preferred velocity gets a seeded random nudge of at most that
-/// size, as RVO2's examples do "to avoid deadlocks due to equilibria".
-/// Returns the final positions and the smallest centre distance seen after any step.
+/// Preferred velocities head for the goals at `pref_speed` (m/s), turned by `yield_angle`
+/// (radians, counter-clockwise in the (x, y) plane; 0 for none). Returns the final positions
+/// and the smallest centre distance seen after any step.
+#[allow(clippy::too_many_arguments)]
 fn simulate(
     starts: &[Vec2],
     goals: &[Vec2],
@@ -41,10 +42,10 @@ fn simulate(
     dt: f32,
     steps: usize,
     pref_speed: f32,
-    perturb: f32,
+    yield_angle: f32,
 ) -> (Vec<Vec2>, f32) {
-    let mut rng = ChaCha8Rng::seed_from_u64(std::env::var("SEED").map(|v| v.parse().unwrap()).unwrap_or(0x5EED));
     let n = starts.len();
+    let turn = Vec2::from_angle(yield_angle);
     let mut pos = starts.to_vec();
     let mut vel = vec![Vec2::ZERO; n];
     let mut solvers = vec![Orca::new(); n];
@@ -60,11 +61,7 @@ fn simulate(
                 velocity: vel[j],
                 radius: p.radius,
             }));
-            let mut pref = toward(pos[i], goals[i], pref_speed, dt);
-            if perturb > 0.0 && pref != Vec2::ZERO {
-                let angle = rng.random_range(0.0..std::f32::consts::TAU);
-                pref += Vec2::from_angle(angle) * rng.random_range(0.0..perturb);
-            }
+            let pref = turn.rotate(toward(pos[i], goals[i], pref_speed, dt));
             new_vel[i] =
                 solvers[i].compute_velocity(pos[i], vel[i], pref, &neighbors, obstacles, p, dt);
         }
@@ -238,40 +235,41 @@ fn head_on_pair_deflects_and_never_gets_closer_than_two_radii() {
     );
 }
 
+/// Exactly symmetric, pure ORCA jams here: the eight agents close in on the centre at the same
+/// rate, touch as a ring of radius ~0.65 m, and each one's preferred velocity (inwards) then lies
+/// in the cone of its two touching neighbours' half-planes, so zero is its optimum — a true
+/// equilibrium that rounding noise or a small random nudge of the preferred velocity does not
+/// leave. Turning every preferred velocity by the same small angle (a yield rule, as DESIGN's
+/// deadlock section asks of the brain) breaks the mirror symmetry, and the agents pass in a vortex.
 #[test]
 fn circle_of_eight_swaps_antipodes_with_separation() {
-    let env = |k: &str, d: f32| std::env::var(k).map(|v| v.parse().unwrap()).unwrap_or(d);
-    let p = OrcaParams {
-        time_horizon: env("TAU", 2.0),
-        neighbor_dist: env("ND", 5.0),
-        ..params()
-    };
+    let p = params();
     let n = 8;
     let starts: Vec<Vec2> = (0..n)
         .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
         .collect();
     let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
-    let perturb: f32 = std::env::var("PERTURB")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(0.0);
-    let (pos, min_dist) = simulate(
-        &starts,
-        &goals,
-        &ObstacleSet::empty(),
-        &p,
-        0.25,
-        400,
-        env("PS", 1.0),
-        perturb,
-    );
-    eprintln!("min_dist {min_dist} pos {pos:?}");
+    let none = ObstacleSet::empty();
+    for yield_angle in [0.05, 0.2] {
+        let (pos, min_dist) = simulate(&starts, &goals, &none, &p, 0.25, 400, 1.0, yield_angle);
+        assert!(
+            min_dist >= 0.99 * 2.0 * p.radius,
+            "yield {yield_angle}: min separation {min_dist}"
+        );
+        for (i, (q, g)) in pos.iter().zip(&goals).enumerate() {
+            assert!(
+                q.distance(*g) < 0.05,
+                "yield {yield_angle}: agent {i} at {q}, goal {g}"
+            );
+        }
+    }
+    // Without the yield rule: stuck, but never closer than two radii.
+    let (pos, min_dist) = simulate(&starts, &goals, &none, &p, 0.25, 400, 1.0, 0.0);
     assert!(
         min_dist >= 0.99 * 2.0 * p.radius,
         "min separation {min_dist}"
     );
-    for (i, (p, g)) in pos.iter().zip(&goals).enumerate() {
-        assert!(p.distance(*g) < 0.05, "agent {i} at {p}, goal {g}");
-    }
+    assert!(pos.iter().all(|q| q.length() < 1.0), "{pos:?}");
 }
 
 #[test]
@@ -468,7 +466,7 @@ fn randomized_lines_are_satisfied_or_lp3_was_taken() {
             max_speed: rng.random_range(0.2..2.0),
         };
         let dt = rng.random_range(0.05..0.3);
-        let mut square = |rng: &mut ChaCha8Rng| {
+        let square = |rng: &mut ChaCha8Rng| {
             let c = Vec2::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
             let h = rng.random_range(0.1..1.0);
             vec![
@@ -564,120 +562,5 @@ fn agents_in_a_grid_corridor_pass_without_touching_walls_or_each_other() {
     assert!(min_dist >= 0.99 * 2.0 * p.radius, "{min_dist}");
     for q in &pos {
         assert!(wall_distance(&map, *q) >= p.radius - 1e-3, "{q}");
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_rvo2_circle_demo() {
-    let p = OrcaParams {
-        neighbor_dist: 15.0,
-        max_neighbors: 10,
-        time_horizon: 10.0,
-        time_horizon_obst: 10.0,
-        radius: 1.5,
-        max_speed: 2.0,
-    };
-    let n: usize = std::env::var("N")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(250);
-    let rr: f32 = std::env::var("R")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(200.0);
-    let starts: Vec<Vec2> = (0..n)
-        .map(|i| {
-            Vec2::new(
-                (i as f32 * 2.0 * std::f32::consts::PI / n as f32).cos(),
-                (i as f32 * 2.0 * std::f32::consts::PI / n as f32).sin(),
-            ) * rr
-        })
-        .collect();
-    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
-    for steps in [200, 400, 800, 1600] {
-        let (pos, min_dist) = simulate(
-            &starts,
-            &goals,
-            &ObstacleSet::empty(),
-            &p,
-            0.25,
-            steps,
-            1.0,
-            0.0,
-        );
-        let reached = pos
-            .iter()
-            .zip(&goals)
-            .filter(|(p, g)| p.distance(**g) < 1.5)
-            .count();
-        let maxd = pos
-            .iter()
-            .zip(&goals)
-            .map(|(p, g)| p.distance(*g))
-            .fold(0.0f32, f32::max);
-        eprintln!("steps {steps}: reached {reached}/{n}, max dist {maxd}, min sep {min_dist}");
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_debug_overlap() {
-    let p = params();
-    let n = 8;
-    let starts: Vec<Vec2> = (0..n)
-        .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
-        .collect();
-    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
-    let perturb = 0.2;
-    let dt = 0.25;
-    let mut rng = ChaCha8Rng::seed_from_u64(0x5EED);
-    let mut pos = starts.to_vec();
-    let mut vel = vec![Vec2::ZERO; n];
-    let mut solvers = vec![Orca::new(); n];
-    let mut neighbors = Vec::new();
-    for step in 0..400 {
-        let mut new_vel = vel.clone();
-        let mut lp3 = vec![false; n];
-        for i in 0..n {
-            neighbors.clear();
-            neighbors.extend((0..n).filter(|&j| j != i).map(|j| Neighbor { id: j as u32, position: pos[j], velocity: vel[j], radius: p.radius }));
-            let mut pref = toward(pos[i], goals[i], 1.0, dt);
-            if pref != Vec2::ZERO {
-                let angle = rng.random_range(0.0..std::f32::consts::TAU);
-                pref += Vec2::from_angle(angle) * rng.random_range(0.0..perturb);
-            }
-            new_vel[i] = solvers[i].compute_velocity(pos[i], vel[i], pref, &neighbors, &ObstacleSet::empty(), &p, dt);
-            lp3[i] = solvers[i].used_lp3();
-            // check lines satisfied
-            if !lp3[i] {
-                for l in solvers[i].lines() { assert!(l.violation(new_vel[i]) < 1e-3); }
-            }
-        }
-        let old = pos.clone();
-        vel = new_vel;
-        for i in 0..n { pos[i] += vel[i] * dt; }
-        for i in 0..n { for j in i+1..n {
-            let d = pos[i].distance(pos[j]);
-            if d < 0.495 { eprintln!("step {step}: {i}-{j} d {d} (was {}) lp3 {} {}", old[i].distance(old[j]), lp3[i], lp3[j]); }
-        }}
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_sweep() {
-    let n = 8;
-    let starts: Vec<Vec2> = (0..n)
-        .map(|i| Vec2::from_angle(i as f32 * std::f32::consts::TAU / n as f32) * 4.0)
-        .collect();
-    let goals: Vec<Vec2> = starts.iter().map(|&s| -s).collect();
-    for ms in [1.0f32, 2.0] {
-        for tau in [2.0f32] {
-            for pt in [0.05f32, 0.1] {
-                let p = OrcaParams { max_speed: ms, time_horizon: tau, ..params() };
-                let (pos, md) = simulate(&starts, &goals, &ObstacleSet::empty(), &p, 0.25, 400, 1.0, pt);
-                let reached = pos.iter().zip(&goals).filter(|(p, g)| p.distance(**g) < 0.05).count();
-                eprintln!("ms {ms} tau {tau} pt {pt}: min {md:.4} reached {reached}");
-            }
-        }
     }
 }
