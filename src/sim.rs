@@ -45,7 +45,14 @@ pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(W
             let id: usize = id.parse().unwrap_or(0);
             if world.tick() % 40 == 0 {
                 let r = &world.robots()[id];
-                eprintln!("trace t={:.1} {:?} pos {:?} vel {:?} task {}", world.time_s(), r.status, r.position, r.velocity, r.task);
+                eprintln!(
+                    "trace t={:.1} {:?} pos {:?} vel {:?} task {}",
+                    world.time_s(),
+                    r.status,
+                    r.position,
+                    r.velocity,
+                    r.task
+                );
             }
         }
         if let Some(every) = progress_every_s

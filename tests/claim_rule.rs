@@ -46,12 +46,19 @@ fn agents_and_world_agree_on_every_booking() {
             world.step();
             world.write_snapshot(EpisodeState::Running, &mut snap);
             for &task in &open_before {
-                let holder = snap.bodies().iter().find(|b| b.task_id == task).map(|b| b.id);
+                let holder = snap
+                    .bodies()
+                    .iter()
+                    .find(|b| b.task_id == task)
+                    .map(|b| b.id);
                 let still_open = snap.tasks().iter().any(|t| t.id == task);
                 if let Some(robot) = holder {
                     booked += 1;
-                    let claimants =
-                        snap.bodies().iter().filter(|b| b.claim_task == task).count();
+                    let claimants = snap
+                        .bodies()
+                        .iter()
+                        .filter(|b| b.claim_task == task)
+                        .count();
                     if claimants > 1 {
                         contested += 1;
                     }
@@ -74,7 +81,10 @@ fn agents_and_world_agree_on_every_booking() {
         }
         assert_eq!(world.outcome(), Outcome::Completed, "{policy}");
         assert!(booked >= f.tasks.count, "{policy}: {booked} bookings");
-        assert!(contested > 0, "{policy}: the test never saw two robots claim one task");
+        assert!(
+            contested > 0,
+            "{policy}: the test never saw two robots claim one task"
+        );
         let lost: u64 = brains.iter().map(|b| b.claims_lost()).sum();
         assert!(lost > 0, "{policy}: no robot ever lost a claim");
     }

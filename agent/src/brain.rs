@@ -36,6 +36,10 @@ use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
 pub const STUCK_TICKS: u64 = 24;
 /// Progress below this is no progress; metres.
 pub const PROGRESS_EPS_M: f32 = 0.05;
+/// An idle robot yields to robots approaching within this gap (surface to surface); metres.
+pub const YIELD_GAP_M: f32 = 0.4;
+/// Robots slower than this do not make an idle robot yield; m/s.
+pub const YIELD_MIN_SPEED: f32 = 0.05;
 /// Ticks of perturbed preferred velocity after getting stuck.
 pub const PERTURB_TICKS: u64 = 8;
 
@@ -104,7 +108,9 @@ impl BrainConfig {
                 max_neighbors: f.orca.max_neighbors,
                 time_horizon: f.orca.time_horizon_s,
                 time_horizon_obst: f.orca.time_horizon_obst_s,
-                radius: f.robots.radius_m,
+                // ORCA keeps a margin beyond the true radius, so the small overlaps it allows
+                // when its linear program is infeasible (LP3) rarely become contacts.
+                radius: f.robots.radius_m + f.orca.safety_margin_m,
                 max_speed: f.robots.max_speed_mps,
             },
         }
@@ -182,13 +188,12 @@ impl Brain {
     pub fn claim_winner(snap: &WorldSnapshot, task: u32) -> Option<u32> {
         resolve(snap.bodies().iter().filter_map(|b| {
             let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
-            (active && b.claim_task == task && (b.task_id == NO_TASK || b.task_id == task)).then(
-                || Claim {
+            (active && b.claim_task == task && (b.task_id == NO_TASK || b.task_id == task))
+                .then_some(Claim {
                     robot: b.id,
                     tick: b.claim_tick,
                     eta_s: b.claim_eta_s,
-                },
-            )
+                })
         }))
         .map(|c| c.robot)
     }
@@ -228,14 +233,6 @@ impl Brain {
                 j.origin
             }
         });
-        let pref = match goal {
-            Some(g) => self.preferred_velocity(snap.tick, pos, g),
-            None => {
-                self.path = None;
-                Vec2::ZERO
-            }
-        };
-
         self.neighbors.clear();
         let r2 = self.cfg.sensing_radius * self.cfg.sensing_radius;
         let bodies = snap.bodies();
@@ -256,6 +253,14 @@ impl Brain {
                 });
             }
         });
+        let pref = match goal {
+            Some(g) => self.preferred_velocity(snap.tick, pos, g),
+            None => {
+                self.path = None;
+                self.make_way(pos)
+            }
+        };
+
         let v = self.orca.compute_velocity(
             pos,
             Vec2::from(me.velocity),
@@ -417,6 +422,32 @@ impl Brain {
         self.path = None;
     }
 
+    /// An idle robot's preferred velocity: stand still, unless robots close by drive toward it
+    /// — then step away from them at half speed, so an idle robot never blocks a pickup or
+    /// delivery point it happens to stand on (a yield rule; plain ORCA would only move it half).
+    fn make_way(&self, pos: Vec2) -> Vec2 {
+        let mut away = Vec2::ZERO;
+        for n in &self.neighbors {
+            let offset = pos - n.position;
+            let gap = offset.length() - n.radius - self.cfg.orca.radius;
+            if gap > YIELD_GAP_M || n.velocity.length_squared() < YIELD_MIN_SPEED.powi(2) {
+                continue;
+            }
+            let dir = offset.normalize_or(Vec2::X);
+            if n.velocity.dot(dir) > 0.0 {
+                // Stronger the closer it is; sideways too, so we leave its line of travel.
+                let side = n.velocity.perp().normalize_or_zero();
+                let side = if side.dot(dir) >= 0.0 { side } else { -side };
+                away += (dir + side) * (1.0 - gap.max(0.0) / YIELD_GAP_M);
+            }
+        }
+        if away == Vec2::ZERO {
+            Vec2::ZERO
+        } else {
+            away.normalize_or_zero() * 0.5 * self.cfg.max_speed
+        }
+    }
+
     /// Path following with replanning on goal change and stuck recovery.
     fn preferred_velocity(&mut self, tick: u64, pos: Vec2, goal: Vec2) -> Vec2 {
         let replan = match &self.path {
@@ -424,10 +455,7 @@ impl Brain {
             None => true,
         };
         let dist = pos.distance(goal);
-        if replan {
-            self.best_dist = dist;
-            self.best_tick = tick;
-        } else if dist < self.best_dist - PROGRESS_EPS_M {
+        if replan || dist < self.best_dist - PROGRESS_EPS_M {
             self.best_dist = dist;
             self.best_tick = tick;
         }

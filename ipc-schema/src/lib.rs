@@ -323,7 +323,7 @@ impl WorldSnapshot {
     /// cell by cell; bodies outside the disc may be included, the caller filters by distance.
     pub fn for_each_near(&self, center: [f32; 2], r: f32, mut f: impl FnMut(u32)) {
         let g = &self.grid;
-        if g.cols == 0 || g.rows == 0 || !(g.cell_size > 0.0) {
+        if g.cols == 0 || g.rows == 0 || g.cell_size.is_nan() || g.cell_size <= 0.0 {
             return;
         }
         let cell = |v: f32, o: f32, n: u32| -> u32 {

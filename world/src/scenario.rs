@@ -70,6 +70,9 @@ pub struct OrcaSection {
     pub time_horizon_obst_s: f32,
     /// Number of nearest neighbours considered; 1..=64. Paper: 10.
     pub max_neighbors: usize,
+    /// Added to the robot radius inside ORCA (not for contacts), so that ORCA's rare overlaps
+    /// under infeasibility stay clear of real contact; metres, >= 0 and < the radius.
+    pub safety_margin_m: f32,
 }
 
 /// How the world paces ticks.
@@ -205,6 +208,7 @@ impl Default for OrcaSection {
             time_horizon_s: 5.0,
             time_horizon_obst_s: 2.0,
             max_neighbors: 10,
+            safety_margin_m: 0.05,
         }
     }
 }
@@ -408,10 +412,8 @@ fn invalid(path: &Path, key: &'static str, message: String) -> ScenarioError {
 fn check_against_map(f: &ScenarioFile, map: &GridMap, path: &Path) -> Result<(), ScenarioError> {
     if f.tasks.generator == Generator::Hotspots {
         for (i, h) in f.tasks.hotspots.iter().enumerate() {
-            let inside = h[0] >= 0.0
-                && h[1] >= 0.0
-                && h[0] < map.width as f32
-                && h[1] < map.height as f32;
+            let inside =
+                h[0] >= 0.0 && h[1] >= 0.0 && h[0] < map.width as f32 && h[1] < map.height as f32;
             if !inside {
                 return Err(invalid(
                     path,
@@ -471,6 +473,16 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             ))
         }
     };
+    if !(f.orca.safety_margin_m >= 0.0 && f.orca.safety_margin_m < f.robots.radius_m) {
+        return Err(invalid(
+            path,
+            "orca.safety_margin_m",
+            format!(
+                "must be >= 0 and < robots.radius_m ({}), got {}",
+                f.robots.radius_m, f.orca.safety_margin_m
+            ),
+        ));
+    }
     range("robots.count", f.robots.count, 1, ipc_schema::MAX_ROBOTS)?;
     range("orca.max_neighbors", f.orca.max_neighbors, 1, 64)?;
     range("tasks.count", f.tasks.count, 1, 100_000)?;
