@@ -8,7 +8,7 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -18,6 +18,70 @@ use world::scenario::{Overrides, Scenario};
 
 /// How long agents may take to leave after the world exited.
 pub const AGENT_GRACE: Duration = Duration::from_secs(10);
+
+/// A child process of the run, reaped with `wait4` so its CPU time and peak memory are known.
+#[derive(Debug)]
+struct Proc {
+    role: &'static str,
+    id: Option<usize>,
+    child: Child,
+    usage: Option<Usage>,
+}
+
+/// Resources a child used, from `wait4`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Usage {
+    /// User CPU time; seconds.
+    pub user_s: f64,
+    /// System CPU time; seconds.
+    pub sys_s: f64,
+    /// Peak resident set size; KiB.
+    pub max_rss_kb: i64,
+    /// Exit code, or 128 + signal number.
+    pub exit: i32,
+}
+
+impl Proc {
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Reaps the child if it has exited (or waits for it when `block`); true once reaped.
+    fn reap(&mut self, block: bool) -> bool {
+        if self.usage.is_some() {
+            return true;
+        }
+        let mut status = 0;
+        // SAFETY: zeroed rusage is a valid out-parameter; wait4 on our own child's pid.
+        let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+        let flags = if block { 0 } else { libc::WNOHANG };
+        let r = unsafe { libc::wait4(self.pid() as libc::pid_t, &mut status, flags, &mut ru) };
+        if r <= 0 {
+            return false;
+        }
+        let exit = if libc::WIFEXITED(status) {
+            libc::WEXITSTATUS(status)
+        } else {
+            128 + libc::WTERMSIG(status)
+        };
+        let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        self.usage = Some(Usage {
+            user_s: secs(ru.ru_utime),
+            sys_s: secs(ru.ru_stime),
+            max_rss_kb: ru.ru_maxrss,
+            exit,
+        });
+        true
+    }
+
+    fn kill(&mut self) {
+        if self.usage.is_none() {
+            // SAFETY: the child is not reaped yet, so its pid is still ours.
+            unsafe { libc::kill(self.pid() as libc::pid_t, libc::SIGKILL) };
+            self.reap(true);
+        }
+    }
+}
 
 /// What `run` did.
 #[derive(Debug)]
@@ -79,9 +143,15 @@ pub fn run(
     if quiet {
         world.arg("--quiet");
     }
-    let mut world = world.spawn().context("cannot start the world process")?;
+    let world = world.spawn().context("cannot start the world process")?;
+    let mut world = Proc {
+        role: "world",
+        id: None,
+        child: world,
+        usage: None,
+    };
 
-    let mut agents: Vec<Child> = Vec::with_capacity(n);
+    let mut agents: Vec<Proc> = Vec::with_capacity(n);
     for id in 0..n {
         let log = File::create(logs.join(format!("agent-{id}.log")))?;
         let child = Command::new(&exe)
@@ -95,41 +165,64 @@ pub fn run(
             .stderr(log)
             .spawn();
         match child {
-            Ok(c) => agents.push(c),
+            Ok(c) => agents.push(Proc {
+                role: "agent",
+                id: Some(id),
+                child: c,
+                usage: None,
+            }),
             Err(e) => {
-                let _ = world.kill();
-                kill_all(&mut agents);
+                world.kill();
+                agents.iter_mut().for_each(Proc::kill);
                 bail!("cannot start agent {id}: {e}");
             }
         }
     }
+    let mut pids = String::from("role,id,pid\n");
+    for p in std::iter::once(&world).chain(&agents) {
+        pids += &format!("{},{},{}\n", p.role, p.id.map_or(String::new(), |i| i.to_string()), p.pid());
+    }
+    std::fs::write(out.join("pids.csv"), pids)?;
 
-    let world_status = wait_forwarding_signals(&mut world, &mut agents)?;
+    let world_exit = wait_forwarding_signals(&mut world, &mut agents);
     let grace = Instant::now() + AGENT_GRACE;
     let mut agents_killed = 0;
     for a in &mut agents {
-        loop {
-            if a.try_wait()?.is_some() {
-                break;
-            }
+        while !a.reap(false) {
             if Instant::now() >= grace {
-                let _ = a.kill();
-                let _ = a.wait();
+                a.kill();
                 agents_killed += 1;
                 break;
             }
             std::thread::sleep(Duration::from_millis(10));
         }
     }
+    let mut table = String::from("role,id,pid,user_s,sys_s,max_rss_kb,exit\n");
+    for p in std::iter::once(&world).chain(&agents) {
+        if let Some(u) = p.usage {
+            table += &format!(
+                "{},{},{},{:.3},{:.3},{},{}\n",
+                p.role,
+                p.id.map_or(String::new(), |i| i.to_string()),
+                p.pid(),
+                u.user_s,
+                u.sys_s,
+                u.max_rss_kb,
+                u.exit
+            );
+        }
+    }
+    std::fs::write(out.join("processes.csv"), table)?;
     let leftovers = space.leftovers();
     if !leftovers.is_empty() {
         let _ = space.remove_all();
     }
-    if !world_status.success() {
-        bail!(
-            "the world process failed ({world_status}); see the lines above and {}",
+    match world_exit {
+        0 | 1 => {}
+        code => bail!(
+            "the world process failed (exit {code}); see the lines above and {}",
             logs.display()
-        );
+        ),
     }
     let text = std::fs::read_to_string(out.join("summary.json"))
         .with_context(|| format!("the world wrote no {}/summary.json", out.display()))?;
@@ -142,29 +235,30 @@ pub fn run(
     })
 }
 
-fn wait_forwarding_signals(world: &mut Child, agents: &mut [Child]) -> Result<ExitStatus> {
+/// Waits for the world; on SIGINT/SIGTERM passes SIGTERM on to every child. Returns the
+/// world's exit code (128 + signal when killed).
+fn wait_forwarding_signals(world: &mut Proc, agents: &mut [Proc]) -> i32 {
     ipc_transport::install_stop_handler();
     let mut forwarded = false;
     loop {
-        if let Some(s) = world.try_wait()? {
-            return Ok(s);
+        if world.reap(false) {
+            return world.usage.map_or(2, |u| u.exit);
         }
         if ipc_transport::stop_requested() && !forwarded {
             // Ctrl-C from a terminal reaches the whole group already; a SIGTERM to us alone
             // must be passed on so children clean up.
-            for c in std::iter::once(&*world).chain(agents.iter()) {
-                // SAFETY: kill(2) with a child's pid and SIGTERM.
-                unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+            for p in std::iter::once(&*world).chain(agents.iter()) {
+                if p.usage.is_none() {
+                    // SAFETY: kill(2) on a child that is not reaped yet.
+                    unsafe { libc::kill(p.pid() as libc::pid_t, libc::SIGTERM) };
+                }
             }
             forwarded = true;
         }
+        // Reap agents that ended early so no zombies pile up during long runs.
+        for a in agents.iter_mut() {
+            a.reap(false);
+        }
         std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn kill_all(agents: &mut [Child]) {
-    for a in agents {
-        let _ = a.kill();
-        let _ = a.wait();
     }
 }

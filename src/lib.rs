@@ -6,4 +6,5 @@
 
 pub mod launch;
 pub mod outdir;
+pub mod replay;
 pub mod sim;

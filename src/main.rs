@@ -63,7 +63,7 @@ enum Cmd {
         #[arg(long)]
         id: u32,
         /// Leave when the world has been silent this long; seconds.
-        #[arg(long, default_value_t = 5.0)]
+        #[arg(long, default_value_t = 3.0)]
         world_timeout_s: f64,
     },
     /// Remove shared memory left by crashed runs (all runs without live processes, or one).
@@ -71,6 +71,12 @@ enum Cmd {
         /// Only this run.
         #[arg(long)]
         run_id: Option<String>,
+    },
+    /// Rebuild DIR/replay.html (a self-contained page to open in a browser) from
+    /// DIR/trajectory.bin, the log that `run` and `sim` write.
+    Replay {
+        /// A results folder: the `--out` of `run` or `sim`.
+        dir: PathBuf,
     },
 }
 
@@ -88,8 +94,8 @@ struct Common {
     /// Task-allocation policy: nearest or regret; overrides `policy.name`.
     #[arg(long)]
     policy: Option<String>,
-    /// Folder for summary.json, tasks.csv, positions.csv and logs (default: a fresh folder
-    /// under results/).
+    /// Folder for summary.json, tasks.csv, positions.csv, trajectory.bin, replay.html and logs
+    /// (default: a fresh folder under results/).
     #[arg(long)]
     out: Option<PathBuf>,
     /// No progress lines.
@@ -178,8 +184,10 @@ fn real_main() -> anyhow::Result<ExitCode> {
         }
         Cmd::Sim { common } => {
             let (scenario, out) = common.load(None)?;
-            let (world, summary) = dcmrta::sim::simulate(&scenario, common.progress())?;
+            let (world, summary) =
+                dcmrta::sim::simulate_logged(&scenario, common.progress(), Some(&out))?;
             world::results::write_all(&out, &world, &summary)?;
+            dcmrta::replay::build_or_warn(&out);
             println!("{}", summary.human());
             println!("  results   {}", out.display());
             Ok(finished(&summary.outcome))
@@ -194,11 +202,12 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 &scenario,
                 &world::process::WorldOptions {
                     run_id,
-                    out,
+                    out: out.clone(),
                     progress_every_s: common.progress(),
                 },
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
+            dcmrta::replay::build_or_warn(&out);
             if report.notify_mismatches > 0 {
                 eprintln!(
                     "[world] warning: {} ticks reached fewer agents than were alive (fd limit?)",
@@ -232,6 +241,18 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 }
                 _ => Ok(ExitCode::SUCCESS),
             }
+        }
+        Cmd::Replay { dir } => {
+            let r = dcmrta::replay::build(&dir)?;
+            println!(
+                "{}: {} of {} logged frames, {} KiB{}",
+                r.path.display(),
+                r.frames,
+                r.log_frames,
+                r.bytes.div_ceil(1024),
+                if r.truncated { " (log truncated)" } else { "" }
+            );
+            Ok(ExitCode::SUCCESS)
         }
         Cmd::Clean { run_id } => {
             let ids = match run_id {

@@ -2,6 +2,7 @@
 //! and the same brains (`agent::brain::Brain`) as the multi-process runtime, called in one loop
 //! instead of over shared memory. Lockstep by construction.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -11,10 +12,20 @@ use ipc_schema::{EpisodeState, WorldSnapshot};
 use world::referee::{Outcome, World};
 use world::results::{RunInfo, Summary};
 use world::scenario::Scenario;
+use world::trajectory::Recorder;
 
 /// Runs `scenario` to its end in this process; progress lines on stderr every
 /// `progress_every_s` seconds when given.
 pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(World, Summary)> {
+    simulate_logged(scenario, progress_every_s, None)
+}
+
+/// [`simulate`], also writing the trajectory log (`world::trajectory`) into `log_dir` if given.
+pub fn simulate_logged(
+    scenario: &Scenario,
+    progress_every_s: Option<f64>,
+    log_dir: Option<&Path>,
+) -> Result<(World, Summary)> {
     let f = &scenario.file;
     let mut world = World::new(scenario)?;
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
@@ -26,13 +37,16 @@ pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(W
         brains.push(Brain::new(
             BrainConfig::from_scenario(f, id),
             Arc::clone(&nav),
-            allocator::by_name(&f.policy.name)?,
+            allocator::build(&f.policy.name, f.policy.weights_path())?,
         ));
     }
     let mut snap: Box<WorldSnapshot> = WorldSnapshot::boxed();
     let started = Instant::now();
     let mut last_progress = Instant::now();
+    let mut tick_ms = Vec::new();
+    let mut log = Recorder::open(log_dir, &world, "sim");
     while world.outcome() == Outcome::Running {
+        let tick_start = Instant::now();
         world.write_snapshot(EpisodeState::Running, &mut snap);
         // Phase 1: every brain computes from the same immutable snapshot; phase 2: the referee
         // commits. Results cannot depend on the order robots are processed in.
@@ -41,20 +55,8 @@ pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(W
             world.receive(&state);
         }
         world.step();
-        if let Ok(id) = std::env::var("DCMRTA_TRACE") {
-            let id: usize = id.parse().unwrap_or(0);
-            if world.tick() % 40 == 0 {
-                let r = &world.robots()[id];
-                eprintln!(
-                    "trace t={:.1} {:?} pos {:?} vel {:?} task {}",
-                    world.time_s(),
-                    r.status,
-                    r.position,
-                    r.velocity,
-                    r.task
-                );
-            }
-        }
+        tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
+        log.record(&world);
         if let Some(every) = progress_every_s
             && last_progress.elapsed().as_secs_f64() >= every
         {
@@ -70,6 +72,7 @@ pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(W
             last_progress = Instant::now();
         }
     }
+    log.finish(&world);
     let summary = Summary::of(
         &world,
         &RunInfo {
@@ -77,6 +80,7 @@ pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(W
             run_id: "sim".into(),
             wall_s: started.elapsed().as_secs_f64(),
             agents: f.robots.count,
+            tick_ms,
         },
     );
     Ok((world, summary))

@@ -75,7 +75,7 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let tick_guard = waitset.attach_notification(&ports.tick)?;
 
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let policy = allocator::by_name(&f.policy.name)?;
+    let policy = allocator::build(&f.policy.name, f.policy.weights_path())?;
     let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
     let pid = std::process::id();
     let hello = AgentState {

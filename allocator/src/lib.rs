@@ -3,8 +3,13 @@
 //!
 //! - [`observation`] is the decider's view: the open tasks with the path distance `k` from the
 //!   robot to each origin and the task length `l`, the other robots it hears about, itself.
-//! - [`policy`] holds the [`Policy`] trait and every policy: `nearest` (MPDM in the DC-MRTA paper)
-//!   and `regret` (RBTS). A policy only *proposes* a task.
+//! - [`policy`] holds the [`Policy`] trait and every policy: `nearest` (MPDM in the DC-MRTA paper),
+//!   `regret` (RBTS), `auction` (a sequential single-item auction) and `attention` (learned). A
+//!   policy only *proposes* a task.
+//! - [`model`] is the attention network in candle (Kool et al. 2019 style encoder and pointer
+//!   decoder) and its features; [`train`] trains it by REINFORCE with a greedy-rollout baseline,
+//!   in any environment that can play an episode (the fast travel-time model in
+//!   [`train::fastsim`], or the full simulator, which lives above this crate).
 //! - [`claims`] is the one deterministic rule that settles competing proposals. Every agent and
 //!   the world evaluate it identically on the same relayed claims, so no process has to decide
 //!   for another: the world merely books the outcome that everybody can compute.
@@ -13,9 +18,12 @@
 //! tested, trained and run without any process, map or transport.
 
 pub mod claims;
+pub mod model;
 pub mod observation;
 pub mod policy;
+pub mod rng;
+pub mod train;
 
 pub use claims::{Claim, resolve};
 pub use observation::{Observation, RobotView, TaskView};
-pub use policy::{Policy, PolicyError, by_name};
+pub use policy::{Policy, PolicyError, build, by_name};

@@ -5,7 +5,8 @@
 //! - [`referee`] is the simulation loop, written once: validate answers → book claims with the
 //!   shared rule (`allocator::claims`) → integrate → [`contacts`] → pickups/deliveries →
 //!   [`metrics`]. [`snapshot`] publishes the state, with a grid index of bodies.
-//! - [`results`] writes `summary.json`, `tasks.csv` and `positions.csv`.
+//! - [`results`] writes `summary.json`, `tasks.csv` and `positions.csv`; [`trajectory`] the
+//!   per-tick log `trajectory.bin` that `dcmrta replay` draws.
 //! - [`process`] hosts the referee as the `world` OS process over iceoryx2.
 //!
 //! The referee never decides for a robot: it only validates, integrates and books outcomes that
@@ -22,6 +23,7 @@ pub mod results;
 pub mod scenario;
 pub mod snapshot;
 pub mod tasks;
+pub mod trajectory;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

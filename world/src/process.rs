@@ -13,10 +13,12 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState};
+use ipc_transport::iceoryx2::identifiers::UniquePublisherId;
 use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
 
+use crate::metrics::Violation;
 use crate::referee::{Outcome, Receipt, World};
 use crate::results::{RunInfo, Summary, write_all};
 use crate::scenario::{Mode, Scenario};
@@ -67,6 +69,14 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()?;
 
+    // The publisher each admitted robot speaks through: a message for robot K from any other
+    // publisher is a foreign sender, whatever pid it claims.
+    let mut owners: Vec<Option<UniquePublisherId>> = vec![None; n];
+    let need = if f.sim.min_agents == 0 {
+        n
+    } else {
+        f.sim.min_agents
+    };
     let mut notify_mismatches = 0;
     let summary;
     {
@@ -89,13 +99,13 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         // --- join ---
         let join_deadline = Instant::now() + Duration::from_secs_f64(f.sim.join_timeout_s);
         let mut last_publish = Instant::now() - JOIN_PERIOD;
-        while world.active_count() < n {
+        while world.active_count() < need {
             if ipc_transport::stop_requested() {
                 return Err("interrupted while agents were joining".into());
             }
             if Instant::now() >= join_deadline {
                 return Err(format!(
-                    "only {} of {n} agents joined within sim.join_timeout_s = {} s",
+                    "only {} of {need} agents joined within sim.join_timeout_s = {} s",
                     world.active_count(),
                     f.sim.join_timeout_s
                 )
@@ -106,17 +116,20 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 ports.tick.notify()?;
                 last_publish = Instant::now();
             }
-            drain(&ports, &mut world, &pids, false)?;
+            drain(&ports, &mut world, &pids, &mut owners, false)?;
             for id in pids.exited() {
                 pids.unwatch(id);
                 world.fail(id);
+                owners[id as usize] = None;
             }
             wait(JOIN_PERIOD)?;
         }
 
         // --- ticks ---
         let started = Instant::now();
-        let period = Duration::from_secs_f64(f.sim.dt_s as f64);
+        let period = Duration::from_secs_f64(f.sim.dt_s as f64 / f.sim.realtime_factor);
+        let mut tick_ms = Vec::new();
+        let mut log = crate::trajectory::Recorder::open(Some(&opts.out), &world, &f.sim.mode.to_string());
         let deadline_len = match f.sim.mode {
             Mode::Lockstep => Duration::from_millis(f.sim.deadline_ms),
             Mode::Realtime => period,
@@ -132,10 +145,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
             let deadline = tick_start + deadline_len;
             loop {
-                drain(&ports, &mut world, &pids, true)?;
+                drain(&ports, &mut world, &pids, &mut owners, true)?;
                 for id in pids.exited() {
                     pids.unwatch(id);
                     world.fail(id);
+                    owners[id as usize] = None;
                 }
                 if ipc_transport::stop_requested() {
                     interrupted = true;
@@ -162,6 +176,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 }
             }
             world.step();
+            tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
+            log.record(&world);
             if let Some(every) = opts.progress_every_s
                 && last_progress.elapsed().as_secs_f64() >= every
             {
@@ -182,6 +198,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
         }
         let wall_s = started.elapsed().as_secs_f64();
+        log.finish(&world);
         summary = Summary::of(
             &world,
             &RunInfo {
@@ -189,6 +206,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 run_id: opts.run_id.clone(),
                 wall_s,
                 agents: n,
+                tick_ms,
             },
         );
 
@@ -229,26 +247,34 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     })
 }
 
-/// Takes every pending agent message: hellos admit robots, answers go to the referee.
+/// Takes every pending agent message: hellos admit robots (binding the robot to the sending
+/// publisher and watching the sender's pid), answers go to the referee.
 fn drain(
     ports: &WorldPorts,
     world: &mut World,
     pids: &PidWatch,
+    owners: &mut [Option<UniquePublisherId>],
     running: bool,
 ) -> Result<(), Error> {
     while let Some(sample) = ports.state.receive()? {
         let msg: AgentState = *sample.payload();
+        let origin = sample.origin();
         drop(sample);
         let id = msg.robot_id;
-        let waiting = world
-            .robots()
-            .get(id as usize)
-            .is_some_and(|r| matches!(r.status, BodyStatus::Waiting | BodyStatus::Failed));
+        let slot = world.robots().get(id as usize).map(|r| r.status);
+        let waiting = matches!(slot, Some(BodyStatus::Waiting | BodyStatus::Failed));
         if waiting && msg.schema_version == ipc_schema::SCHEMA_VERSION {
             if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
-                continue;
+                owners[id as usize] = Some(origin);
+            } else {
+                pids.unwatch(id);
             }
-            pids.unwatch(id);
+            continue;
+        }
+        if let Some(owner) = owners.get(id as usize).copied().flatten()
+            && owner != origin
+        {
+            world.record_violation(Violation::ForeignSender);
             continue;
         }
         if running {

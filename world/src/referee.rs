@@ -283,6 +283,11 @@ impl World {
         Receipt::Accepted
     }
 
+    /// Records a violation found by the host (e.g. a message from a foreign publisher).
+    pub fn record_violation(&mut self, v: Violation) {
+        self.metrics.violation(v);
+    }
+
     /// Marks robot `id` failed (its process died): its task is re-opened and its body stays as an
     /// obstacle or is removed, as the scenario says. Failing a robot twice is a no-op.
     pub fn fail(&mut self, id: u32) {

@@ -26,6 +26,19 @@ pub struct RunInfo {
     pub wall_s: f64,
     /// Number of agent processes (or in-process robots) admitted at start.
     pub agents: usize,
+    /// Wall-clock duration of every tick (publish → step); milliseconds.
+    pub tick_ms: Vec<f64>,
+}
+
+/// The `q`-quantile (0..=1) of `v` by nearest rank; 0 for an empty slice.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let rank = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len());
+    s[rank - 1]
 }
 
 /// `summary.json`.
@@ -87,6 +100,10 @@ pub struct Summary {
     pub wall_s: f64,
     /// Ticks per wall-clock second.
     pub ticks_per_s: f64,
+    /// Median wall-clock duration of a tick; milliseconds.
+    pub tick_ms_p50: f64,
+    /// 99th percentile of the wall-clock duration of a tick; milliseconds.
+    pub tick_ms_p99: f64,
     /// The run id.
     pub run_id: String,
     /// Git revision of the binary.
@@ -143,6 +160,8 @@ impl Summary {
             } else {
                 0.0
             },
+            tick_ms_p50: quantile(&info.tick_ms, 0.5),
+            tick_ms_p99: quantile(&info.tick_ms, 0.99),
             run_id: info.run_id.clone(),
             git_rev: GIT_REV.to_string(),
         }

@@ -109,6 +109,12 @@ pub struct SimSection {
     pub max_time_s: f64,
     /// How long the world waits for all agents to join; seconds, > 0.
     pub join_timeout_s: f64,
+    /// The world starts ticking once this many agents joined (0: all of `robots.count`); the
+    /// others may join later, mid-run. 0..=robots.count.
+    pub min_agents: usize,
+    /// Realtime mode only: simulated seconds per wall-clock second (the wall period of a tick
+    /// is `dt_s / realtime_factor`); > 0. 1 is real time.
+    pub realtime_factor: f64,
 }
 
 /// How tasks are drawn.
@@ -144,8 +150,19 @@ pub struct TasksSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicySection {
-    /// Task-allocation policy of every robot: `nearest` or `regret`.
+    /// Task-allocation policy of every robot: `nearest`, `regret`, `auction` or `attention`.
     pub name: String,
+    /// Weights of the `attention` policy: a `.safetensors` file with its `.json` config beside
+    /// it; relative paths are relative to the scenario file. Empty (the default): the weights
+    /// shipped in the repository's `models/attention.safetensors`. Ignored by other policies.
+    pub weights: PathBuf,
+}
+
+impl PolicySection {
+    /// The attention weights to load: `None` for the shipped ones.
+    pub fn weights_path(&self) -> Option<&Path> {
+        (!self.weights.as_os_str().is_empty()).then_some(self.weights.as_path())
+    }
 }
 
 /// What stays of a failed robot.
@@ -221,6 +238,8 @@ impl Default for SimSection {
             deadline_ms: 2000,
             max_time_s: 7200.0,
             join_timeout_s: 60.0,
+            min_agents: 0,
+            realtime_factor: 1.0,
         }
     }
 }
@@ -248,6 +267,7 @@ impl Default for PolicySection {
     fn default() -> Self {
         Self {
             name: "nearest".into(),
+            weights: PathBuf::new(),
         }
     }
 }
@@ -378,6 +398,10 @@ impl Scenario {
             let base = path.parent().unwrap_or(Path::new("."));
             file.map.path = base.join(&file.map.path);
         }
+        if !file.policy.weights.as_os_str().is_empty() && file.policy.weights.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            file.policy.weights = base.join(&file.policy.weights);
+        }
         check(&file, path)?;
         let map = GridMap::load(&file.map.path, file.map.cell_size_m)?;
         check_against_map(&file, &map, path)?;
@@ -457,6 +481,17 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     positive("sim.deadline_ms", f.sim.deadline_ms as f64)?;
     positive("sim.max_time_s", f.sim.max_time_s)?;
     positive("sim.join_timeout_s", f.sim.join_timeout_s)?;
+    positive("sim.realtime_factor", f.sim.realtime_factor)?;
+    if f.sim.min_agents > f.robots.count {
+        return Err(invalid(
+            path,
+            "sim.min_agents",
+            format!(
+                "must be <= robots.count ({}), got {}",
+                f.robots.count, f.sim.min_agents
+            ),
+        ));
+    }
     positive("tasks.sigma_cells", f.tasks.sigma_cells as f64)?;
     positive(
         "tasks.arrival_tolerance_m",
@@ -510,8 +545,12 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             "the hotspots generator needs at least one hotspot".into(),
         ));
     }
-    if let Err(e) = allocator::by_name(&f.policy.name) {
-        return Err(invalid(path, "policy.name", e.to_string()));
+    match allocator::build(&f.policy.name, f.policy.weights_path()) {
+        Err(e @ allocator::PolicyError::Weights { .. }) => {
+            return Err(invalid(path, "policy.weights", e.to_string()));
+        }
+        Err(e) => return Err(invalid(path, "policy.name", e.to_string())),
+        Ok(_) => {}
     }
     Ok(())
 }

@@ -123,3 +123,96 @@ fn unknown_name_lists_the_known_ones() {
         "{e}"
     );
 }
+
+#[test]
+fn every_policy_handles_many_robots_and_a_large_window() {
+    // 64 tasks, 1000 robots: the largest observation the runtime can produce.
+    let mut s = 99u64;
+    let tasks: Vec<TaskView> = (0..64)
+        .map(|i| TaskView {
+            id: i,
+            origin: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
+            destination: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
+            pickup_distance_m: rng(&mut s) * 80.0,
+            length_m: rng(&mut s) * 80.0,
+            claimed: i % 5 == 0,
+        })
+        .collect();
+    let others: Vec<RobotView> = (0..1000)
+        .map(|id| RobotView {
+            id: id + 10,
+            position: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
+            busy_s: if id % 3 == 0 { 0.0 } else { rng(&mut s) * 30.0 },
+        })
+        .collect();
+    let o = obs(&tasks, &others);
+    for name in POLICY_NAMES {
+        let id = by_name(name).unwrap().choose(&o).unwrap();
+        assert!(tasks.iter().any(|t| t.id == id && t.is_available()), "{name}");
+    }
+}
+
+#[test]
+fn hostile_numbers_never_make_a_policy_choose_badly() {
+    let t = |id, k: f32, origin: [f32; 2]| TaskView {
+        id,
+        origin,
+        destination: [f32::NAN, 1.0],
+        pickup_distance_m: k,
+        length_m: 1.0,
+        claimed: false,
+    };
+    let tasks = [
+        t(1, f32::NAN, [0.0, 0.0]),
+        t(2, 3.0, [f32::INFINITY, 2.0]),
+        t(3, 4.0, [1.0, 1.0]),
+    ];
+    let others = [RobotView {
+        id: 8,
+        position: [f32::NAN, 2.0],
+        busy_s: f32::INFINITY,
+    }];
+    let o = obs(&tasks, &others);
+    for name in POLICY_NAMES {
+        let id = by_name(name).unwrap().choose(&o);
+        assert!(matches!(id, Some(2) | Some(3)), "{name}: {id:?}");
+    }
+}
+
+#[test]
+fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
+    let t = |id, k: f32, origin| TaskView {
+        id,
+        origin,
+        destination: [0.0, 0.0],
+        pickup_distance_m: k,
+        length_m: 1.0,
+        claimed: false,
+    };
+    // I am at (1, 2). Task 1 at (3, 2) is nearest for me (2 m) but robot 8 stands 0.5 m from
+    // it; task 2 at (-1, 2) is 2 m from me. The auction sells task 1 to robot 8 first.
+    let tasks = [t(1, 2.0, [3.0, 2.0]), t(2, 2.5, [-1.5, 2.0])];
+    let idle = [RobotView {
+        id: 8,
+        position: [3.5, 2.0],
+        busy_s: 0.0,
+    }];
+    assert_eq!(by_name("auction").unwrap().choose(&obs(&tasks, &idle)), Some(2));
+    // A busy robot does not bid.
+    let busy = [RobotView {
+        busy_s: 5.0,
+        ..idle[0]
+    }];
+    assert_eq!(by_name("auction").unwrap().choose(&obs(&tasks, &busy)), Some(1));
+}
+
+#[test]
+fn attention_weights_path_errors_name_the_file() {
+    let e = build("attention", Some(std::path::Path::new("/no/such/w.safetensors")))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("/no/such/w.json"), "{e}");
+    // Other policies ignore the weights path.
+    assert!(build("nearest", Some(std::path::Path::new("/no/such"))).is_ok());
+}

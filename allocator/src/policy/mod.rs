@@ -2,15 +2,27 @@
 //!
 //! A policy maps an [`Observation`] to the id of one available task, or `None`. It never sees
 //! the transport and never books anything: the claim rule ([`crate::claims`]) settles conflicts.
+//!
+//! | name | what it does |
+//! |---|---|
+//! | `nearest` | the task whose origin is nearest by path distance (MPDM) |
+//! | `regret` | the task where the decider's lead over the closest other robot is largest (RBTS) |
+//! | `auction` | a sequential single-item auction among the idle robots the decider knows |
+//! | `attention` | the learned attention network ([`crate::model`]), greedy decoding |
 
+pub mod attention;
+mod auction;
 mod nearest;
 mod regret;
 
+pub use attention::{Attention, Decoding, default_weights};
+pub use auction::Auction;
 pub use nearest::Nearest;
 pub use regret::Regret;
 
 use crate::observation::Observation;
 use std::fmt;
+use std::path::{Path, PathBuf};
 
 /// A task-allocation policy, evaluated by each robot for itself.
 pub trait Policy: Send {
@@ -23,34 +35,60 @@ pub trait Policy: Send {
 }
 
 /// Names accepted by [`by_name`].
-pub const POLICY_NAMES: &[&str] = &["nearest", "regret"];
+pub const POLICY_NAMES: &[&str] = &["nearest", "regret", "auction", "attention"];
 
-/// A policy name that is not known.
+/// Why a policy could not be built.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PolicyError {
-    /// The name that was asked for.
-    pub name: String,
+pub enum PolicyError {
+    /// No policy has this name.
+    Unknown {
+        /// The name that was asked for.
+        name: String,
+    },
+    /// The attention policy's weights or their config could not be loaded.
+    Weights {
+        /// The weights file.
+        path: PathBuf,
+        /// What went wrong (names the file).
+        message: String,
+    },
 }
 
 impl fmt::Display for PolicyError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "unknown policy {:?}; known: {}",
-            self.name,
-            POLICY_NAMES.join(", ")
-        )
+        match self {
+            PolicyError::Unknown { name } => write!(
+                f,
+                "unknown policy {name:?}; known: {}",
+                POLICY_NAMES.join(", ")
+            ),
+            PolicyError::Weights { message, .. } => {
+                write!(f, "attention weights: {message}")
+            }
+        }
     }
 }
 
 impl std::error::Error for PolicyError {}
 
-/// Builds the policy called `name`.
+/// Builds the policy called `name`; `attention` gets the shipped weights
+/// ([`default_weights`]). Same as [`build`]`(name, None)`.
 pub fn by_name(name: &str) -> Result<Box<dyn Policy>, PolicyError> {
+    build(name, None)
+}
+
+/// Builds the policy called `name`; `weights` (a `.safetensors` file with its `.json` config
+/// beside it) replaces the shipped attention weights and is ignored by the other policies.
+pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, PolicyError> {
     match name {
         "nearest" => Ok(Box::new(Nearest)),
         "regret" => Ok(Box::new(Regret)),
-        _ => Err(PolicyError { name: name.into() }),
+        "auction" => Ok(Box::new(Auction)),
+        "attention" => {
+            let path = weights.map_or_else(default_weights, Path::to_path_buf);
+            Ok(Box::new(Attention::load(&path)?))
+        }
+        _ => Err(PolicyError::Unknown { name: name.into() }),
     }
 }
 

@@ -1,0 +1,81 @@
+//! The attention model's hyper-parameters, saved as JSON next to the weights.
+
+use serde::{Deserialize, Serialize};
+
+/// Shape of an [`super::AttentionModel`]. Saved as `NAME.json` beside `NAME.safetensors`; a
+/// weights file is only meaningful together with the config it was trained with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AttentionConfig {
+    /// Format version of this config; must equal [`AttentionConfig::VERSION`].
+    pub version: u32,
+    /// Embedding width `d`; > 0 and a multiple of `heads`.
+    pub d_model: usize,
+    /// Attention heads per attention layer; > 0.
+    pub heads: usize,
+    /// Encoder layers (each: task self-attention, task→robot cross-attention, feed-forward); > 0.
+    pub layers: usize,
+    /// Hidden width of each feed-forward block; > 0.
+    pub ff_hidden: usize,
+    /// Pointer logits are `tanh_clip · tanh(u)` (Kool et al. 2019 use 10); > 0.
+    pub tanh_clip: f32,
+    /// Every distance feature is divided by this; metres, > 0 (about the map's size).
+    pub distance_scale_m: f32,
+}
+
+impl AttentionConfig {
+    /// The current config format.
+    pub const VERSION: u32 = 1;
+
+    /// Checks every field; the message names the field.
+    pub fn check(&self) -> Result<(), String> {
+        if self.version != Self::VERSION {
+            return Err(format!(
+                "version: expected {}, got {}",
+                Self::VERSION,
+                self.version
+            ));
+        }
+        let positive = [
+            ("d_model", self.d_model),
+            ("heads", self.heads),
+            ("layers", self.layers),
+            ("ff_hidden", self.ff_hidden),
+        ];
+        for (k, v) in positive {
+            if v == 0 {
+                return Err(format!("{k}: must be > 0"));
+            }
+        }
+        if self.d_model % self.heads != 0 {
+            return Err(format!(
+                "d_model: must be a multiple of heads ({}), got {}",
+                self.heads, self.d_model
+            ));
+        }
+        if !(self.tanh_clip.is_finite() && self.tanh_clip > 0.0) {
+            return Err(format!("tanh_clip: must be > 0, got {}", self.tanh_clip));
+        }
+        if !(self.distance_scale_m.is_finite() && self.distance_scale_m > 0.0) {
+            return Err(format!(
+                "distance_scale_m: must be > 0, got {}",
+                self.distance_scale_m
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Default for AttentionConfig {
+    fn default() -> Self {
+        Self {
+            version: Self::VERSION,
+            d_model: 32,
+            heads: 4,
+            layers: 2,
+            ff_hidden: 64,
+            tanh_clip: 10.0,
+            distance_scale_m: 32.0,
+        }
+    }
+}

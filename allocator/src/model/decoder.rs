@@ -1,0 +1,62 @@
+//! The pointer decoder (Kool et al. 2019, Sec. 3.2, one step): a context query from the
+//! pooled task embeddings and the decider's own embedding, one compatibility logit per task,
+//! clipped by `C · tanh`, with masked (unavailable or padded) tasks at [`super::features::MASKED`].
+//!
+//! A learned scalar distance prior `−β · k` is added to each logit (β starts at 0, so a fresh
+//! model is the uniform-ish random policy). It lets training find the greedy nearest-task
+//! behaviour in a few steps and spend the rest of its budget on what attention adds to it.
+
+use candle_core::{D, Module, Result, Tensor};
+use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
+
+use super::AttentionConfig;
+use super::features::ME_FEATURES;
+
+/// Context query, task keys, clipped compatibility.
+#[derive(Clone, Debug)]
+pub(crate) struct PointerDecoder {
+    me: Linear,
+    context: Linear,
+    key: Linear,
+    distance_prior: Tensor,
+    clip: f64,
+    d: usize,
+}
+
+impl PointerDecoder {
+    pub(crate) fn new(cfg: &AttentionConfig, vb: VarBuilder) -> Result<Self> {
+        let d = cfg.d_model;
+        Ok(Self {
+            me: linear(ME_FEATURES, d, vb.pp("me"))?,
+            context: linear(2 * d, d, vb.pp("context"))?,
+            key: linear_no_bias(d, d, vb.pp("key"))?,
+            distance_prior: vb.get_with_hints(1, "distance_prior", candle_nn::Init::Const(0.0))?,
+            clip: cfg.tanh_clip as f64,
+            d,
+        })
+    }
+
+    /// `x [N, T, d]`, `valid [N, T]` (1 real, 0 padding), `me [N, ME]`, `pickup [N, T]`,
+    /// `choice_mask [N, T]` → logits `[N, T]`.
+    pub(crate) fn forward(
+        &self,
+        x: &Tensor,
+        valid: &Tensor,
+        me: &Tensor,
+        pickup: &Tensor,
+        choice_mask: &Tensor,
+    ) -> Result<Tensor> {
+        let count = valid.sum_keepdim(1)?.clamp(1.0, f64::INFINITY)?;
+        let pooled = x
+            .broadcast_mul(&valid.unsqueeze(2)?)?
+            .sum(1)?
+            .broadcast_div(&count)?;
+        let me = self.me.forward(me)?.relu()?;
+        let q = self.context.forward(&Tensor::cat(&[&pooled, &me], D::Minus1)?)?;
+        let k = self.key.forward(x)?;
+        let u = (k.matmul(&q.unsqueeze(2)?)?.squeeze(2)? / (self.d as f64).sqrt())?;
+        let logits = (u.tanh()? * self.clip)?;
+        let prior = pickup.broadcast_mul(&self.distance_prior)?;
+        (logits - prior)? + choice_mask
+    }
+}

@@ -1,0 +1,240 @@
+//! From an [`Observation`] to the model's input: plain per-decision features ([`Encoded`]) and
+//! padded batches of them as tensors ([`Batch`]).
+//!
+//! Everything is relative to the decider and divided by `distance_scale_m`, so the same weights
+//! serve any map position, window size and robot count. Non-finite distances (unreachable
+//! origins) are clamped to [`FAR`] and flagged.
+//!
+//! | per task (`TASK_FEATURES`) | per robot (`ROBOT_FEATURES`) | decider (`ME_FEATURES`) |
+//! |---|---|---|
+//! | `k`, `l`, origin − me (x, y), destination − me (x, y), claimed, unreachable, available | position − me (x, y), busy distance `busy_s · v`, idle | position (x, y), ln(1 + robots), idle share of the others |
+//!
+//! Two pairwise terms enter the attention as geometric biases: task→robot, the distance a robot
+//! still has to cover before it could reach the task's origin (`|p_r − o_t| + busy_r · v`, the
+//! regret baseline's estimate), and task→task, the distance from task i's destination to task
+//! j's origin (how well j chains after i).
+
+use candle_core::{Device, Result, Tensor};
+
+use crate::observation::Observation;
+
+/// Features per task.
+pub const TASK_FEATURES: usize = 9;
+/// Features per other robot.
+pub const ROBOT_FEATURES: usize = 4;
+/// Features of the decider itself.
+pub const ME_FEATURES: usize = 4;
+/// Largest scaled distance; farther (or unreachable) counts as this far.
+pub const FAR: f32 = 4.0;
+/// Additive logit of a masked entry: `exp(MASKED)` is exactly 0 in f32, yet finite (no NaN).
+pub const MASKED: f32 = -1.0e4;
+
+/// One observation as plain numbers, ready to be batched.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Encoded {
+    /// Task ids, in observation order.
+    pub ids: Vec<u32>,
+    /// `ids.len() × TASK_FEATURES`, row-major.
+    pub tasks: Vec<f32>,
+    /// Which tasks the policy may choose.
+    pub available: Vec<bool>,
+    /// Number of other robots.
+    pub n_robots: usize,
+    /// `n_robots × ROBOT_FEATURES`, row-major.
+    pub robots: Vec<f32>,
+    /// The decider's features.
+    pub me: [f32; ME_FEATURES],
+    /// `ids.len() × n_robots`: scaled distance robot r still covers before reaching task t.
+    pub task_robot: Vec<f32>,
+    /// `ids.len() × ids.len()`: scaled distance from task i's destination to task j's origin.
+    pub task_task: Vec<f32>,
+}
+
+impl Encoded {
+    /// Number of tasks.
+    pub fn n_tasks(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Number of available tasks.
+    pub fn n_available(&self) -> usize {
+        self.available.iter().filter(|&&a| a).count()
+    }
+}
+
+fn scaled(d: f32, scale: f32) -> f32 {
+    if d.is_finite() {
+        (d / scale).clamp(-FAR, FAR)
+    } else {
+        FAR
+    }
+}
+
+fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// The features of `obs`, distances divided by `scale_m` (> 0).
+pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
+    let me = obs.me.position;
+    let v = if obs.max_speed.is_finite() && obs.max_speed > 0.0 {
+        obs.max_speed
+    } else {
+        1.0
+    };
+    let nt = obs.tasks.len();
+    let nr = obs.others.len();
+    let mut tasks = Vec::with_capacity(nt * TASK_FEATURES);
+    let mut available = Vec::with_capacity(nt);
+    for t in obs.tasks {
+        let unreachable = !(t.pickup_distance_m.is_finite() && t.length_m.is_finite());
+        tasks.extend_from_slice(&[
+            scaled(t.pickup_distance_m, scale_m),
+            scaled(t.length_m, scale_m),
+            scaled(t.origin[0] - me[0], scale_m),
+            scaled(t.origin[1] - me[1], scale_m),
+            scaled(t.destination[0] - me[0], scale_m),
+            scaled(t.destination[1] - me[1], scale_m),
+            t.claimed as u8 as f32,
+            unreachable as u8 as f32,
+            t.is_available() as u8 as f32,
+        ]);
+        available.push(t.is_available());
+    }
+    let mut robots = Vec::with_capacity(nr * ROBOT_FEATURES);
+    let mut idle = 0usize;
+    for r in obs.others {
+        let busy = if r.busy_s.is_finite() {
+            r.busy_s.max(0.0)
+        } else {
+            0.0
+        };
+        idle += (busy == 0.0) as usize;
+        robots.extend_from_slice(&[
+            scaled(r.position[0] - me[0], scale_m),
+            scaled(r.position[1] - me[1], scale_m),
+            scaled(busy * v, scale_m),
+            (busy == 0.0) as u8 as f32,
+        ]);
+    }
+    let mut task_robot = Vec::with_capacity(nt * nr);
+    for t in obs.tasks {
+        for r in obs.others {
+            let busy = if r.busy_s.is_finite() {
+                r.busy_s.max(0.0)
+            } else {
+                0.0
+            };
+            task_robot.push(scaled(dist(r.position, t.origin) + busy * v, scale_m));
+        }
+    }
+    let mut task_task = Vec::with_capacity(nt * nt);
+    for a in obs.tasks {
+        for b in obs.tasks {
+            task_task.push(scaled(dist(a.destination, b.origin), scale_m));
+        }
+    }
+    Encoded {
+        ids: obs.tasks.iter().map(|t| t.id).collect(),
+        tasks,
+        available,
+        n_robots: nr,
+        robots,
+        me: [
+            scaled(me[0], scale_m),
+            scaled(me[1], scale_m),
+            (1.0 + nr as f32).ln(),
+            if nr > 0 { idle as f32 / nr as f32 } else { 0.0 },
+        ],
+        task_robot,
+        task_task,
+    }
+}
+
+/// A padded batch of observations as tensors; `N` observations, `T` = most tasks of any,
+/// `R` = most other robots of any, plus one always-present "nobody" robot slot at index 0 so
+/// that cross-attention never sees an all-masked row.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// `[N, T, TASK_FEATURES]`.
+    pub tasks: Tensor,
+    /// `[N, R, ROBOT_FEATURES]` (R may be 0).
+    pub robots: Tensor,
+    /// `[N, ME_FEATURES]`.
+    pub me: Tensor,
+    /// `[N, T]`: 1 for a real task, 0 for padding.
+    pub task_valid: Tensor,
+    /// `[N, T]`: 0 for a real task, [`MASKED`] for padding (additive key mask).
+    pub task_key_mask: Tensor,
+    /// `[N, T]`: 0 for an available task, [`MASKED`] otherwise (additive pointer mask).
+    pub choice_mask: Tensor,
+    /// `[N, R + 1]`: additive key mask of the robot slots (slot 0 always 0).
+    pub robot_key_mask: Tensor,
+    /// `[N, T, R + 1]`: task→robot distance (slot 0: 0).
+    pub task_robot: Tensor,
+    /// `[N, T, T]`: task→task chaining distance.
+    pub task_task: Tensor,
+    /// `[N, T]`: the scaled pickup distance `k` (for the decoder's distance prior).
+    pub pickup: Tensor,
+    /// Number of tasks of each observation (the rest of its row is padding).
+    pub n_tasks: Vec<usize>,
+}
+
+/// Pads `items` into one [`Batch`] on `device`. Every item needs at least one task.
+pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
+    let n = items.len();
+    if n == 0 || items.iter().any(|e| e.n_tasks() == 0) {
+        candle_core::bail!("a batch needs at least one observation, each with a task");
+    }
+    let t = items.iter().map(|e| e.n_tasks()).max().unwrap_or(1);
+    let r = items.iter().map(|e| e.n_robots).max().unwrap_or(0);
+    let r1 = r + 1;
+    let mut tasks = vec![0f32; n * t * TASK_FEATURES];
+    let mut robots = vec![0f32; n * r * ROBOT_FEATURES];
+    let mut me = vec![0f32; n * ME_FEATURES];
+    let mut valid = vec![0f32; n * t];
+    let mut key_mask = vec![MASKED; n * t];
+    let mut choice = vec![MASKED; n * t];
+    let mut robot_mask = vec![MASKED; n * r1];
+    let mut tr = vec![0f32; n * t * r1];
+    let mut tt = vec![0f32; n * t * t];
+    let mut pickup = vec![0f32; n * t];
+    for (b, e) in items.iter().enumerate() {
+        let nt = e.n_tasks();
+        let nr = e.n_robots;
+        let dst = b * t * TASK_FEATURES;
+        tasks[dst..dst + nt * TASK_FEATURES].copy_from_slice(&e.tasks);
+        let dst = b * r * ROBOT_FEATURES;
+        robots[dst..dst + nr * ROBOT_FEATURES].copy_from_slice(&e.robots);
+        me[b * ME_FEATURES..(b + 1) * ME_FEATURES].copy_from_slice(&e.me);
+        for i in 0..nt {
+            valid[b * t + i] = 1.0;
+            key_mask[b * t + i] = 0.0;
+            if e.available[i] {
+                choice[b * t + i] = 0.0;
+            }
+            pickup[b * t + i] = e.tasks[i * TASK_FEATURES];
+            let row = (b * t + i) * r1;
+            tr[row + 1..row + 1 + nr].copy_from_slice(&e.task_robot[i * nr..(i + 1) * nr]);
+            let row = (b * t + i) * t;
+            tt[row..row + nt].copy_from_slice(&e.task_task[i * nt..(i + 1) * nt]);
+        }
+        robot_mask[b * r1] = 0.0;
+        for j in 0..nr {
+            robot_mask[b * r1 + 1 + j] = 0.0;
+        }
+    }
+    Ok(Batch {
+        tasks: Tensor::from_vec(tasks, (n, t, TASK_FEATURES), device)?,
+        robots: Tensor::from_vec(robots, (n, r, ROBOT_FEATURES), device)?,
+        me: Tensor::from_vec(me, (n, ME_FEATURES), device)?,
+        task_valid: Tensor::from_vec(valid, (n, t), device)?,
+        task_key_mask: Tensor::from_vec(key_mask, (n, t), device)?,
+        choice_mask: Tensor::from_vec(choice, (n, t), device)?,
+        robot_key_mask: Tensor::from_vec(robot_mask, (n, r1), device)?,
+        task_robot: Tensor::from_vec(tr, (n, t, r1), device)?,
+        task_task: Tensor::from_vec(tt, (n, t, t), device)?,
+        pickup: Tensor::from_vec(pickup, (n, t), device)?,
+        n_tasks: items.iter().map(|e| e.n_tasks()).collect(),
+    })
+}

@@ -1,0 +1,187 @@
+use super::*;
+use crate::observation::{Observation, RobotView, TaskView};
+
+fn small_cfg() -> AttentionConfig {
+    AttentionConfig {
+        d_model: 16,
+        heads: 4,
+        layers: 2,
+        ff_hidden: 24,
+        ..AttentionConfig::default()
+    }
+}
+
+fn case(n_tasks: usize, n_robots: usize, seed: u64) -> (Vec<TaskView>, Vec<RobotView>) {
+    let mut r = SplitMix64::new(seed);
+    let mut f = move |s: f64| r.uniform(0.0, s) as f32;
+    let tasks = (0..n_tasks)
+        .map(|i| TaskView {
+            id: i as u32 * 2,
+            origin: [f(30.0), f(30.0)],
+            destination: [f(30.0), f(30.0)],
+            pickup_distance_m: if i == 1 { f32::INFINITY } else { f(40.0) },
+            length_m: f(40.0),
+            claimed: i == 2,
+        })
+        .collect();
+    let robots = (0..n_robots)
+        .map(|i| RobotView {
+            id: 100 + i as u32,
+            position: [f(30.0), f(30.0)],
+            busy_s: if i % 2 == 0 { 0.0 } else { f(20.0) },
+        })
+        .collect();
+    (tasks, robots)
+}
+
+fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
+    Observation {
+        me: RobotView {
+            id: 1,
+            position: [5.0, 5.0],
+            busy_s: 0.0,
+        },
+        max_speed: 1.0,
+        time_s: 0.0,
+        tasks,
+        others,
+    }
+}
+
+#[test]
+fn every_variable_gets_a_finite_gradient() {
+    let cfg = small_cfg();
+    let (varmap, model) = AttentionModel::init(&cfg, 11).unwrap();
+    let cases: Vec<_> = [(6, 5), (3, 0), (9, 12)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(t, r))| case(t, r, i as u64))
+        .collect();
+    let encs: Vec<Encoded> = cases
+        .iter()
+        .map(|(t, r)| encode(&obs(t, r), cfg.distance_scale_m))
+        .collect();
+    let refs: Vec<&Encoded> = encs.iter().collect();
+    let b = batch(&refs, &Device::Cpu).unwrap();
+    // Pick the first available task of each observation.
+    let actions: Vec<u32> = encs
+        .iter()
+        .map(|e| e.available.iter().position(|&a| a).unwrap() as u32)
+        .collect();
+    let logp = model.log_probs(&b).unwrap();
+    let a = Tensor::from_vec(actions, (3, 1), &Device::Cpu).unwrap();
+    // A non-trivial loss so that the distance prior gets a gradient too (its gradient is
+    // exactly 0 only by accident).
+    let loss = logp.gather(&a, 1).unwrap().sum_all().unwrap();
+    let grads = loss.backward().unwrap();
+    let data = varmap.data().lock().unwrap();
+    assert!(data.len() > 20, "{} variables", data.len());
+    for (name, var) in data.iter() {
+        let g = grads
+            .get(var.as_tensor())
+            .unwrap_or_else(|| panic!("{name}: no gradient"));
+        let v: Vec<f32> = g.flatten_all().unwrap().to_vec1().unwrap();
+        assert!(v.iter().all(|x| x.is_finite()), "{name}: non-finite gradient");
+        assert!(v.iter().any(|x| *x != 0.0), "{name}: gradient is all zero");
+    }
+}
+
+#[test]
+fn masked_and_padded_tasks_get_no_probability() {
+    let cfg = small_cfg();
+    let (_, model) = AttentionModel::init(&cfg, 1).unwrap();
+    let (t1, r1) = case(5, 3, 1);
+    let (t2, r2) = case(8, 0, 2);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
+    let p: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
+        .unwrap()
+        .to_vec2()
+        .unwrap();
+    for (row, e) in p.iter().zip([&e1, &e2]) {
+        assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        for (i, &pi) in row.iter().enumerate() {
+            let available = i < e.n_tasks() && e.available[i];
+            assert_eq!(pi > 0.0, available, "task {i}: p = {pi}");
+        }
+    }
+}
+
+#[test]
+fn batching_does_not_change_a_decision() {
+    let cfg = small_cfg();
+    let (_, model) = AttentionModel::init(&cfg, 2).unwrap();
+    let (t1, r1) = case(4, 2, 5);
+    let (t2, r2) = case(10, 7, 6);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    let alone: Vec<f32> = model
+        .forward(&batch(&[&e1], &Device::Cpu).unwrap())
+        .unwrap()
+        .squeeze(0)
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    let both: Vec<Vec<f32>> = model
+        .forward(&batch(&[&e1, &e2], &Device::Cpu).unwrap())
+        .unwrap()
+        .to_vec2()
+        .unwrap();
+    for i in 0..e1.n_tasks() {
+        if e1.available[i] {
+            assert!((alone[i] - both[0][i]).abs() < 1e-4, "{alone:?} {both:?}");
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_weights_and_save_load_round_trip() {
+    let cfg = small_cfg();
+    let (vm, a) = AttentionModel::init(&cfg, 42).unwrap();
+    let (_, b) = AttentionModel::init(&cfg, 42).unwrap();
+    let (_, c) = AttentionModel::init(&cfg, 43).unwrap();
+    let (t, r) = case(7, 4, 9);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let bt = batch(&[&e], &Device::Cpu).unwrap();
+    let out = |m: &AttentionModel| -> Vec<f32> {
+        m.forward(&bt).unwrap().flatten_all().unwrap().to_vec1().unwrap()
+    };
+    assert_eq!(out(&a), out(&b));
+    assert_ne!(out(&a), out(&c));
+    let dir = std::env::temp_dir().join(format!("dcmrta-model-{}", std::process::id()));
+    let path = dir.join("m.safetensors");
+    AttentionModel::save(&vm, &cfg, &path).unwrap();
+    let loaded = AttentionModel::load(&path).unwrap();
+    assert_eq!(out(&loaded), out(&a));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_config_and_missing_files_are_named() {
+    let e = AttentionModel::load(Path::new("/nonexistent/w.safetensors")).unwrap_err();
+    assert!(e.contains("/nonexistent/w.json"), "{e}");
+    let bad = AttentionConfig {
+        d_model: 10,
+        heads: 4,
+        ..AttentionConfig::default()
+    };
+    assert!(bad.check().unwrap_err().contains("d_model"));
+}
+
+#[test]
+fn large_window_and_many_robots() {
+    let cfg = AttentionConfig::default();
+    let (_, model) = AttentionModel::init(&cfg, 4).unwrap();
+    let (t, r) = case(64, 1000, 3);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let l: Vec<f32> = model
+        .forward(&batch(&[&e], &Device::Cpu).unwrap())
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    assert_eq!(l.len(), 64);
+    assert!(l.iter().all(|x| x.is_finite()));
+}

@@ -1,0 +1,228 @@
+//! Training the attention policy: REINFORCE with a greedy-rollout baseline (Kool et al. 2019,
+//! Sec. 4; here the baseline is the *current* policy's greedy rollout on the same instance, the
+//! self-critical form of Rennie et al. 2017).
+//!
+//! - [`Actor`] takes decisions for a whole batch of robots at once (nearest, greedy or sampled)
+//!   and records what it sampled.
+//! - [`Env`] plays one episode of an instance with an actor: the fast travel-time model
+//!   ([`fastsim`]) here, or the full simulator (ORCA navigation), which lives above this crate
+//!   and drives the actor through [`RecordingPolicy`].
+//! - [`reinforce`] is the trainer: rollouts, the loss, gradient steps, checkpoints.
+
+pub mod fastsim;
+pub mod reinforce;
+
+use std::sync::{Arc, Mutex};
+
+use candle_core::Device;
+
+use crate::model::{AttentionModel, Encoded, batch, encode};
+use crate::observation::Observation;
+use crate::policy::Policy;
+use crate::rng::{SplitMix64, sample_index};
+
+/// One sampled decision: what the robot saw and which task (index into `enc.ids`) it took.
+#[derive(Clone, Debug)]
+pub struct Step {
+    /// The observation's features.
+    pub enc: Encoded,
+    /// The chosen task's index.
+    pub action: usize,
+}
+
+/// Who decides.
+#[derive(Clone, Debug)]
+enum Brain {
+    /// The `nearest` rule on the encoded `k` (the reference every result is compared with).
+    Nearest,
+    /// The network, greedy.
+    Greedy(Arc<AttentionModel>),
+    /// The network, sampled with our own RNG; decisions with a real choice are recorded.
+    Sample(Arc<AttentionModel>, SplitMix64),
+}
+
+/// Takes decisions for batches of observations.
+#[derive(Clone, Debug)]
+pub struct Actor {
+    brain: Brain,
+    scale_m: f32,
+    /// Decisions recorded while sampling (only those with at least two available tasks: a
+    /// forced choice has log-probability 0 and no gradient).
+    pub steps: Vec<Step>,
+    /// Decisions taken (all modes).
+    pub decisions: usize,
+}
+
+impl Actor {
+    /// The nearest-task rule; `scale_m` only scales features.
+    pub fn nearest(scale_m: f32) -> Self {
+        Self::with(Brain::Nearest, scale_m)
+    }
+
+    /// The network, greedy decoding.
+    pub fn greedy(model: Arc<AttentionModel>) -> Self {
+        let s = model.config().distance_scale_m;
+        Self::with(Brain::Greedy(model), s)
+    }
+
+    /// The network, sampled from its distribution with an RNG seeded by `seed`.
+    pub fn sampling(model: Arc<AttentionModel>, seed: u64) -> Self {
+        let s = model.config().distance_scale_m;
+        Self::with(Brain::Sample(model, SplitMix64::new(seed)), s)
+    }
+
+    fn with(brain: Brain, scale_m: f32) -> Self {
+        Self {
+            brain,
+            scale_m,
+            steps: Vec::new(),
+            decisions: 0,
+        }
+    }
+
+    /// The distance scale of the features this actor expects.
+    pub fn scale_m(&self) -> f32 {
+        self.scale_m
+    }
+
+    /// Features of `obs` as this actor encodes them.
+    pub fn encode(&self, obs: &Observation) -> Encoded {
+        encode(obs, self.scale_m)
+    }
+
+    /// One decision per observation: index into its `ids`, `None` when nothing is available.
+    /// All observations with a real choice go through the network in one batch.
+    pub fn act(&mut self, encs: &[Encoded]) -> Vec<Option<usize>> {
+        let mut out: Vec<Option<usize>> = encs
+            .iter()
+            .map(|e| {
+                let mut avail = (0..e.n_tasks()).filter(|&i| e.available[i]);
+                match (avail.next(), avail.next()) {
+                    (None, _) => None,
+                    (Some(i), None) => Some(i),
+                    _ => Some(usize::MAX), // to be decided below
+                }
+            })
+            .collect();
+        self.decisions += out.iter().filter(|o| o.is_some()).count();
+        let open: Vec<usize> = (0..encs.len())
+            .filter(|&i| out[i] == Some(usize::MAX))
+            .collect();
+        if open.is_empty() {
+            return out;
+        }
+        let model = match &self.brain {
+            Brain::Nearest => {
+                for &i in &open {
+                    out[i] = nearest_index(&encs[i]);
+                }
+                return out;
+            }
+            Brain::Greedy(m) | Brain::Sample(m, _) => Arc::clone(m),
+        };
+        let items: Vec<&Encoded> = open.iter().map(|&i| &encs[i]).collect();
+        let logits = batch(&items, &Device::Cpu)
+            .and_then(|b| model.forward(&b))
+            .and_then(|l| l.to_vec2::<f32>());
+        let Ok(logits) = logits else {
+            for &i in &open {
+                out[i] = nearest_index(&encs[i]);
+            }
+            return out;
+        };
+        for (row, &i) in open.iter().enumerate() {
+            let e = &encs[i];
+            let l = &logits[row][..e.n_tasks()];
+            let choice = match &mut self.brain {
+                Brain::Nearest => unreachable!(),
+                Brain::Greedy(_) => (0..e.n_tasks())
+                    .filter(|&j| e.available[j] && l[j].is_finite())
+                    .min_by(|&a, &b| l[b].total_cmp(&l[a]).then(e.ids[a].cmp(&e.ids[b]))),
+                Brain::Sample(_, rng) => {
+                    let max = (0..e.n_tasks())
+                        .filter(|&j| e.available[j])
+                        .map(|j| l[j])
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    let w: Vec<f64> = (0..e.n_tasks())
+                        .map(|j| {
+                            if e.available[j] {
+                                ((l[j] - max) as f64).exp()
+                            } else {
+                                0.0
+                            }
+                        })
+                        .collect();
+                    let c = sample_index(rng, &w);
+                    if let Some(a) = c {
+                        self.steps.push(Step {
+                            enc: e.clone(),
+                            action: a,
+                        });
+                    }
+                    c
+                }
+            };
+            out[i] = choice.or_else(|| nearest_index(e));
+        }
+        out
+    }
+}
+
+/// The available task with the smallest encoded `k` (ties: lowest id).
+fn nearest_index(e: &Encoded) -> Option<usize> {
+    use crate::model::features::TASK_FEATURES;
+    (0..e.n_tasks()).filter(|&i| e.available[i]).min_by(|&a, &b| {
+        e.tasks[a * TASK_FEATURES]
+            .total_cmp(&e.tasks[b * TASK_FEATURES])
+            .then(e.ids[a].cmp(&e.ids[b]))
+    })
+}
+
+/// What an episode produced; times in seconds of simulated time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Outcome {
+    /// Total travel delay: sum over tasks of pickup − claim.
+    pub ttd_s: f64,
+    /// Time of the last delivery (or the time the episode stopped, if not all were delivered).
+    pub makespan_s: f64,
+    /// Delivery time of every delivered task.
+    pub deliveries_s: Vec<f64>,
+    /// True when every task was delivered.
+    pub completed: bool,
+}
+
+/// Something that can play an episode of instance `instance` (a seed) with an actor.
+pub trait Env: Send {
+    /// Plays the instance to its end.
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String>;
+    /// A one-line description for logs.
+    fn describe(&self) -> String;
+}
+
+/// A [`Policy`] that hands every decision to a shared [`Actor`] — how the full simulator,
+/// which builds one policy per robot, is driven during training. Robots are stepped in a fixed
+/// order, so the sampled stream is reproducible.
+pub struct RecordingPolicy {
+    actor: Arc<Mutex<Actor>>,
+}
+
+impl RecordingPolicy {
+    /// A policy feeding `actor`.
+    pub fn new(actor: Arc<Mutex<Actor>>) -> Self {
+        Self { actor }
+    }
+}
+
+impl Policy for RecordingPolicy {
+    fn name(&self) -> &'static str {
+        "attention"
+    }
+
+    fn choose(&mut self, obs: &Observation) -> Option<u32> {
+        obs.available().next()?;
+        let mut actor = self.actor.lock().unwrap_or_else(|p| p.into_inner());
+        let enc = actor.encode(obs);
+        let i = actor.act(std::slice::from_ref(&enc))[0]?;
+        Some(enc.ids[i])
+    }
+}

@@ -1,0 +1,132 @@
+use super::*;
+use crate::train::fastsim::{Instance, PathLengths, play};
+
+/// Straight-line path lengths: an empty square.
+struct Open<'a>(&'a Instance);
+
+impl PathLengths for Open<'_> {
+    fn to_origin(&mut self, task: usize, from: [f32; 2]) -> f32 {
+        let o = self.0.tasks[task].0;
+        ((o[0] - from[0]).powi(2) + (o[1] - from[1]).powi(2)).sqrt()
+    }
+    fn length(&mut self, task: usize) -> f32 {
+        let (o, d) = self.0.tasks[task];
+        ((o[0] - d[0]).powi(2) + (o[1] - d[1]).powi(2)).sqrt()
+    }
+}
+
+/// 3 robots, 12 tasks drawn uniformly in a 20 m square, window 4.
+struct Small;
+
+impl Env for Small {
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String> {
+        let mut r = SplitMix64::new(instance);
+        let mut p = || [r.uniform(0.0, 20.0) as f32, r.uniform(0.0, 20.0) as f32];
+        let inst = Instance {
+            spawns: (0..3).map(|_| p()).collect(),
+            tasks: (0..12).map(|_| (p(), p())).collect(),
+            window: 4,
+            max_speed: 1.0,
+        };
+        Ok(play(&inst, &mut Open(&inst), actor))
+    }
+    fn describe(&self) -> String {
+        "small".into()
+    }
+}
+
+fn envs() -> Vec<Box<dyn Env>> {
+    vec![Box::new(Small), Box::new(Small)]
+}
+
+#[test]
+fn a_short_run_beats_the_random_policy() {
+    let cfg = TrainConfig {
+        seed: 3,
+        steps: 40,
+        batch: 16,
+        lr: 3e-3,
+        validate_instances: 32,
+        model: AttentionConfig {
+            d_model: 16,
+            heads: 2,
+            layers: 1,
+            ff_hidden: 32,
+            ..AttentionConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    let mut t = Trainer::new(cfg).unwrap();
+    let mut envs = envs();
+    let mut nearest = Vec::new();
+    let before = t.validate(&mut envs, &mut nearest).unwrap();
+    for _ in 0..t.cfg.steps {
+        let s = t.step(&mut envs).unwrap();
+        assert!(s.loss.is_finite() && s.grad_norm.is_finite(), "{s:?}");
+    }
+    let after = t.validate(&mut envs, &mut nearest).unwrap();
+    // The random initial policy is far worse than nearest; 40 steps must close most of the gap.
+    assert!(
+        after.ttd_s < 0.8 * before.ttd_s,
+        "before {before:?} after {after:?}"
+    );
+    assert!(
+        after.ttd_s < 1.25 * after.nearest_ttd_s,
+        "before {before:?} after {after:?}"
+    );
+    assert!(t.distance_prior() > 0.0, "β = {}", t.distance_prior());
+}
+
+#[test]
+fn same_seed_same_training() {
+    let cfg = TrainConfig {
+        seed: 5,
+        batch: 4,
+        model: AttentionConfig {
+            d_model: 8,
+            heads: 2,
+            layers: 1,
+            ff_hidden: 8,
+            ..AttentionConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    let mut a = Trainer::new(cfg.clone()).unwrap();
+    let mut b = Trainer::new(cfg).unwrap();
+    for _ in 0..3 {
+        let sa = a.step(&mut envs()).unwrap();
+        let sb = b.step(&mut envs()).unwrap();
+        assert_eq!(sa, sb);
+    }
+}
+
+#[test]
+fn checkpoint_and_resume_continue_the_same_run() {
+    let cfg = TrainConfig {
+        seed: 9,
+        batch: 4,
+        model: AttentionConfig {
+            d_model: 8,
+            heads: 2,
+            layers: 1,
+            ff_hidden: 8,
+            ..AttentionConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    let dir = std::env::temp_dir().join(format!("dcmrta-resume-{}", std::process::id()));
+    let path = dir.join("ckpt.safetensors");
+    let mut a = Trainer::new(cfg.clone()).unwrap();
+    a.step(&mut envs()).unwrap();
+    a.save(&path).unwrap();
+    let mut b = Trainer::resume(cfg, &path, a.state.clone()).unwrap();
+    // Same weights and RNG: the next rollouts agree (AdamW moments restart, so only the
+    // rollouts of the step, not its update, are compared).
+    let sa = a.step(&mut envs()).unwrap();
+    let sb = b.step(&mut envs()).unwrap();
+    assert_eq!(sa.cost_greedy, sb.cost_greedy);
+    assert_eq!(sa.cost_sample, sb.cost_sample);
+    let loaded = AttentionModel::load(&path).unwrap();
+    assert_eq!(loaded.config(), &a.cfg.model);
+    std::fs::remove_dir_all(&dir).ok();
+}

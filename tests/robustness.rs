@@ -1,0 +1,298 @@
+//! Robustness with real processes: agents killed mid-episode, the world killed, agents joining
+//! mid-run, and a hostile process publishing garbage into the run's channels.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::*;
+use ipc_schema::{AgentState, BodyStatus, EpisodeState, NO_TASK, SCHEMA_VERSION};
+use ipc_transport::{AgentPorts, RunSpace, Services};
+
+const WATCHDOG: Duration = Duration::from_secs(240);
+
+/// A realtime scenario file in `dir` on the open layout.
+fn scenario(dir: &Path, robots: usize, tasks: usize, window: usize, extra_sim: &str) -> PathBuf {
+    let path = dir.join("scenario.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"robustness\"\nseed = 3\n[map]\npath = \"{}\"\n[robots]\ncount = {robots}\n\
+             [tasks]\ncount = {tasks}\nwindow = {window}\n[sim]\nmode = \"realtime\"\n\
+             max_time_s = 3000.0\n{extra_sim}\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn spawn(args: &[&str]) -> Child {
+    dcmrta()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_watched(mut child: Child, what: &str) -> std::process::Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > WATCHDOG {
+            let _ = child.kill();
+            panic!("watchdog: {what} still running after {WATCHDOG:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert_ok(&out, what);
+    out
+}
+
+fn kill(pid: u32, signal: i32) {
+    // SAFETY: kill(2) with a pid of a process this test started.
+    unsafe { libc::kill(pid as libc::pid_t, signal) };
+}
+
+/// Rows of tasks.csv as (id, robot, reopened).
+fn task_rows(dir: &Path) -> Vec<(u32, Option<u32>, u32)> {
+    std::fs::read_to_string(dir.join("tasks.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[0].parse().unwrap(), c[9].parse().ok(), c[10].parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn killing_three_of_twenty_agents_loses_no_task() {
+    let dir = scratch("kill3");
+    // Window = robots: every live robot holds a task almost all the time.
+    let scn = scenario(&dir, 20, 80, 20, "realtime_factor = 6.0");
+    let out = dir.join("out");
+    let child = spawn(&["run", scn.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    // Wait for the run to be well under way.
+    let pids_file = out.join("pids.csv");
+    let start = Instant::now();
+    while !pids_file.exists() && start.elapsed() < WATCHDOG {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(3));
+    let victims = [3u32, 8, 14];
+    let pids = std::fs::read_to_string(&pids_file).unwrap();
+    for line in pids.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        if c[0] == "agent" && victims.contains(&c[1].parse().unwrap()) {
+            kill(c[2].parse().unwrap(), libc::SIGKILL);
+        }
+    }
+    wait_watched(child, "run with killed agents");
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["tasks_lost"], 0);
+    assert_eq!(s["tasks_delivered"], s["tasks_total"]);
+    assert_eq!(s["robots_failed"], 3);
+    let rows = task_rows(&out);
+    let reopened: Vec<_> = rows.iter().filter(|r| r.2 > 0).collect();
+    assert!(!reopened.is_empty(), "no killed robot held a task");
+    for (id, robot, _) in reopened {
+        let r = robot.expect("delivered tasks name their robot");
+        assert!(!victims.contains(&r), "re-opened task {id} credited to killed robot {r}");
+    }
+    let procs = std::fs::read_to_string(out.join("processes.csv")).unwrap();
+    let killed = procs.lines().filter(|l| l.ends_with(",137")).count();
+    assert_eq!(killed, 3, "{procs}");
+}
+
+#[test]
+fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
+    let dir = scratch("killworld");
+    let scn = scenario(&dir, 6, 400, 10, "realtime_factor = 1.0");
+    let run_id = format!("kw{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let mut world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let mut agents: Vec<Child> = (0..6)
+        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
+        .collect();
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(world.try_wait().unwrap().is_none(), "world ended early");
+    world.kill().unwrap();
+    world.wait().unwrap();
+    let killed_at = Instant::now();
+    for (k, a) in agents.iter_mut().enumerate() {
+        loop {
+            if let Some(status) = a.try_wait().unwrap() {
+                assert_eq!(status.code(), Some(3), "agent {k} should report the world gone");
+                break;
+            }
+            assert!(
+                killed_at.elapsed() < Duration::from_secs(5),
+                "agent {k} still running 5 s after the world died"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let space = RunSpace::new(&run_id).unwrap();
+    assert!(!space.leftovers().is_empty(), "a killed world leaves files to clean");
+    let mut c = dcmrta();
+    c.args(["clean", "--run-id", &run_id]);
+    assert_ok(&run_watched(c, WATCHDOG), "clean");
+    assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
+}
+
+#[test]
+fn agents_joining_mid_run_take_and_deliver_tasks() {
+    let dir = scratch("join");
+    let scn = scenario(&dir, 10, 60, 10, "realtime_factor = 6.0\nmin_agents = 7");
+    let run_id = format!("jn{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let mut agents: Vec<Child> = (0..7)
+        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
+        .collect();
+    std::thread::sleep(Duration::from_secs(3));
+    for k in 7..10 {
+        agents.push(spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]));
+    }
+    wait_watched(world, "world");
+    for a in agents {
+        wait_watched(a, "agent");
+    }
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed");
+    assert_eq!(s["tasks_lost"], 0);
+    let rows = task_rows(&out);
+    for late in 7..10u32 {
+        assert!(
+            rows.iter().any(|r| r.1 == Some(late)),
+            "late robot {late} delivered nothing"
+        );
+    }
+    let late_first = rows
+        .iter()
+        .filter(|r| r.1.is_some_and(|x| x >= 7))
+        .count();
+    assert!(late_first > 0);
+    assert_eq!(RunSpace::new(&run_id).unwrap().leftovers(), Vec::<PathBuf>::new());
+}
+
+#[test]
+fn hostile_messages_are_counted_and_the_episode_completes() {
+    let dir = scratch("hostile");
+    // Robot 9 is driven by this test: it joins, then answers every tick with garbage.
+    let scn = scenario(&dir, 10, 40, 10, "realtime_factor = 8.0");
+    let run_id = format!("ho{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let agents: Vec<Child> = (0..9)
+        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
+        .collect();
+
+    ipc_transport::quiet_logs();
+    let space = RunSpace::new(&run_id).unwrap();
+    let node = space.node("hostile").unwrap();
+    let services = {
+        let t = Instant::now();
+        loop {
+            match Services::open(&space, &node) {
+                Ok(s) => break s,
+                Err(_) if t.elapsed() < Duration::from_secs(30) => {
+                    std::thread::sleep(Duration::from_millis(50))
+                }
+                Err(e) => panic!("{e}"),
+            }
+        }
+    };
+    let me = AgentPorts::new(&services).unwrap();
+    let impostor = AgentPorts::new(&services).unwrap();
+    let pid = std::process::id();
+    let base = AgentState {
+        schema_version: SCHEMA_VERSION,
+        robot_id: 9,
+        pid,
+        status: BodyStatus::Idle as u8,
+        ..AgentState::default()
+    };
+    let mut sent = 0;
+    let start = Instant::now();
+    let mut last_tick = u64::MAX;
+    loop {
+        assert!(start.elapsed() < WATCHDOG, "watchdog: hostile loop");
+        let Some(sample) = me.snapshot.receive().unwrap() else {
+            std::thread::sleep(Duration::from_millis(2));
+            continue;
+        };
+        let (episode, tick, my_status) = (
+            sample.episode,
+            sample.tick,
+            sample.bodies().get(9).map(|b| b.status),
+        );
+        drop(sample);
+        if episode == EpisodeState::Finished as u8 {
+            break;
+        }
+        if my_status == Some(BodyStatus::Waiting as u8) {
+            me.send(&AgentState { status: BodyStatus::Waiting as u8, ..base }).unwrap();
+            continue;
+        }
+        if episode != EpisodeState::Running as u8 || tick == last_tick {
+            continue;
+        }
+        last_tick = tick;
+        let garbage = match sent % 8 {
+            0 => AgentState { tick, cmd_velocity: [f32::NAN, 0.0], ..base },
+            1 => AgentState { tick, cmd_velocity: [50.0, -80.0], ..base },
+            2 => AgentState { tick, claim_task: 999_999, ..base },
+            3 => AgentState { tick: tick + 100, ..base },
+            4 => AgentState { tick, schema_version: 77, ..base },
+            5 => AgentState { tick, status: 250, claim_task: NO_TASK, ..base },
+            6 => AgentState { tick, robot_id: 5000, ..base },
+            _ => AgentState { tick, cmd_velocity: [f32::INFINITY, 1.0], claim_eta_s: f32::NAN, ..base },
+        };
+        me.send(&garbage).unwrap();
+        // Another publisher pretending to be live robot 0, with robot 0's idea of a command.
+        impostor
+            .send(&AgentState { robot_id: 0, tick, cmd_velocity: [1.0, 0.0], ..base })
+            .unwrap();
+        sent += 1;
+    }
+    drop((me, impostor));
+    drop(services);
+    drop(node);
+    wait_watched(world, "world");
+    for a in agents {
+        wait_watched(a, "agent");
+    }
+    // The world waited for "robot 9" (this test process, still alive) to leave, then kept its
+    // files as a live process might still use them; everything of the run goes now.
+    space.remove_all().unwrap();
+    assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
+    assert!(sent >= 16, "only {sent} hostile ticks");
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["tasks_lost"], 0);
+    let v = &s["violations"];
+    for kind in [
+        "non_finite_velocity",
+        "over_speed",
+        "bad_claim",
+        "wrong_tick",
+        "schema_version",
+        "bad_status",
+        "unknown_robot",
+        "foreign_sender",
+    ] {
+        assert!(v[kind].as_u64().unwrap() > 0, "no {kind} violation counted: {v}");
+    }
+}
