@@ -180,7 +180,12 @@ pub fn run(
     }
     let mut pids = String::from("role,id,pid\n");
     for p in std::iter::once(&world).chain(&agents) {
-        pids += &format!("{},{},{}\n", p.role, p.id.map_or(String::new(), |i| i.to_string()), p.pid());
+        pids += &format!(
+            "{},{},{}\n",
+            p.role,
+            p.id.map_or(String::new(), |i| i.to_string()),
+            p.pid()
+        );
     }
     std::fs::write(out.join("pids.csv"), pids)?;
 

@@ -4,7 +4,9 @@
 //!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
+pub mod eval;
 pub mod launch;
 pub mod outdir;
 pub mod replay;
 pub mod sim;
+pub mod train;

@@ -78,6 +78,131 @@ enum Cmd {
         /// A results folder: the `--out` of `run` or `sim`.
         dir: PathBuf,
     },
+    /// Train the attention policy (REINFORCE, greedy-rollout baseline) on scenario instances.
+    Train(TrainArgs),
+    /// Evaluate policies over a grid of scenarios x robot counts x policies x seeds in `sim`.
+    Eval(EvalArgs),
+}
+
+/// `dcmrta train`.
+#[derive(Args)]
+struct TrainArgs {
+    /// Scenario files; training instances cycle through them (layout and robot count).
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+    /// Output folder (curve.csv, checkpoints, best/last weights).
+    #[arg(long, default_value = "results/train")]
+    out: PathBuf,
+    /// Gradient steps in total (also when resuming).
+    #[arg(long, default_value_t = 200)]
+    steps: usize,
+    /// Training instances per step.
+    #[arg(long, default_value_t = 8)]
+    batch: usize,
+    /// Tasks per training episode.
+    #[arg(long, default_value_t = 100)]
+    episode_tasks: usize,
+    /// Seed of weights, instances and sampling.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// `coupled` (-Time(p_i, o_i): total travel delay) or `decoupled` (1 per task delivered
+    /// before the horizon).
+    #[arg(long, default_value = "coupled", value_parser = parse_reward)]
+    reward: allocator::train::reinforce::Reward,
+    /// `fast` (travel time = path length / speed) or `sim` (full ORCA simulator).
+    #[arg(long, default_value = "fast", value_parser = parse_env)]
+    env: dcmrta::train::EnvKind,
+    /// AdamW learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Rollout threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Save a checkpoint every this many steps.
+    #[arg(long, default_value_t = 10)]
+    checkpoint_every: usize,
+    /// Validate (greedy vs nearest on fixed instances) every this many steps; 0: never.
+    #[arg(long, default_value_t = 10)]
+    validate_every: usize,
+    /// Validation instances.
+    #[arg(long, default_value_t = 8)]
+    validate_instances: usize,
+    /// Continue from OUT/checkpoint.safetensors and OUT/state.json.
+    #[arg(long)]
+    resume: bool,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `dcmrta eval`.
+#[derive(Args)]
+struct EvalArgs {
+    /// Scenario files (one per layout).
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+    /// Robot counts, comma-separated (default: each scenario's own).
+    #[arg(long, value_delimiter = ',')]
+    agents: Vec<usize>,
+    /// Policies, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "nearest,regret,auction,attention"
+    )]
+    policies: Vec<String>,
+    /// Seeds: a range `A..=B` or a comma-separated list.
+    #[arg(long, default_value = "1..=10", value_parser = parse_seeds)]
+    seeds: SeedList,
+    /// Tasks per episode (default: each scenario's own).
+    #[arg(long)]
+    tasks: Option<usize>,
+    /// Attention weights (.safetensors, config beside it), relative to the working directory.
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Output folder (runs.csv, summary.csv, summary.md).
+    #[arg(long, default_value = "results/eval")]
+    out: PathBuf,
+    /// Worker threads (one simulation each).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Clone)]
+struct SeedList(Vec<u64>);
+
+fn parse_seeds(s: &str) -> Result<SeedList, String> {
+    if let Some((a, b)) = s.split_once("..=") {
+        let a: u64 = a.trim().parse().map_err(|e| format!("`{s}`: {e}"))?;
+        let b: u64 = b.trim().parse().map_err(|e| format!("`{s}`: {e}"))?;
+        if a > b {
+            return Err(format!("`{s}`: empty range"));
+        }
+        return Ok(SeedList((a..=b).collect()));
+    }
+    s.split(',')
+        .map(|x| x.trim().parse::<u64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<Result<Vec<_>, _>>()
+        .map(SeedList)
+}
+
+fn parse_reward(s: &str) -> Result<allocator::train::reinforce::Reward, String> {
+    match s {
+        "coupled" => Ok(allocator::train::reinforce::Reward::Coupled),
+        "decoupled" => Ok(allocator::train::reinforce::Reward::Decoupled),
+        _ => Err(format!("`{s}`: expected coupled or decoupled")),
+    }
+}
+
+fn parse_env(s: &str) -> Result<dcmrta::train::EnvKind, String> {
+    match s {
+        "fast" => Ok(dcmrta::train::EnvKind::Fast),
+        "sim" => Ok(dcmrta::train::EnvKind::Sim),
+        _ => Err(format!("`{s}`: expected fast or sim")),
+    }
 }
 
 /// Flags shared by `run` and `sim` (and the role commands); each overrides the scenario file.
@@ -91,7 +216,7 @@ struct Common {
     /// Seed of every random draw; overrides `seed`.
     #[arg(long)]
     seed: Option<u64>,
-    /// Task-allocation policy: nearest or regret; overrides `policy.name`.
+    /// Task-allocation policy: nearest, regret, auction or attention; overrides `policy.name`.
     #[arg(long)]
     policy: Option<String>,
     /// Folder for summary.json, tasks.csv, positions.csv, trajectory.bin, replay.html and logs
@@ -241,6 +366,47 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 }
                 _ => Ok(ExitCode::SUCCESS),
             }
+        }
+        Cmd::Train(a) => {
+            let report = dcmrta::train::run(&dcmrta::train::TrainOptions {
+                scenarios: a.scenarios,
+                out: a.out,
+                episode_tasks: a.episode_tasks,
+                env: a.env,
+                threads: a.threads,
+                checkpoint_every: a.checkpoint_every,
+                resume: a.resume,
+                quiet: a.quiet,
+                train: allocator::train::reinforce::TrainConfig {
+                    seed: a.seed,
+                    steps: a.steps,
+                    batch: a.batch,
+                    lr: a.lr,
+                    reward: a.reward,
+                    validate_every: a.validate_every,
+                    validate_instances: a.validate_instances,
+                    ..Default::default()
+                },
+            })?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Eval(a) => {
+            let out = a.out.clone();
+            let (_, summary) = dcmrta::eval::run(&dcmrta::eval::EvalOptions {
+                scenarios: a.scenarios,
+                agents: a.agents,
+                policies: a.policies,
+                seeds: a.seeds.0,
+                tasks: a.tasks,
+                weights: a.weights,
+                out: a.out,
+                threads: a.threads,
+                quiet: a.quiet,
+            })?;
+            print!("{}", dcmrta::eval::summary_markdown(&summary));
+            println!("results in {}", out.display());
+            Ok(ExitCode::SUCCESS)
         }
         Cmd::Replay { dir } => {
             let r = dcmrta::replay::build(&dir)?;

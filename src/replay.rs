@@ -9,7 +9,7 @@
 //! [`MAX_ROBOT_FRAMES`] robot positions (and [`MAX_FRAMES`] frames) and the page interpolates
 //! between them; a robot's status, task and claim are stored only when they change between kept
 //! frames, open tasks as intervals of kept frames, and events (collisions, failures, joins)
-//! keep their exact ticks.
+//! keep their exact ticks (collisions subsampled evenly beyond [`MAX_COLLISION_EVENTS`]).
 //!
 //! The page reads `#tick=N&play=0|1&speed=S&trails=0|1&labels=0|1` from its URL and exposes what it
 //! shows as attributes of `<body>` (`data-tick`, `data-frame`, `data-robots`, `data-delivered`,
@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use world::trajectory::{FILE_NAME, Frame, TrajectoryReader};
+use world::trajectory::{EventKind, FILE_NAME, Frame, TrajectoryReader};
 
 /// The page's file name inside a results folder.
 pub const HTML_NAME: &str = "replay.html";
@@ -28,6 +28,9 @@ pub const HTML_NAME: &str = "replay.html";
 pub const MAX_ROBOT_FRAMES: usize = 2_000_000;
 /// Most frames embedded in a page.
 pub const MAX_FRAMES: usize = 20_000;
+/// Most collision events embedded in a page (evenly subsampled above; the page's collision
+/// counter stays exact at every kept frame). Failures and joins are always kept.
+pub const MAX_COLLISION_EVENTS: usize = 50_000;
 
 const TEMPLATE: &str = include_str!("../assets/replay.html");
 const META_SLOT: &str = "__DCMRTA_META__";
@@ -70,14 +73,18 @@ struct Meta<'a> {
     ticks: Vec<u32>,
     /// Delivered tasks at each kept frame.
     delivered: Vec<u32>,
+    /// Collisions (robot–robot and robot–map episodes) begun up to each kept frame.
+    collisions: Vec<u64>,
     /// `[frame, robot, status, task, claim]` flattened, `-1` for none; one row whenever one of
     /// the three changed at a kept frame.
     changes: Vec<i64>,
     /// `[task, first_frame, end_frame)` flattened: the task is open from its first kept frame
     /// up to, not including, its end frame.
     open: Vec<i64>,
-    /// `[tick, kind, a, b]` flattened, `b = -1` for none (kinds as in the log).
+    /// `[tick, kind, a, b]` flattened, `b = -1` for none (kinds as in the log); collisions
+    /// every `collision_stride`-th only.
     events: Vec<i64>,
+    collision_stride: usize,
     log_frames: usize,
     truncated: bool,
 }
@@ -92,13 +99,19 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     let mut reader = open()?;
     let mut frame = Frame::default();
     let mut log_frames = 0usize;
+    let mut collisions_total = 0usize;
     while reader
         .next_frame(&mut frame)
         .with_context(|| format!("trajectory log {}", log.display()))?
     {
         log_frames += 1;
+        collisions_total += frame.events.iter().filter(|e| is_collision(e.kind)).count();
     }
-    anyhow::ensure!(log_frames > 0, "trajectory log {} has no frames", log.display());
+    anyhow::ensure!(
+        log_frames > 0,
+        "trajectory log {} has no frames",
+        log.display()
+    );
 
     // Pass 2: keep every `step`-th frame and the last one.
     let mut reader = open()?;
@@ -106,6 +119,7 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     let n = h.robots;
     let keep = (MAX_ROBOT_FRAMES / n.max(1)).clamp(2, MAX_FRAMES);
     let step = log_frames.div_ceil(keep).max(1);
+    let collision_stride = collisions_total.div_ceil(MAX_COLLISION_EVENTS).max(1);
     let extent = [
         h.map.width as f32 * h.map.cell_size_m,
         h.map.height as f32 * h.map.cell_size_m,
@@ -120,6 +134,8 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     let none = |v: u32| if v == u32::MAX { -1 } else { v as i64 };
     let mut ticks = Vec::new();
     let mut delivered = Vec::new();
+    let mut collisions = Vec::new();
+    let mut collisions_seen = 0usize;
     let mut pos: Vec<u8> = Vec::new();
     let mut changes = Vec::new();
     let mut events = Vec::new();
@@ -129,6 +145,12 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     let mut index = 0usize;
     while reader.next_frame(&mut frame)? {
         for e in &frame.events {
+            if is_collision(e.kind) {
+                collisions_seen += 1;
+                if !(collisions_seen - 1).is_multiple_of(collision_stride) {
+                    continue;
+                }
+            }
             events.extend([e.tick as i64, e.kind as i64, e.a as i64, none(e.b)]);
         }
         let last = index + 1 == log_frames;
@@ -136,6 +158,7 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
             let k = ticks.len();
             ticks.push(frame.tick);
             delivered.push(frame.delivered);
+            collisions.push(collisions_seen as u64);
             for (id, r) in frame.robots.iter().enumerate() {
                 pos.extend_from_slice(&quant(r.position[0], extent[0]).to_le_bytes());
                 pos.extend_from_slice(&quant(r.position[1], extent[1]).to_le_bytes());
@@ -179,9 +202,11 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
         tasks_total: h.tasks_total,
         ticks,
         delivered,
+        collisions,
         changes,
         open,
         events,
+        collision_stride,
         log_frames,
         truncated: reader.truncated(),
     };
@@ -201,10 +226,19 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     })
 }
 
+fn is_collision(k: EventKind) -> bool {
+    matches!(k, EventKind::AgentAgent | EventKind::AgentObstacle)
+}
+
 /// [`build`] for the hosts: a failure is one warning on stderr, never an error of the episode.
 pub fn build_or_warn(dir: &Path) -> Option<ReplayReport> {
     build(dir)
-        .map_err(|e| eprintln!("dcmrta: warning: no {HTML_NAME} in {}: {e:#}", dir.display()))
+        .map_err(|e| {
+            eprintln!(
+                "dcmrta: warning: no {HTML_NAME} in {}: {e:#}",
+                dir.display()
+            )
+        })
         .ok()
 }
 

@@ -4,7 +4,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -66,7 +66,11 @@ fn task_rows(dir: &Path) -> Vec<(u32, Option<u32>, u32)> {
         .skip(1)
         .map(|l| {
             let c: Vec<&str> = l.split(',').collect();
-            (c[0].parse().unwrap(), c[9].parse().ok(), c[10].parse().unwrap())
+            (
+                c[0].parse().unwrap(),
+                c[9].parse().ok(),
+                c[10].parse().unwrap(),
+            )
         })
         .collect()
 }
@@ -77,7 +81,13 @@ fn killing_three_of_twenty_agents_loses_no_task() {
     // Window = robots: every live robot holds a task almost all the time.
     let scn = scenario(&dir, 20, 80, 20, "realtime_factor = 6.0");
     let out = dir.join("out");
-    let child = spawn(&["run", scn.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    let child = spawn(&[
+        "run",
+        scn.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     // Wait for the run to be well under way.
     let pids_file = out.join("pids.csv");
     let start = Instant::now();
@@ -104,7 +114,10 @@ fn killing_three_of_twenty_agents_loses_no_task() {
     assert!(!reopened.is_empty(), "no killed robot held a task");
     for (id, robot, _) in reopened {
         let r = robot.expect("delivered tasks name their robot");
-        assert!(!victims.contains(&r), "re-opened task {id} credited to killed robot {r}");
+        assert!(
+            !victims.contains(&r),
+            "re-opened task {id} credited to killed robot {r}"
+        );
     }
     let procs = std::fs::read_to_string(out.join("processes.csv")).unwrap();
     let killed = procs.lines().filter(|l| l.ends_with(",137")).count();
@@ -118,7 +131,15 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     let run_id = format!("kw{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let mut world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let mut world = spawn(&[
+        "world",
+        scn_s,
+        "--quiet",
+        "--run-id",
+        &run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let mut agents: Vec<Child> = (0..6)
         .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
         .collect();
@@ -130,7 +151,11 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     for (k, a) in agents.iter_mut().enumerate() {
         loop {
             if let Some(status) = a.try_wait().unwrap() {
-                assert_eq!(status.code(), Some(3), "agent {k} should report the world gone");
+                assert_eq!(
+                    status.code(),
+                    Some(3),
+                    "agent {k} should report the world gone"
+                );
                 break;
             }
             assert!(
@@ -141,7 +166,10 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
         }
     }
     let space = RunSpace::new(&run_id).unwrap();
-    assert!(!space.leftovers().is_empty(), "a killed world leaves files to clean");
+    assert!(
+        !space.leftovers().is_empty(),
+        "a killed world leaves files to clean"
+    );
     let mut c = dcmrta();
     c.args(["clean", "--run-id", &run_id]);
     assert_ok(&run_watched(c, WATCHDOG), "clean");
@@ -156,13 +184,28 @@ fn agents_joining_mid_run_take_and_deliver_tasks() {
     let run_id = format!("jn{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let world = spawn(&[
+        "world",
+        scn_s,
+        "--quiet",
+        "--run-id",
+        &run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let mut agents: Vec<Child> = (0..7)
         .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
         .collect();
     std::thread::sleep(Duration::from_secs(3));
     for k in 7..10 {
-        agents.push(spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]));
+        agents.push(spawn(&[
+            "agent",
+            scn_s,
+            "--run-id",
+            &run_id,
+            "--id",
+            &k.to_string(),
+        ]));
     }
     wait_watched(world, "world");
     for a in agents {
@@ -178,12 +221,12 @@ fn agents_joining_mid_run_take_and_deliver_tasks() {
             "late robot {late} delivered nothing"
         );
     }
-    let late_first = rows
-        .iter()
-        .filter(|r| r.1.is_some_and(|x| x >= 7))
-        .count();
+    let late_first = rows.iter().filter(|r| r.1.is_some_and(|x| x >= 7)).count();
     assert!(late_first > 0);
-    assert_eq!(RunSpace::new(&run_id).unwrap().leftovers(), Vec::<PathBuf>::new());
+    assert_eq!(
+        RunSpace::new(&run_id).unwrap().leftovers(),
+        Vec::<PathBuf>::new()
+    );
 }
 
 #[test]
@@ -194,7 +237,15 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
     let run_id = format!("ho{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let world = spawn(&["world", scn_s, "--quiet", "--run-id", &run_id, "--out", out.to_str().unwrap()]);
+    let world = spawn(&[
+        "world",
+        scn_s,
+        "--quiet",
+        "--run-id",
+        &run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let agents: Vec<Child> = (0..9)
         .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
         .collect();
@@ -243,7 +294,11 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
             break;
         }
         if my_status == Some(BodyStatus::Waiting as u8) {
-            me.send(&AgentState { status: BodyStatus::Waiting as u8, ..base }).unwrap();
+            me.send(&AgentState {
+                status: BodyStatus::Waiting as u8,
+                ..base
+            })
+            .unwrap();
             continue;
         }
         if episode != EpisodeState::Running as u8 || tick == last_tick {
@@ -251,19 +306,57 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
         }
         last_tick = tick;
         let garbage = match sent % 8 {
-            0 => AgentState { tick, cmd_velocity: [f32::NAN, 0.0], ..base },
-            1 => AgentState { tick, cmd_velocity: [50.0, -80.0], ..base },
-            2 => AgentState { tick, claim_task: 999_999, ..base },
-            3 => AgentState { tick: tick + 100, ..base },
-            4 => AgentState { tick, schema_version: 77, ..base },
-            5 => AgentState { tick, status: 250, claim_task: NO_TASK, ..base },
-            6 => AgentState { tick, robot_id: 5000, ..base },
-            _ => AgentState { tick, cmd_velocity: [f32::INFINITY, 1.0], claim_eta_s: f32::NAN, ..base },
+            0 => AgentState {
+                tick,
+                cmd_velocity: [f32::NAN, 0.0],
+                ..base
+            },
+            1 => AgentState {
+                tick,
+                cmd_velocity: [50.0, -80.0],
+                ..base
+            },
+            2 => AgentState {
+                tick,
+                claim_task: 999_999,
+                ..base
+            },
+            3 => AgentState {
+                tick: tick + 100,
+                ..base
+            },
+            4 => AgentState {
+                tick,
+                schema_version: 77,
+                ..base
+            },
+            5 => AgentState {
+                tick,
+                status: 250,
+                claim_task: NO_TASK,
+                ..base
+            },
+            6 => AgentState {
+                tick,
+                robot_id: 5000,
+                ..base
+            },
+            _ => AgentState {
+                tick,
+                cmd_velocity: [f32::INFINITY, 1.0],
+                claim_eta_s: f32::NAN,
+                ..base
+            },
         };
         me.send(&garbage).unwrap();
         // Another publisher pretending to be live robot 0, with robot 0's idea of a command.
         impostor
-            .send(&AgentState { robot_id: 0, tick, cmd_velocity: [1.0, 0.0], ..base })
+            .send(&AgentState {
+                robot_id: 0,
+                tick,
+                cmd_velocity: [1.0, 0.0],
+                ..base
+            })
             .unwrap();
         sent += 1;
     }
@@ -293,6 +386,9 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
         "unknown_robot",
         "foreign_sender",
     ] {
-        assert!(v[kind].as_u64().unwrap() > 0, "no {kind} violation counted: {v}");
+        assert!(
+            v[kind].as_u64().unwrap() > 0,
+            "no {kind} violation counted: {v}"
+        );
     }
 }

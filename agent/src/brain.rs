@@ -17,17 +17,17 @@
 //!    a few ticks, rotate the preferred velocity by a deterministic angle (symmetry breaking).
 
 use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
-use allocator::{Claim, Observation, Policy, RobotView, TaskView, resolve};
+use allocator::refine::{Context, choose_refining};
+use allocator::{Claim, Policy, RobotView, TaskView, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, SCHEMA_VERSION, WorldSnapshot};
 use world::map::GridMap;
 use world::scenario::ScenarioFile;
 
 use crate::nav::astar::AStar;
-use crate::nav::field::FieldCache;
 use crate::nav::grid::PlanningGrid;
 use crate::nav::path::{GlobalPath, path_distance, plan_path};
 use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
@@ -54,9 +54,6 @@ pub struct NavContext {
     pub grid: PlanningGrid,
     /// Obstacle polygons for ORCA.
     pub obstacles: ObstacleSet,
-    /// Distance fields of open task origins, shared by the brains of this context (tasks are
-    /// immutable, so sharing changes no result); `None` on maps too large for fields.
-    pub fields: Option<Mutex<FieldCache>>,
 }
 
 impl NavContext {
@@ -70,7 +67,6 @@ impl NavContext {
             .max(radius_m);
         let grid = PlanningGrid::new(map, planning_radius);
         Self {
-            fields: FieldCache::usable(&grid).then(|| Mutex::new(FieldCache::default())),
             grid,
             obstacles: ObstacleSet::from_grid_map(map),
         }
@@ -140,6 +136,11 @@ pub struct Brain {
     task_length: BTreeMap<u32, f32>,
     open_ids: Vec<u32>,
     claimed_ids: Vec<u32>,
+    /// Exact pickup distances `task -> (robot cell, k)`, valid while the robot stays in that
+    /// cell (idle robots decide every tick from the same spot).
+    pickup_cache: BTreeMap<u32, (world::map::Cell, f32)>,
+    exact: Vec<bool>,
+    origins: Vec<Vec2>,
     best_dist: f32,
     best_tick: u64,
     perturb_until: u64,
@@ -155,6 +156,9 @@ impl Brain {
         Self {
             open_ids: Vec::new(),
             claimed_ids: Vec::new(),
+            pickup_cache: BTreeMap::new(),
+            exact: Vec::new(),
+            origins: Vec::new(),
             cfg,
             nav,
             policy,
@@ -327,16 +331,16 @@ impl Brain {
     /// Asks the policy for a task and makes the claim.
     fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
         let nav = Arc::clone(&self.nav);
-        self.views.clear();
+        let lazy = self.policy.lazy_distances();
         self.open_ids.clear();
         self.open_ids.extend(snap.tasks().iter().map(|t| t.id));
         self.open_ids.sort_unstable();
-        let mut fields = nav
-            .fields
-            .as_ref()
-            .map(|m| m.lock().unwrap_or_else(|p| p.into_inner()));
-        if let Some(f) = &mut fields {
-            f.trim(&self.open_ids, 2 * ipc_schema::MAX_OPEN_TASKS);
+        let open = &self.open_ids;
+        self.pickup_cache
+            .retain(|id, _| open.binary_search(id).is_ok());
+        if self.task_length.len() > 4 * ipc_schema::MAX_OPEN_TASKS {
+            self.task_length
+                .retain(|id, _| open.binary_search(id).is_ok());
         }
         // Tasks with a relayed claim of another robot made before now: such a claim beats any
         // claim we could make (one pass over the bodies, not one per task).
@@ -350,38 +354,33 @@ impl Brain {
             }
         }
         self.claimed_ids.sort_unstable();
+        let my_cell = nav.grid.cell_of(pos);
+        self.views.clear();
+        self.exact.clear();
+        self.origins.clear();
         for t in snap.tasks() {
             let origin = Vec2::from(t.origin);
             let destination = Vec2::from(t.destination);
-            let k = match &mut fields {
-                Some(fields) => fields.distance(&nav.grid, t.id, origin, pos),
-                None => path_distance(&mut self.planner, &nav.grid, pos, origin)
-                    .unwrap_or(f32::INFINITY),
+            // `k`: exact if known from this cell, else the straight line (a lower bound).
+            let (k, exact) = match self.pickup_cache.get(&t.id) {
+                Some(&(cell, k)) if Some(cell) == my_cell => (k, true),
+                _ => (pos.distance(origin), false),
             };
-            let l = match self.task_length.get(&t.id) {
-                Some(&l) => l,
-                None => {
-                    let l = match &mut fields {
-                        Some(fields) => fields.distance(&nav.grid, t.id, origin, destination),
-                        None => path_distance(&mut self.planner, &nav.grid, origin, destination)
-                            .unwrap_or(f32::INFINITY),
-                    };
-                    if self.task_length.len() > 4096 {
-                        self.task_length.clear();
-                    }
-                    self.task_length.insert(t.id, l);
-                    l
-                }
+            let l = if lazy {
+                origin.distance(destination)
+            } else {
+                self.task_length_of(t.id, origin, destination)
             };
-            let claimed = self.claimed_ids.binary_search(&t.id).is_ok();
             self.views.push(TaskView {
                 id: t.id,
                 origin: t.origin,
                 destination: t.destination,
                 pickup_distance_m: k,
                 length_m: l,
-                claimed,
+                claimed: self.claimed_ids.binary_search(&t.id).is_ok(),
             });
+            self.exact.push(exact);
+            self.origins.push(origin);
         }
         self.others.clear();
         for b in snap.bodies() {
@@ -394,7 +393,7 @@ impl Brain {
                 });
             }
         }
-        let obs = Observation {
+        let ctx = Context {
             me: RobotView {
                 id: self.cfg.id,
                 position: pos.into(),
@@ -402,24 +401,61 @@ impl Brain {
             },
             max_speed: self.cfg.max_speed,
             time_s: snap.time_s,
-            tasks: &self.views,
             others: &self.others,
         };
-        let Some(task) = self.policy.choose(&obs) else {
+        let (planner, cache, origins, views) = (
+            &mut self.planner,
+            &mut self.pickup_cache,
+            &self.origins,
+            &self.views,
+        );
+        let ids: Vec<u32> = views.iter().map(|v| v.id).collect();
+        let choice = choose_refining(
+            self.policy.as_mut(),
+            ctx,
+            &mut self.views,
+            &mut self.exact,
+            |i| {
+                let k = path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY);
+                if let Some(cell) = my_cell {
+                    cache.insert(ids[i], (cell, k));
+                }
+                k
+            },
+        );
+        let Some(task) = choice else {
             return;
         };
-        let Some(v) = self.views.iter().find(|v| v.id == task && v.is_available()) else {
+        let Some(v) = self
+            .views
+            .iter()
+            .zip(&self.exact)
+            .find(|(v, exact)| v.id == task && **exact && v.is_available())
+            .map(|(v, _)| *v)
+        else {
             return; // a policy bug must not become a bad claim
         };
+        let length_m = self.task_length_of(task, Vec2::from(v.origin), Vec2::from(v.destination));
         self.job = Some(Job {
             task,
             origin: Vec2::from(v.origin),
             destination: Vec2::from(v.destination),
-            length_m: v.length_m,
+            length_m,
             claim_tick: snap.tick,
             eta_s: v.pickup_distance_m / self.cfg.max_speed,
         });
         self.path = None;
+    }
+
+    /// Path length from a task's origin to its destination, computed once per task.
+    fn task_length_of(&mut self, task: u32, origin: Vec2, destination: Vec2) -> f32 {
+        if let Some(&l) = self.task_length.get(&task) {
+            return l;
+        }
+        let l = path_distance(&mut self.planner, &self.nav.grid, origin, destination)
+            .unwrap_or(f32::INFINITY);
+        self.task_length.insert(task, l);
+        l
     }
 
     /// An idle robot's preferred velocity: stand still, unless robots close by drive toward it

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
 use ipc_transport::iceoryx2::prelude::*;
-use ipc_transport::{AgentPorts, Error, RunSpace, Services};
+use ipc_transport::{AgentPorts, Error, PidFd, RunSpace, Services};
 use world::scenario::Scenario;
 
 use crate::brain::{Brain, BrainConfig, NavContext};
@@ -23,9 +23,15 @@ pub struct AgentOptions {
     pub run_id: String,
     /// This robot's id.
     pub id: u32,
-    /// The agent leaves when no snapshot arrived for this long.
+    /// Before the first snapshot names the world's pid: leave when no snapshot arrived for this
+    /// long. Afterwards the world's process is watched directly (a pidfd: the agent leaves the
+    /// moment it dies), and only a world silent for [`HUNG_WORLD`] counts as gone, so a world
+    /// that is merely starved of CPU for a while never loses its robots.
     pub world_timeout: Duration,
 }
+
+/// A live world silent for this long is taken as hung.
+pub const HUNG_WORLD: Duration = Duration::from_secs(60);
 
 /// Why the agent process stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,13 +95,20 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let mut last_answered: Option<u64> = None;
     let mut last_hello = Instant::now() - HELLO_PERIOD;
     let mut last_seen = Instant::now();
+    let mut world: Option<PidFd> = None;
     let exit = loop {
         if ipc_transport::stop_requested() {
             break AgentExit::Signalled;
         }
+        if world.as_ref().is_some_and(PidFd::has_exited) {
+            break AgentExit::WorldGone;
+        }
         if let Some(sample) = ports.snapshot.receive()? {
             last_seen = Instant::now();
             let snap = sample.payload();
+            if world.as_ref().map(|w| w.pid) != Some(snap.world_pid) {
+                world = PidFd::open(snap.world_pid).ok();
+            }
             if snap.schema_version != SCHEMA_VERSION {
                 return Err(format!(
                     "the world speaks schema version {}, this agent {SCHEMA_VERSION}",
@@ -130,7 +143,12 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             ports.send(&hello)?;
             last_hello = Instant::now();
         }
-        if last_seen.elapsed() >= opts.world_timeout {
+        let silence = if world.is_some() {
+            HUNG_WORLD
+        } else {
+            opts.world_timeout
+        };
+        if last_seen.elapsed() >= silence {
             break AgentExit::WorldGone;
         }
         waitset.wait_and_process_once_with_timeout(

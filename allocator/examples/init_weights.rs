@@ -3,8 +3,12 @@
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let out = args.next().expect("usage: init_weights OUT.safetensors [SEED]");
-    let seed = args.next().map_or(1, |s| s.parse().expect("SEED: an integer"));
+    let out = args
+        .next()
+        .expect("usage: init_weights OUT.safetensors [SEED]");
+    let seed = args
+        .next()
+        .map_or(1, |s| s.parse().expect("SEED: an integer"));
     let cfg = allocator::model::AttentionConfig::default();
     let (varmap, _) = allocator::model::AttentionModel::init(&cfg, seed).expect("init");
     allocator::model::AttentionModel::save(&varmap, &cfg, std::path::Path::new(&out))

@@ -10,6 +10,8 @@
 //!   decoder) and its features; [`train`] trains it by REINFORCE with a greedy-rollout baseline,
 //!   in any environment that can play an episode (the fast travel-time model in
 //!   [`train::fastsim`], or the full simulator, which lives above this crate).
+//! - [`refine`] lets monotone policies decide on straight-line lower bounds, refining only the
+//!   chosen task's path distance (same choice, far fewer path queries).
 //! - [`claims`] is the one deterministic rule that settles competing proposals. Every agent and
 //!   the world evaluate it identically on the same relayed claims, so no process has to decide
 //!   for another: the world merely books the outcome that everybody can compute.
@@ -21,6 +23,7 @@ pub mod claims;
 pub mod model;
 pub mod observation;
 pub mod policy;
+pub mod refine;
 pub mod rng;
 pub mod train;
 

@@ -20,7 +20,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the message layout; bumped on every change of any payload.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
 pub const MAX_ROBOTS: usize = 1024;
@@ -119,7 +119,7 @@ impl EpisodeState {
 /// One agent's output for one tick (service [`service::STATE`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::AgentState::v1")]
+#[type_name("dcmrta::AgentState::v2")]
 pub struct AgentState {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -169,7 +169,7 @@ impl Default for AgentState {
 /// One robot's body as the world sees it.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::Body::v1")]
+#[type_name("dcmrta::Body::v2")]
 pub struct Body {
     /// Robot id; equals the index in [`WorldSnapshot::bodies`].
     pub id: u32,
@@ -219,7 +219,7 @@ impl Default for Body {
 /// One open (released, unbooked) task.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::TaskEntry::v1")]
+#[type_name("dcmrta::TaskEntry::v2")]
 pub struct TaskEntry {
     /// Task id, unique in the episode.
     pub id: u32,
@@ -252,7 +252,7 @@ impl Default for TaskEntry {
 /// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::GridIndex::v1")]
+#[type_name("dcmrta::GridIndex::v2")]
 pub struct GridIndex {
     /// Lower corner of cell (0, 0); metres, world frame.
     pub origin: [f32; 2],
@@ -273,7 +273,7 @@ pub struct GridIndex {
 /// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::WorldSnapshot::v1")]
+#[type_name("dcmrta::WorldSnapshot::v2")]
 pub struct WorldSnapshot {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -291,8 +291,8 @@ pub struct WorldSnapshot {
     pub n_bodies: u32,
     /// Number of used entries of `tasks`.
     pub n_tasks: u32,
-    /// Reserved, zero.
-    pub reserved2: u32,
+    /// Process id of the world (agents watch it, so they leave the moment it dies).
+    pub world_pid: u32,
     /// Every robot, indexed by id.
     pub bodies: [Body; MAX_ROBOTS],
     /// The open tasks, ascending by id.
@@ -371,8 +371,8 @@ mod tests {
     use std::mem::{align_of, size_of};
 
     #[test]
-    fn layouts_are_pinned_for_schema_version_1() {
-        assert_eq!(SCHEMA_VERSION, 1);
+    fn layouts_are_pinned_for_the_schema_version() {
+        assert_eq!(SCHEMA_VERSION, 2);
         assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (56, 8));
         assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
@@ -391,8 +391,8 @@ mod tests {
     fn type_names_are_explicit_and_versioned() {
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v1");
-            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v1");
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v2");
+            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v2");
         }
     }
 

@@ -576,6 +576,23 @@ pub fn stop_requested() -> bool {
     STOP.load(std::sync::atomic::Ordering::Relaxed)
 }
 
+/// Gives the calling process (the world) real-time round-robin scheduling, so hundreds of
+/// busy agent processes cannot starve the referee's tick loop of CPU; falls back to a nice
+/// value of -10, then to nothing. Returns what was obtained.
+pub fn raise_priority() -> &'static str {
+    // SAFETY: plain scheduler calls on the calling process with a valid sched_param.
+    unsafe {
+        let param = libc::sched_param { sched_priority: 10 };
+        if libc::sched_setscheduler(0, libc::SCHED_RR, &param) == 0 {
+            return "SCHED_RR";
+        }
+        if libc::setpriority(libc::PRIO_PROCESS, 0, -10) == 0 {
+            return "nice -10";
+        }
+    }
+    "default"
+}
+
 /// Quiets iceoryx2's console logging to warnings and errors (`IOX2_LOG_LEVEL` overrides).
 pub fn quiet_logs() {
     set_log_level_from_env_or(LogLevel::Error);

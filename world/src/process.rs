@@ -55,6 +55,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     ipc_transport::quiet_logs();
     ipc_transport::install_stop_handler();
     ipc_transport::raise_fd_limit();
+    ipc_transport::raise_priority();
     let f = &scenario.file;
     let space = RunSpace::new(&opts.run_id)?;
     space.remove_stale()?;
@@ -82,18 +83,21 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     {
         let ready_guard = waitset.attach_notification(&ports.ready)?;
         let pid_guard = waitset.attach_notification(&pids)?;
-        let wait = |timeout: Duration| -> Result<bool, Error> {
+        // Sleeps until an agent published, an agent died, or `timeout`; returns whether to go
+        // on and how many `ready` notifications arrived (a hint of how many states wait).
+        let wait = |timeout: Duration| -> Result<(bool, u64), Error> {
+            let mut ready = 0;
             let r = waitset.wait_and_process_once_with_timeout(
                 |id| {
                     if id.has_event_from(&ready_guard) {
-                        let _ = ports.ready.try_wait(|_| {});
+                        let _ = ports.ready.try_wait(|a| ready += a.count);
                     }
                     let _ = id.has_event_from(&pid_guard);
                     CallbackProgression::Continue
                 },
                 timeout,
             )?;
-            Ok(!matches!(r, WaitSetRunResult::TerminationRequest))
+            Ok((!matches!(r, WaitSetRunResult::TerminationRequest), ready))
         };
 
         // --- join ---
@@ -122,18 +126,16 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 world.fail(id);
                 owners[id as usize] = None;
             }
-            wait(JOIN_PERIOD)?;
+            let _ = wait(JOIN_PERIOD)?;
         }
 
         // --- ticks ---
         let started = Instant::now();
         let period = Duration::from_secs_f64(f.sim.dt_s as f64 / f.sim.realtime_factor);
         let mut tick_ms = Vec::new();
-        let mut log = crate::trajectory::Recorder::open(Some(&opts.out), &world, &f.sim.mode.to_string());
-        let deadline_len = match f.sim.mode {
-            Mode::Lockstep => Duration::from_millis(f.sim.deadline_ms),
-            Mode::Realtime => period,
-        };
+        let mut log =
+            crate::trajectory::Recorder::open(Some(&opts.out), &world, &f.sim.mode.to_string());
+        let deadline_len = Duration::from_millis(f.sim.deadline_ms);
         let mut last_progress = Instant::now();
         let mut interrupted = false;
         loop {
@@ -143,9 +145,17 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             if reached < world.active_count() {
                 notify_mismatches += 1;
             }
-            let deadline = tick_start + deadline_len;
+            // Lockstep: a deadline per tick. Realtime: the absolute schedule, so time spent
+            // stepping and publishing never accumulates into drift.
+            let deadline = match f.sim.mode {
+                Mode::Lockstep => tick_start + deadline_len,
+                Mode::Realtime => started + period.mul_f64((world.tick() + 1) as f64),
+            };
+            // Draining the state subscriber scans every publisher connection per sample, so it
+            // is done once per tick where possible: in lockstep when the ready notifications
+            // say every missing answer may be in, in realtime at the deadline.
+            let mut ready_hint: u64 = 0;
             loop {
-                drain(&ports, &mut world, &pids, &mut owners, true)?;
                 for id in pids.exited() {
                     pids.unwatch(id);
                     world.fail(id);
@@ -156,24 +166,24 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                     break;
                 }
                 let now = Instant::now();
-                let all_in = world.missing_answers() == 0;
-                if (f.sim.mode == Mode::Lockstep && all_in) || now >= deadline {
-                    break;
+                let due = now >= deadline;
+                let lockstep = f.sim.mode == Mode::Lockstep;
+                if due || (lockstep && ready_hint >= world.missing_answers() as u64) {
+                    drain(&ports, &mut world, &pids, &mut owners, true)?;
+                    ready_hint = 0;
+                    if due || world.missing_answers() == 0 {
+                        break;
+                    }
                 }
-                if !wait(deadline - now)? {
+                let (go_on, ready) = wait(deadline.saturating_duration_since(now))?;
+                ready_hint += ready;
+                if !go_on {
                     interrupted = true;
                     break;
                 }
             }
             if interrupted {
                 break;
-            }
-            if f.sim.mode == Mode::Realtime {
-                let next = started + period.mul_f64((world.tick() + 1) as f64);
-                let now = Instant::now();
-                if next > now {
-                    std::thread::sleep(next - now);
-                }
             }
             world.step();
             tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
@@ -228,7 +238,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             while let Some(s) = ports.state.receive()? {
                 drop(s);
             }
-            wait(JOIN_PERIOD)?;
+            let _ = wait(JOIN_PERIOD)?;
         }
     }
     write_all(&opts.out, &world, &summary)?;
@@ -278,7 +288,14 @@ fn drain(
             continue;
         }
         if running {
-            let _: Receipt = world.receive(&msg);
+            let r: Receipt = world.receive(&msg);
+            if std::env::var_os("DCMRTA_DEBUG").is_some() && r != Receipt::Accepted {
+                eprintln!(
+                    "tick {} robot {id}: {r:?} (msg tick {})",
+                    world.tick(),
+                    msg.tick
+                );
+            }
         }
     }
     Ok(())

@@ -33,7 +33,7 @@ impl World {
         out.tick = self.tick();
         out.time_s = self.time_s();
         out.dt = f.sim.dt_s;
-        out.reserved2 = 0;
+        out.world_pid = std::process::id();
         let robots = self.robots();
         out.n_bodies = robots.len() as u32;
         for (id, (r, b)) in robots.iter().zip(out.bodies.iter_mut()).enumerate() {

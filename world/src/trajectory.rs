@@ -397,9 +397,8 @@ impl TrajectoryWriter {
             }
         }
         let keep_dead = world.scenario().file.failure.dead_body == DeadBody::Obstacle;
-        let body = |r: &RobotSlot| {
-            r.status.is_active() || (keep_dead && r.status == BodyStatus::Failed)
-        };
+        let body =
+            |r: &RobotSlot| r.status.is_active() || (keep_dead && r.status == BodyStatus::Failed);
         let disc = |id: u32| {
             let r = &robots[id as usize];
             Disc {
@@ -409,13 +408,16 @@ impl TrajectoryWriter {
             }
         };
         let map = &world.scenario().map;
-        let in_wall =
-            |id: u32| obstacle_penetration(map, robots[id as usize].position, robots[id as usize].radius) > CONTACT_EPS;
+        let in_wall = |id: u32| {
+            obstacle_penetration(
+                map,
+                robots[id as usize].position,
+                robots[id as usize].radius,
+            ) > CONTACT_EPS
+        };
         // An episode lasts while the contact does; a new one is always counted by the referee.
         self.pairs.retain(|&(a, b)| {
-            body(&robots[a as usize])
-                && body(&robots[b as usize])
-                && discs_overlap(&disc(a), &disc(b))
+            body(&robots[a as usize]) && body(&robots[b as usize]) && overlap(&disc(a), &disc(b))
         });
         self.walls
             .retain(|&a| body(&robots[a as usize]) && in_wall(a));
@@ -481,13 +483,19 @@ fn overlapping_pairs(robots: &[RobotSlot], body: &dyn Fn(&RobotSlot) -> bool) ->
             if db.center.x - da.center.x > 2.0 * max_r {
                 break;
             }
-            if discs_overlap(&da, &db) {
+            if overlap(&da, &db) {
                 out.push((a.min(b), a.max(b)));
             }
         }
     }
     out.sort_unstable();
     out
+}
+
+/// The referee's [`discs_overlap`], with the squared-distance test first: discs that do not
+/// touch never reach parry2d.
+fn overlap(a: &Disc, b: &Disc) -> bool {
+    a.center.distance_squared(b.center) < (a.radius + b.radius).powi(2) && discs_overlap(a, b)
 }
 
 /// The log writer as a host uses it: errors become one warning on stderr and switch the log
@@ -563,15 +571,21 @@ impl TrajectoryReader {
         }
         let mut len = [0u8; 4];
         if read_full(&mut input, &mut len)? != len.len() {
-            return Err(TrajectoryError::Header("file ends inside the header".into()));
+            return Err(TrajectoryError::Header(
+                "file ends inside the header".into(),
+            ));
         }
         let len = u32::from_le_bytes(len);
         if len > MAX_HEADER_BYTES {
-            return Err(TrajectoryError::Header(format!("length {len} is too large")));
+            return Err(TrajectoryError::Header(format!(
+                "length {len} is too large"
+            )));
         }
         let mut text = vec![0u8; len as usize];
         if read_full(&mut input, &mut text)? != text.len() {
-            return Err(TrajectoryError::Header("file ends inside the header".into()));
+            return Err(TrajectoryError::Header(
+                "file ends inside the header".into(),
+            ));
         }
         let header: Header =
             serde_json::from_slice(&text).map_err(|e| TrajectoryError::Header(e.to_string()))?;
@@ -634,9 +648,7 @@ impl TrajectoryReader {
         }));
         let o = n * ROBOT_BYTES;
         frame.open.clear();
-        frame
-            .open
-            .extend((0..n_open).map(|i| u32_at(b, o + 4 * i)));
+        frame.open.extend((0..n_open).map(|i| u32_at(b, o + 4 * i)));
         let o = o + n_open * 4;
         frame.events.clear();
         for i in 0..n_events {
@@ -829,7 +841,11 @@ mod tests {
         log.finish(&w).unwrap();
         let (h, frames, _) = read_all(&path);
         assert_eq!(h.stride, 3);
-        assert!(frames.iter().all(|f| f.tick % 3 == 0 || f.tick as u64 == w.tick()));
+        assert!(
+            frames
+                .iter()
+                .all(|f| f.tick % 3 == 0 || f.tick as u64 == w.tick())
+        );
         let walls = frames
             .iter()
             .flat_map(|f| &f.events)

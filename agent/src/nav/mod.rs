@@ -6,7 +6,6 @@
 //! `[col·s, (col+1)·s] × [row·s, (row+1)·s]`.
 
 pub mod astar;
-pub mod field;
 pub mod grid;
 pub mod path;
 pub mod smooth;

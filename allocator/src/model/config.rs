@@ -47,7 +47,7 @@ impl AttentionConfig {
                 return Err(format!("{k}: must be > 0"));
             }
         }
-        if self.d_model % self.heads != 0 {
+        if !self.d_model.is_multiple_of(self.heads) {
             return Err(format!(
                 "d_model: must be a multiple of heads ({}), got {}",
                 self.heads, self.d_model

@@ -2,15 +2,19 @@
 //! pooled task embeddings and the decider's own embedding, one compatibility logit per task,
 //! clipped by `C · tanh`, with masked (unavailable or padded) tasks at [`super::features::MASKED`].
 //!
-//! A learned scalar distance prior `−β · k` is added to each logit (β starts at 0, so a fresh
-//! model is the uniform-ish random policy). It lets training find the greedy nearest-task
-//! behaviour in a few steps and spend the rest of its budget on what attention adds to it.
+//! A learned scalar distance prior `−G · β · k` is added to each logit (β starts at 0, so a
+//! fresh model is the uniform-ish random policy; the fixed gain `G` = [`PRIOR_GAIN`] makes one
+//! optimiser step move it by a useful amount). It lets training find the greedy nearest-task
+//! behaviour in a few dozen steps and spend the rest of its budget on what attention adds.
 
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
 
 use super::AttentionConfig;
 use super::features::ME_FEATURES;
+
+/// Gain of the distance prior: logits per unit of scaled pickup distance `k` per unit of β.
+pub const PRIOR_GAIN: f64 = 100.0;
 
 /// Context query, task keys, clipped compatibility.
 #[derive(Clone, Debug)]
@@ -52,11 +56,13 @@ impl PointerDecoder {
             .sum(1)?
             .broadcast_div(&count)?;
         let me = self.me.forward(me)?.relu()?;
-        let q = self.context.forward(&Tensor::cat(&[&pooled, &me], D::Minus1)?)?;
+        let q = self
+            .context
+            .forward(&Tensor::cat(&[&pooled, &me], D::Minus1)?)?;
         let k = self.key.forward(x)?;
         let u = (k.matmul(&q.unsqueeze(2)?)?.squeeze(2)? / (self.d as f64).sqrt())?;
         let logits = (u.tanh()? * self.clip)?;
-        let prior = pickup.broadcast_mul(&self.distance_prior)?;
+        let prior = pickup.broadcast_mul(&(&self.distance_prior * PRIOR_GAIN)?)?;
         (logits - prior)? + choice_mask
     }
 }

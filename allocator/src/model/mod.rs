@@ -82,7 +82,10 @@ impl AttentionModel {
     /// geometric scales 1, distance prior 0.
     pub fn init(cfg: &AttentionConfig, seed: u64) -> Result<(VarMap, Self)> {
         let varmap = VarMap::new();
-        let model = Self::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
+        let model = Self::new(
+            cfg,
+            VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+        )?;
         let mut rng = SplitMix64::new(seed);
         let data = varmap.data().lock().expect("varmap lock");
         let mut names: Vec<&String> = data.keys().collect();
@@ -117,14 +120,15 @@ impl AttentionModel {
         let cfg_path = config_path(weights);
         let text = std::fs::read_to_string(&cfg_path)
             .map_err(|e| format!("{}: cannot read: {e}", cfg_path.display()))?;
-        let cfg: AttentionConfig = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: {e}", cfg_path.display()))?;
+        let cfg: AttentionConfig =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
         cfg.check()
             .map_err(|e| format!("{}: {e}", cfg_path.display()))?;
         // SAFETY: the file is mapped read-only; we never write it while mapped (a concurrent
         // writer would be a user error, as for any memory-mapped model file).
-        let vb = unsafe { VarBuilder::from_mmaped_safetensors(&[weights], DType::F32, &Device::Cpu) }
-            .map_err(|e| format!("{}: {e}", weights.display()))?;
+        let vb =
+            unsafe { VarBuilder::from_mmaped_safetensors(&[weights], DType::F32, &Device::Cpu) }
+                .map_err(|e| format!("{}: {e}", weights.display()))?;
         Self::new(&cfg, vb).map_err(|e| format!("{}: {e}", weights.display()))
     }
 

@@ -81,7 +81,10 @@ fn every_variable_gets_a_finite_gradient() {
             .get(var.as_tensor())
             .unwrap_or_else(|| panic!("{name}: no gradient"));
         let v: Vec<f32> = g.flatten_all().unwrap().to_vec1().unwrap();
-        assert!(v.iter().all(|x| x.is_finite()), "{name}: non-finite gradient");
+        assert!(
+            v.iter().all(|x| x.is_finite()),
+            "{name}: non-finite gradient"
+        );
         assert!(v.iter().any(|x| *x != 0.0), "{name}: gradient is all zero");
     }
 }
@@ -145,7 +148,12 @@ fn same_seed_same_weights_and_save_load_round_trip() {
     let e = encode(&obs(&t, &r), cfg.distance_scale_m);
     let bt = batch(&[&e], &Device::Cpu).unwrap();
     let out = |m: &AttentionModel| -> Vec<f32> {
-        m.forward(&bt).unwrap().flatten_all().unwrap().to_vec1().unwrap()
+        m.forward(&bt)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap()
     };
     assert_eq!(out(&a), out(&b));
     assert_ne!(out(&a), out(&c));

@@ -105,9 +105,7 @@ impl Policy for Attention {
     }
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
-        if obs.available().next().is_none() {
-            return None;
-        }
+        obs.available().next()?;
         let enc = encode(obs, self.model.config().distance_scale_m);
         match self.pick(&enc) {
             Some(i) => Some(enc.ids[i]),

@@ -24,6 +24,12 @@ impl Policy for Auction {
         "auction"
     }
 
+    /// Bids are straight-line distances; `k` only orders the fallback (as in `nearest`), so
+    /// the choice never prefers a task more because its path distance grew.
+    fn lazy_distances(&self) -> bool {
+        true
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         let items: Vec<(u32, [f32; 2])> = obs
             .available()

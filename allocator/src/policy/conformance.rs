@@ -148,7 +148,10 @@ fn every_policy_handles_many_robots_and_a_large_window() {
     let o = obs(&tasks, &others);
     for name in POLICY_NAMES {
         let id = by_name(name).unwrap().choose(&o).unwrap();
-        assert!(tasks.iter().any(|t| t.id == id && t.is_available()), "{name}");
+        assert!(
+            tasks.iter().any(|t| t.id == id && t.is_available()),
+            "{name}"
+        );
     }
 }
 
@@ -197,21 +200,30 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
         position: [3.5, 2.0],
         busy_s: 0.0,
     }];
-    assert_eq!(by_name("auction").unwrap().choose(&obs(&tasks, &idle)), Some(2));
+    assert_eq!(
+        by_name("auction").unwrap().choose(&obs(&tasks, &idle)),
+        Some(2)
+    );
     // A busy robot does not bid.
     let busy = [RobotView {
         busy_s: 5.0,
         ..idle[0]
     }];
-    assert_eq!(by_name("auction").unwrap().choose(&obs(&tasks, &busy)), Some(1));
+    assert_eq!(
+        by_name("auction").unwrap().choose(&obs(&tasks, &busy)),
+        Some(1)
+    );
 }
 
 #[test]
 fn attention_weights_path_errors_name_the_file() {
-    let e = build("attention", Some(std::path::Path::new("/no/such/w.safetensors")))
-        .err()
-        .unwrap()
-        .to_string();
+    let e = build(
+        "attention",
+        Some(std::path::Path::new("/no/such/w.safetensors")),
+    )
+    .err()
+    .unwrap()
+    .to_string();
     assert!(e.contains("/no/such/w.json"), "{e}");
     // Other policies ignore the weights path.
     assert!(build("nearest", Some(std::path::Path::new("/no/such"))).is_ok());

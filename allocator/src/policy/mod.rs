@@ -32,6 +32,15 @@ pub trait Policy: Send {
     /// Picks one task of `obs.available()`, or `None` to stay idle. Must be deterministic for the
     /// same observation and internal state.
     fn choose(&mut self, obs: &Observation) -> Option<u32>;
+
+    /// True when the policy ignores `length_m` and never prefers a task more because its
+    /// `pickup_distance_m` grew (nearest, regret). The host may then pass straight-line lower
+    /// bounds and compute the exact path distance only of the task chosen, choosing again until
+    /// the choice has an exact distance: the result is the same as with every distance exact,
+    /// at a fraction of the path queries. Default: false (every distance exact).
+    fn lazy_distances(&self) -> bool {
+        false
+    }
 }
 
 /// Names accepted by [`by_name`].

@@ -13,6 +13,10 @@ impl Policy for Nearest {
         "nearest"
     }
 
+    fn lazy_distances(&self) -> bool {
+        true
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         argmin_by_key(obs, |t| t.pickup_distance_m)
     }

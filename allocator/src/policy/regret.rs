@@ -18,6 +18,10 @@ impl Policy for Regret {
         "regret"
     }
 
+    fn lazy_distances(&self) -> bool {
+        true
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         argmin_by_key(obs, |t| {
             let closest_other = obs

@@ -171,11 +171,13 @@ impl Actor {
 /// The available task with the smallest encoded `k` (ties: lowest id).
 fn nearest_index(e: &Encoded) -> Option<usize> {
     use crate::model::features::TASK_FEATURES;
-    (0..e.n_tasks()).filter(|&i| e.available[i]).min_by(|&a, &b| {
-        e.tasks[a * TASK_FEATURES]
-            .total_cmp(&e.tasks[b * TASK_FEATURES])
-            .then(e.ids[a].cmp(&e.ids[b]))
-    })
+    (0..e.n_tasks())
+        .filter(|&i| e.available[i])
+        .min_by(|&a, &b| {
+            e.tasks[a * TASK_FEATURES]
+                .total_cmp(&e.tasks[b * TASK_FEATURES])
+                .then(e.ids[a].cmp(&e.ids[b]))
+        })
 }
 
 /// What an episode produced; times in seconds of simulated time.

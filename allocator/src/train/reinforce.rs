@@ -407,7 +407,8 @@ pub fn run_parallel(
         return Err("no environment".into());
     }
     let n_env = envs.len();
-    let results: Vec<Result<Vec<(usize, Outcome, Actor)>, String>> = std::thread::scope(|s| {
+    type Played = Vec<(usize, Outcome, Actor)>;
+    let results: Vec<Result<Played, String>> = std::thread::scope(|s| {
         let handles: Vec<_> = envs
             .iter_mut()
             .enumerate()
@@ -429,7 +430,10 @@ pub fn run_parallel(
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err("a rollout thread panicked".into())))
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("a rollout thread panicked".into()))
+            })
             .collect()
     });
     let mut all: Vec<(usize, Outcome, Actor)> = Vec::with_capacity(instances.len());

@@ -1,0 +1,513 @@
+//! `dcmrta eval`: a grid of in-process simulations — scenarios (layouts) × robot counts ×
+//! policies × seeds — with one CSV row per run (`runs.csv`) and a summary per (scenario, robot
+//! count, policy): mean and 95 % confidence interval of makespan, TTD and collisions, and the
+//! change of the means versus `nearest` on the same scenario, robot count and seeds
+//! (`summary.csv`, `summary.md`).
+//!
+//! Every run is `dcmrta::sim::simulate`, i.e. the same referee and brains as `dcmrta sim` and
+//! `dcmrta run`. Runs are spread over `threads` worker threads; each run is single-threaded.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use serde::{Deserialize, Serialize};
+use world::scenario::{Overrides, Scenario};
+
+/// Everything `dcmrta eval` needs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvalOptions {
+    /// Scenario files (one per layout).
+    pub scenarios: Vec<PathBuf>,
+    /// Robot counts; empty: each scenario's own `robots.count`.
+    pub agents: Vec<usize>,
+    /// Policy names.
+    pub policies: Vec<String>,
+    /// Episode seeds.
+    pub seeds: Vec<u64>,
+    /// Tasks per episode; `None`: each scenario's own `tasks.count`.
+    pub tasks: Option<usize>,
+    /// Attention weights; `None`: the scenario's `policy.weights` (or the shipped ones).
+    pub weights: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Worker threads; > 0.
+    pub threads: usize,
+    /// No progress lines.
+    pub quiet: bool,
+}
+
+/// One run's figures (one row of `runs.csv`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunRow {
+    /// Scenario name.
+    pub scenario: String,
+    /// Map file.
+    pub map: String,
+    /// Robots.
+    pub agents: usize,
+    /// Policy.
+    pub policy: String,
+    /// Episode seed.
+    pub seed: u64,
+    /// `completed`, `timed_out`, ...
+    pub outcome: String,
+    /// Tasks delivered.
+    pub delivered: usize,
+    /// Tasks in the episode.
+    pub tasks: usize,
+    /// Makespan; seconds (the simulated time at the end when not completed).
+    pub makespan_s: f64,
+    /// Total travel delay; seconds.
+    pub ttd_s: f64,
+    /// Tasks per minute.
+    pub throughput_per_min: f64,
+    /// Robot–robot collisions.
+    pub collisions_agent_agent: u64,
+    /// Robot–obstacle collisions.
+    pub collisions_agent_obstacle: u64,
+    /// Smallest separation; metres (NaN when never two robots were near).
+    pub min_separation_m: f32,
+    /// Mean brain time per robot tick; microseconds.
+    pub decision_us_mean: f64,
+    /// Wall-clock time of the run; seconds.
+    pub wall_s: f64,
+    /// Git revision of the binary.
+    pub git_rev: String,
+}
+
+const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev";
+
+impl RunRow {
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{}",
+            self.scenario,
+            self.map,
+            self.agents,
+            self.policy,
+            self.seed,
+            self.outcome,
+            self.delivered,
+            self.tasks,
+            self.makespan_s,
+            self.ttd_s,
+            self.throughput_per_min,
+            self.collisions_agent_agent,
+            self.collisions_agent_obstacle,
+            self.min_separation_m,
+            self.decision_us_mean,
+            self.wall_s,
+            self.git_rev
+        )
+    }
+
+    /// Parses a row written by [`RunRow::csv`].
+    pub fn parse(line: &str) -> Option<Self> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 17 {
+            return None;
+        }
+        Some(Self {
+            scenario: f[0].into(),
+            map: f[1].into(),
+            agents: f[2].parse().ok()?,
+            policy: f[3].into(),
+            seed: f[4].parse().ok()?,
+            outcome: f[5].into(),
+            delivered: f[6].parse().ok()?,
+            tasks: f[7].parse().ok()?,
+            makespan_s: f[8].parse().ok()?,
+            ttd_s: f[9].parse().ok()?,
+            throughput_per_min: f[10].parse().ok()?,
+            collisions_agent_agent: f[11].parse().ok()?,
+            collisions_agent_obstacle: f[12].parse().ok()?,
+            min_separation_m: f[13].parse().ok()?,
+            decision_us_mean: f[14].parse().ok()?,
+            wall_s: f[15].parse().ok()?,
+            git_rev: f[16].into(),
+        })
+    }
+}
+
+/// Mean and half-width of the 95 % confidence interval (Student t).
+pub fn mean_ci95(v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return (mean, f64::NAN);
+    }
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    // Two-sided 97.5 % quantiles of Student's t for 1..=30 degrees of freedom.
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    let t = T.get(n - 2).copied().unwrap_or(1.96);
+    (mean, t * (var / n as f64).sqrt())
+}
+
+/// One line of the summary.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SummaryRow {
+    /// Scenario name.
+    pub scenario: String,
+    /// Robots.
+    pub agents: usize,
+    /// Policy.
+    pub policy: String,
+    /// Runs.
+    pub runs: usize,
+    /// Runs that delivered every task.
+    pub completed: usize,
+    /// Mean makespan and CI half-width; seconds.
+    pub makespan_s: (f64, f64),
+    /// Mean TTD and CI half-width; seconds.
+    pub ttd_s: (f64, f64),
+    /// Mean collisions (robot–robot + robot–obstacle) and CI half-width.
+    pub collisions: (f64, f64),
+    /// Change of mean makespan vs nearest; percent.
+    pub makespan_vs_nearest_pct: f64,
+    /// Change of mean TTD vs nearest; percent.
+    pub ttd_vs_nearest_pct: f64,
+    /// Seeds where this policy's TTD is below nearest's (of the seeds both ran).
+    pub ttd_wins: usize,
+    /// Mean brain time per robot tick; microseconds.
+    pub decision_us_mean: f64,
+}
+
+/// Summarises `rows` per (scenario, agents, policy), in the order first seen.
+pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
+    let mut groups: BTreeMap<(String, usize, String), Vec<&RunRow>> = BTreeMap::new();
+    let mut order: Vec<(String, usize, String)> = Vec::new();
+    for r in rows {
+        let key = (r.scenario.clone(), r.agents, r.policy.clone());
+        if !groups.contains_key(&key) {
+            order.push(key.clone());
+        }
+        groups.entry(key).or_default().push(r);
+    }
+    order.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+    let mut out = Vec::new();
+    for key in order {
+        let g = &groups[&key];
+        let nearest = groups.get(&(key.0.clone(), key.1, "nearest".to_string()));
+        let col = |f: &dyn Fn(&RunRow) -> f64| -> Vec<f64> { g.iter().map(|r| f(r)).collect() };
+        let makespan = mean_ci95(&col(&|r| r.makespan_s));
+        let ttd = mean_ci95(&col(&|r| r.ttd_s));
+        let collisions = mean_ci95(&col(&|r| {
+            (r.collisions_agent_agent + r.collisions_agent_obstacle) as f64
+        }));
+        let (mut dm, mut dt, mut wins) = (f64::NAN, f64::NAN, 0);
+        if let Some(n) = nearest {
+            // Same seeds only.
+            let paired: Vec<(&RunRow, &RunRow)> = g
+                .iter()
+                .filter_map(|r| n.iter().find(|m| m.seed == r.seed).map(|m| (*r, *m)))
+                .collect();
+            if !paired.is_empty() {
+                let k = paired.len() as f64;
+                let mine_m = paired.iter().map(|p| p.0.makespan_s).sum::<f64>() / k;
+                let near_m = paired.iter().map(|p| p.1.makespan_s).sum::<f64>() / k;
+                let mine_t = paired.iter().map(|p| p.0.ttd_s).sum::<f64>() / k;
+                let near_t = paired.iter().map(|p| p.1.ttd_s).sum::<f64>() / k;
+                dm = 100.0 * (mine_m / near_m - 1.0);
+                dt = 100.0 * (mine_t / near_t - 1.0);
+                wins = paired.iter().filter(|p| p.0.ttd_s < p.1.ttd_s).count();
+            }
+        }
+        out.push(SummaryRow {
+            scenario: key.0.clone(),
+            agents: key.1,
+            policy: key.2.clone(),
+            runs: g.len(),
+            completed: g.iter().filter(|r| r.outcome == "completed").count(),
+            makespan_s: makespan,
+            ttd_s: ttd,
+            collisions,
+            makespan_vs_nearest_pct: dm,
+            ttd_vs_nearest_pct: dt,
+            ttd_wins: wins,
+            decision_us_mean: g.iter().map(|r| r.decision_us_mean).sum::<f64>() / g.len() as f64,
+        });
+    }
+    out
+}
+
+/// The summary as a Markdown table.
+pub fn summary_markdown(s: &[SummaryRow]) -> String {
+    let mut t = String::from(
+        "| scenario | robots | policy | runs (completed) | makespan s (95 % CI) | Δ makespan vs nearest | TTD s (95 % CI) | Δ TTD vs nearest | TTD wins | collisions (95 % CI) | brain µs/tick |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in s {
+        let pct = |x: f64| {
+            if x.is_nan() {
+                "—".to_string()
+            } else {
+                format!("{x:+.1} %")
+            }
+        };
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {} ({}) | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {:.1} ± {:.1} | {:.0} |",
+            r.scenario,
+            r.agents,
+            r.policy,
+            r.runs,
+            r.completed,
+            r.makespan_s.0,
+            r.makespan_s.1,
+            pct(r.makespan_vs_nearest_pct),
+            r.ttd_s.0,
+            r.ttd_s.1,
+            pct(r.ttd_vs_nearest_pct),
+            r.ttd_wins,
+            r.runs,
+            r.collisions.0,
+            r.collisions.1,
+            r.decision_us_mean
+        );
+    }
+    t
+}
+
+fn summary_csv(s: &[SummaryRow]) -> String {
+    let mut t = String::from(
+        "scenario,agents,policy,runs,completed,makespan_mean_s,makespan_ci95_s,ttd_mean_s,ttd_ci95_s,collisions_mean,collisions_ci95,makespan_vs_nearest_pct,ttd_vs_nearest_pct,ttd_wins,decision_us_mean\n",
+    );
+    for r in s {
+        let _ = writeln!(
+            t,
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{:.2}",
+            r.scenario,
+            r.agents,
+            r.policy,
+            r.runs,
+            r.completed,
+            r.makespan_s.0,
+            r.makespan_s.1,
+            r.ttd_s.0,
+            r.ttd_s.1,
+            r.collisions.0,
+            r.collisions.1,
+            r.makespan_vs_nearest_pct,
+            r.ttd_vs_nearest_pct,
+            r.ttd_wins,
+            r.decision_us_mean
+        );
+    }
+    t
+}
+
+struct Job {
+    scenario: PathBuf,
+    agents: Option<usize>,
+    policy: String,
+    seed: u64,
+}
+
+fn run_one(job: &Job, opts: &EvalOptions) -> Result<RunRow> {
+    let overrides = Overrides {
+        agents: job.agents,
+        seed: Some(job.seed),
+        policy: Some(job.policy.clone()),
+        ..Overrides::default()
+    };
+    let loaded = Scenario::load(&job.scenario, &overrides)
+        .with_context(|| format!("scenario {}", job.scenario.display()))?;
+    let mut file = loaded.file.clone();
+    if let Some(t) = opts.tasks {
+        file.tasks.count = t;
+    }
+    if let Some(w) = &opts.weights {
+        file.policy.weights = w.clone();
+    }
+    let mut scenario = Scenario::from_parts(file, loaded.map.clone())?;
+    scenario.source = loaded.source;
+    let (_, s) = crate::sim::simulate(&scenario, None)?;
+    Ok(RunRow {
+        scenario: s.scenario.clone(),
+        map: Path::new(&s.map)
+            .file_name()
+            .map_or(s.map.clone(), |f| f.to_string_lossy().into_owned()),
+        agents: s.agents,
+        policy: s.policy.clone(),
+        seed: s.seed,
+        outcome: s.outcome.clone(),
+        delivered: s.tasks_delivered,
+        tasks: s.tasks_total,
+        makespan_s: s.makespan_s.unwrap_or(s.sim_time_s),
+        ttd_s: s.ttd_s,
+        throughput_per_min: s.throughput_per_min,
+        collisions_agent_agent: s.collisions_agent_agent,
+        collisions_agent_obstacle: s.collisions_agent_obstacle,
+        min_separation_m: s.min_separation_m.unwrap_or(f32::NAN),
+        decision_us_mean: s.decision_us_mean,
+        wall_s: s.wall_s,
+        git_rev: s.git_rev.clone(),
+    })
+}
+
+/// Runs the grid; returns every run's row and the summary.
+pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
+    crate::train::single_threaded_candle();
+    if opts.scenarios.is_empty() || opts.policies.is_empty() || opts.seeds.is_empty() {
+        bail!("eval: needs at least one scenario, policy and seed");
+    }
+    for p in &opts.policies {
+        allocator::build(p, opts.weights.as_deref())
+            .map_err(|e| anyhow::anyhow!("--policies: {e}"))?;
+    }
+    let agents: Vec<Option<usize>> = if opts.agents.is_empty() {
+        vec![None]
+    } else {
+        opts.agents.iter().map(|&a| Some(a)).collect()
+    };
+    let mut jobs = Vec::new();
+    for s in &opts.scenarios {
+        for &a in &agents {
+            for p in &opts.policies {
+                for &seed in &opts.seeds {
+                    jobs.push(Job {
+                        scenario: s.clone(),
+                        agents: a,
+                        policy: p.clone(),
+                        seed,
+                    });
+                }
+            }
+        }
+    }
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    std::fs::write(
+        opts.out.join("eval.json"),
+        serde_json::to_string_pretty(opts)? + "\n",
+    )?;
+    let runs_path = opts.out.join("runs.csv");
+    let mut file = std::fs::File::create(&runs_path)
+        .with_context(|| format!("cannot create {}", runs_path.display()))?;
+    writeln!(file, "{RUN_HEADER}")?;
+    let file = Mutex::new(file);
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, RunRow)>> = Mutex::new(Vec::new());
+    let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let started = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..opts.threads.max(1) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    if i >= jobs.len() || first_error.lock().is_ok_and(|e| e.is_some()) {
+                        break;
+                    }
+                    match run_one(&jobs[i], opts) {
+                        Ok(row) => {
+                            if let Ok(mut f) = file.lock() {
+                                let _ = writeln!(f, "{}", row.csv());
+                                let _ = f.flush();
+                            }
+                            let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                            if !opts.quiet {
+                                eprintln!(
+                                    "[eval] {n}/{} {:.0} s | {} {} robots {} seed {}: {} makespan {:.1} s TTD {:.1} s collisions {} ({:.1} s)",
+                                    jobs.len(),
+                                    started.elapsed().as_secs_f64(),
+                                    row.scenario,
+                                    row.agents,
+                                    row.policy,
+                                    row.seed,
+                                    row.outcome,
+                                    row.makespan_s,
+                                    row.ttd_s,
+                                    row.collisions_agent_agent + row.collisions_agent_obstacle,
+                                    row.wall_s
+                                );
+                            }
+                            if let Ok(mut r) = results.lock() {
+                                r.push((i, row));
+                            }
+                        }
+                        Err(e) => {
+                            if let Ok(mut slot) = first_error.lock() {
+                                slot.get_or_insert(e);
+                            }
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap_or(None) {
+        return Err(e);
+    }
+    let mut rows = results.into_inner().unwrap_or_default();
+    rows.sort_by_key(|r| r.0);
+    let rows: Vec<RunRow> = rows.into_iter().map(|r| r.1).collect();
+    let summary = summarize(&rows);
+    std::fs::write(opts.out.join("summary.csv"), summary_csv(&summary))?;
+    std::fs::write(opts.out.join("summary.md"), summary_markdown(&summary))?;
+    Ok((rows, summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ci_of_constant_is_zero_and_t_quantile_used() {
+        let (m, h) = mean_ci95(&[2.0, 2.0, 2.0]);
+        assert_eq!((m, h), (2.0, 0.0));
+        let (m, h) = mean_ci95(&[1.0, 3.0]);
+        assert_eq!(m, 2.0);
+        assert!((h - 12.706 * 1.0).abs() < 1e-9);
+        assert!(mean_ci95(&[]).0.is_nan());
+    }
+
+    #[test]
+    fn csv_round_trip_and_change_vs_nearest() {
+        let row = |policy: &str, seed, ttd| RunRow {
+            scenario: "s".into(),
+            map: "m.map".into(),
+            agents: 10,
+            policy: policy.into(),
+            seed,
+            outcome: "completed".into(),
+            delivered: 5,
+            tasks: 5,
+            makespan_s: 100.0,
+            ttd_s: ttd,
+            throughput_per_min: 3.0,
+            collisions_agent_agent: 1,
+            collisions_agent_obstacle: 0,
+            min_separation_m: 0.3,
+            decision_us_mean: 12.0,
+            wall_s: 0.5,
+            git_rev: "abc".into(),
+        };
+        let r = row("nearest", 1, 50.0);
+        let back = RunRow::parse(&r.csv()).unwrap();
+        assert_eq!(back.ttd_s, 50.0);
+        let rows = vec![
+            row("nearest", 1, 50.0),
+            row("nearest", 2, 70.0),
+            row("attention", 1, 45.0),
+            row("attention", 2, 75.0),
+        ];
+        let s = summarize(&rows);
+        let a = s.iter().find(|r| r.policy == "attention").unwrap();
+        assert!((a.ttd_vs_nearest_pct - 0.0).abs() < 1e-9);
+        assert_eq!(a.ttd_wins, 1);
+        assert!(summary_markdown(&s).contains("| s | 10 | attention |"));
+    }
+}

@@ -1,0 +1,161 @@
+//! The allocation front door: every policy runs an episode through `dcmrta sim`, the
+//! attention policy loads the shipped weights or those named by `[policy] weights`, and
+//! `dcmrta train` / `dcmrta eval` write what they promise (curve, checkpoints, resume, one row
+//! per run, a summary).
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+const WATCHDOG: Duration = Duration::from_secs(300);
+
+fn sim(args: &[&str]) -> std::process::Output {
+    let mut c = dcmrta();
+    c.args(args);
+    run_watched(c, WATCHDOG)
+}
+
+#[test]
+fn every_policy_completes_the_quick_episode() {
+    for policy in ["auction", "attention"] {
+        let out = scratch(&format!("policy-{policy}"));
+        let o = sim(&[
+            "sim",
+            "scenarios/quick.toml",
+            "--policy",
+            policy,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_ok(&o, policy);
+        let s = summary(&out);
+        assert_eq!(s["policy"], policy);
+        assert_eq!(s["outcome"], "completed", "{s}");
+        assert_eq!(s["tasks_lost"], 0);
+    }
+}
+
+#[test]
+fn weights_key_is_relative_to_the_scenario_and_errors_name_it() {
+    let dir = scratch("weights-key");
+    std::fs::copy(
+        repo("models/attention.safetensors"),
+        dir.join("w.safetensors"),
+    )
+    .unwrap();
+    std::fs::copy(repo("models/attention.json"), dir.join("w.json")).unwrap();
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "[map]\npath = \"{}\"\n[robots]\ncount = 4\n[tasks]\ncount = 8\n[policy]\nname = \"attention\"\nweights = \"w.safetensors\"\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = sim(&[
+        "sim",
+        scenario.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok(&o, "sim with weights key");
+    assert_eq!(summary(&out)["outcome"], "completed");
+
+    std::fs::remove_file(dir.join("w.json")).unwrap();
+    let o = sim(&["sim", scenario.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("policy.weights") && err.contains("w.json"),
+        "{err}"
+    );
+}
+
+#[test]
+fn train_writes_curve_and_checkpoints_and_resumes() {
+    let out = scratch("train");
+    let o = out.to_str().unwrap();
+    let args = |steps: &'static str, resume: bool| {
+        let mut v = vec![
+            "train",
+            "scenarios/quick.toml",
+            "--out",
+            o,
+            "--steps",
+            steps,
+            "--batch",
+            "2",
+            "--episode-tasks",
+            "12",
+            "--checkpoint-every",
+            "1",
+            "--validate-every",
+            "2",
+            "--validate-instances",
+            "2",
+        ];
+        if resume {
+            v.push("--resume");
+        }
+        v
+    };
+    let r = sim(&args("2", false));
+    assert_ok(&r, "train");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("[train]") && err.contains("2/2"), "{err}");
+    for f in [
+        "curve.csv",
+        "checkpoint.safetensors",
+        "checkpoint.json",
+        "state.json",
+        "best.safetensors",
+        "attention.safetensors",
+        "attention.json",
+        "train.json",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let r = sim(&args("3", true));
+    assert_ok(&r, "train --resume");
+    let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    let steps: Vec<&str> = curve
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(steps, ["0", "1", "2", "3"], "{curve}");
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("state.json")).unwrap()).unwrap();
+    assert_eq!(state["step"], 3);
+    // The trained weights drive a simulation.
+    let sim_out = out.join("sim");
+    let r = sim(&[
+        "eval",
+        "scenarios/quick.toml",
+        "--policies",
+        "nearest,attention",
+        "--seeds",
+        "1..=2",
+        "--tasks",
+        "10",
+        "--agents",
+        "3,5",
+        "--weights",
+        out.join("attention.safetensors").to_str().unwrap(),
+        "--out",
+        sim_out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_ok(&r, "eval");
+    let runs = std::fs::read_to_string(sim_out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 1 + 2 * 2 * 2, "{runs}");
+    let md = std::fs::read_to_string(sim_out.join("summary.md")).unwrap();
+    assert!(md.contains("| quick | 3 | attention |"), "{md}");
+    assert!(md.contains("| quick | 5 | nearest |"), "{md}");
+}
