@@ -118,6 +118,29 @@ fn sim_writes_the_log_and_a_self_contained_page_that_replay_rebuilds() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("trajectory.bin"));
 }
 
+#[test]
+fn lockstep_run_writes_the_same_log_as_sim_and_its_own_page() {
+    let sim = quick_run();
+    let dir = scratch("replay-run");
+    let mut c = dcmrta();
+    c.args(["run", "scenarios/quick.toml", "--quiet", "--out"])
+        .arg(&dir);
+    assert_ok(&run_watched(c, WATCHDOG), "dcmrta run");
+    let header = |d: &Path| {
+        TrajectoryReader::open(&d.join(FILE_NAME))
+            .unwrap()
+            .header()
+            .clone()
+    };
+    assert_eq!(header(&dir).mode, "lockstep");
+    assert_eq!(header(sim).mode, "sim");
+    assert!(
+        log_frames(&dir) == log_frames(sim),
+        "run and sim logs differ"
+    );
+    assert!(dir.join("replay.html").is_file());
+}
+
 /// The Chromium binary, or `None` (then the caller skips, unless a browser is required).
 fn chromium() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("DCMRTA_CHROMIUM") {

@@ -699,8 +699,10 @@ mod tests {
     }
 
     fn world(robots: usize) -> World {
-        let mut f = ScenarioFile::default();
-        f.name = "unit".into();
+        let mut f = ScenarioFile {
+            name: "unit".into(),
+            ..ScenarioFile::default()
+        };
         f.robots.count = robots;
         f.tasks.count = 5;
         f.tasks.window = 3;
