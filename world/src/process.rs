@@ -78,6 +78,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     } else {
         f.sim.min_agents
     };
+    let janitor = Janitor::start(space.clone());
     let mut notify_mismatches = 0;
     let summary;
     {
@@ -125,6 +126,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 pids.unwatch(id);
                 world.fail(id);
                 owners[id as usize] = None;
+                janitor.dead_node();
             }
             let _ = wait(JOIN_PERIOD)?;
         }
@@ -160,6 +162,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                     pids.unwatch(id);
                     world.fail(id);
                     owners[id as usize] = None;
+                    janitor.dead_node();
                 }
                 if ipc_transport::stop_requested() {
                     interrupted = true;
@@ -242,6 +245,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         }
     }
     write_all(&opts.out, &world, &summary)?;
+    drop(janitor);
     let agents_left = pids.is_empty();
     drop(waitset);
     drop(ports);
@@ -255,6 +259,52 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         leftovers: space.leftovers(),
         notify_mismatches,
     })
+}
+
+/// Removes the shared-memory resources of dead agents off the tick path: a background thread,
+/// woken when an agent dies, runs the (O(nodes)) dead-node cleanup at most once per
+/// [`Janitor::PERIOD`]. Without it the world would keep every dead agent's connection (and its
+/// file descriptors and mappings) until the end of the run.
+struct Janitor {
+    tx: Option<std::sync::mpsc::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Janitor {
+    const PERIOD: Duration = Duration::from_secs(2);
+
+    fn start(space: RunSpace) -> Self {
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("janitor".into())
+            .spawn(move || {
+                while rx.recv().is_ok() {
+                    std::thread::sleep(Self::PERIOD);
+                    while rx.try_recv().is_ok() {}
+                    let _ = space.remove_stale();
+                }
+            })
+            .ok();
+        Self {
+            tx: Some(tx),
+            thread,
+        }
+    }
+
+    fn dead_node(&self) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(());
+        }
+    }
+}
+
+impl Drop for Janitor {
+    fn drop(&mut self) {
+        drop(self.tx.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 /// Takes every pending agent message: hellos admit robots (binding the robot to the sending
