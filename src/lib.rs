@@ -4,6 +4,7 @@
 //!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
+pub mod clean;
 pub mod eval;
 pub mod launch;
 pub mod outdir;

@@ -421,25 +421,19 @@ fn real_main() -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Clean { run_id } => {
-            let ids = match run_id {
-                Some(id) => vec![id],
-                None => ipc_transport::RunSpace::list_runs(),
-            };
-            let mut removed = 0;
-            for id in ids {
-                let space =
-                    ipc_transport::RunSpace::new(&id).map_err(|e| anyhow::anyhow!("{e}"))?;
-                space.remove_stale().map_err(|e| anyhow::anyhow!("{e}"))?;
-                let alive = space.alive_nodes().map_err(|e| anyhow::anyhow!("{e}"))?;
-                if alive > 0 {
-                    println!("run {id}: {alive} live processes, skipped");
-                    continue;
+            let report = dcmrta::clean::clean(run_id.as_deref())?;
+            for (id, what) in &report {
+                match what {
+                    dcmrta::clean::Cleaned::Removed(n) => println!("run {id}: removed {n} files"),
+                    dcmrta::clean::Cleaned::Alive(n) => {
+                        println!("run {id}: {n} live processes, skipped")
+                    }
                 }
-                let n = space.leftovers().len();
-                space.remove_all().map_err(|e| anyhow::anyhow!("{e}"))?;
-                println!("run {id}: removed {n} files");
-                removed += 1;
             }
+            let removed = report
+                .iter()
+                .filter(|(_, w)| matches!(w, dcmrta::clean::Cleaned::Removed(_)))
+                .count();
             println!("cleaned {removed} runs");
             Ok(ExitCode::SUCCESS)
         }

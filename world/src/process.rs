@@ -142,9 +142,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let mut interrupted = false;
         loop {
             let tick_start = Instant::now();
-            ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
+            let delivered = ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
             let reached = ports.tick.notify()?;
-            if reached < world.active_count() {
+            // Running out of fds is silent in iceoryx2: robots just stop getting ticks. Both
+            // counts must cover every live robot.
+            if reached < world.active_count() || delivered < world.active_count() {
                 notify_mismatches += 1;
             }
             // Lockstep: a deadline per tick. Realtime: the absolute schedule, so time spent

@@ -1,0 +1,36 @@
+//! `dcmrta clean`: removes what crashed runs left in shared memory. A run with live processes
+//! is never touched: only dead nodes' resources are removed from it.
+
+use anyhow::{Result, anyhow};
+use ipc_transport::RunSpace;
+
+/// What happened to one run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Cleaned {
+    /// Every file of the run was removed (how many there were).
+    Removed(usize),
+    /// The run still has live processes; only dead ones were cleaned.
+    Alive(usize),
+}
+
+/// Cleans run `run_id`, or every run on this machine.
+pub fn clean(run_id: Option<&str>) -> Result<Vec<(String, Cleaned)>> {
+    let ids = match run_id {
+        Some(id) => vec![id.to_string()],
+        None => RunSpace::list_runs(),
+    };
+    let mut out = Vec::new();
+    for id in ids {
+        let space = RunSpace::new(&id).map_err(|e| anyhow!("{e}"))?;
+        space.remove_stale().map_err(|e| anyhow!("run {id}: {e}"))?;
+        let alive = space.alive_nodes().map_err(|e| anyhow!("run {id}: {e}"))?;
+        if alive > 0 {
+            out.push((id, Cleaned::Alive(alive)));
+            continue;
+        }
+        let n = space.leftovers().len();
+        space.remove_all().map_err(|e| anyhow!("run {id}: {e}"))?;
+        out.push((id, Cleaned::Removed(n)));
+    }
+    Ok(out)
+}
