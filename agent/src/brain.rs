@@ -6,9 +6,11 @@
 //! 1. **Task state.** The world's booking (the snapshot's `task_id` of this robot) is the truth.
 //!    A pending claim is settled with the shared claim rule over the relayed claims: if another
 //!    robot wins, the claim is dropped and the robot chooses again at once.
-//! 2. **Decision.** An idle robot without a claim builds an [`Observation`] (path distance `k`
-//!    to each open origin, task length `l`, the other robots and their busy times) and asks its
-//!    [`Policy`]; the proposal becomes its claim.
+//! 2. **Decision.** An idle robot without a claim builds the task views (path distance `k` to
+//!    each open origin, task length `l`, the other robots and their busy times) and asks its
+//!    [`Policy`]; the proposal becomes its claim. For policies with lazy distances (nearest,
+//!    regret) `k` starts as the straight line and only chosen tasks get an exact path query
+//!    (`allocator::refine`); exact values are cached while the robot stays in its cell.
 //! 3. **Navigation.** The goal (claimed/booked origin, or destination once carrying) gets an A*
 //!    path, kept until the goal changes or the robot is stuck; the path gives the preferred
 //!    velocity; ORCA over the neighbours inside the sensing radius (read from the snapshot's grid
