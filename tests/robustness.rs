@@ -39,6 +39,29 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
+fn spawn_world(scenario: &str, run_id: &str, out: &Path) -> Child {
+    spawn(&[
+        "world",
+        scenario,
+        "--quiet",
+        "--run-id",
+        run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+fn spawn_agent(scenario: &str, run_id: &str, id: usize) -> Child {
+    spawn(&[
+        "agent",
+        scenario,
+        "--run-id",
+        run_id,
+        "--id",
+        &id.to_string(),
+    ])
+}
+
 fn wait_watched(mut child: Child, what: &str) -> std::process::Output {
     let start = Instant::now();
     while child.try_wait().unwrap().is_none() {
@@ -131,18 +154,8 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     let run_id = format!("kw{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let mut world = spawn(&[
-        "world",
-        scn_s,
-        "--quiet",
-        "--run-id",
-        &run_id,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let mut agents: Vec<Child> = (0..6)
-        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
-        .collect();
+    let mut world = spawn_world(scn_s, &run_id, &out);
+    let mut agents: Vec<Child> = (0..6).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
     std::thread::sleep(Duration::from_secs(2));
     assert!(world.try_wait().unwrap().is_none(), "world ended early");
     world.kill().unwrap();
@@ -184,18 +197,8 @@ fn agents_joining_mid_run_take_and_deliver_tasks() {
     let run_id = format!("jn{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let world = spawn(&[
-        "world",
-        scn_s,
-        "--quiet",
-        "--run-id",
-        &run_id,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let mut agents: Vec<Child> = (0..7)
-        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
-        .collect();
+    let world = spawn_world(scn_s, &run_id, &out);
+    let mut agents: Vec<Child> = (0..7).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
     std::thread::sleep(Duration::from_secs(3));
     for k in 7..10 {
         agents.push(spawn(&[
@@ -237,18 +240,8 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
     let run_id = format!("ho{}", std::process::id());
     let scn_s = scn.to_str().unwrap();
     let out = dir.join("out");
-    let world = spawn(&[
-        "world",
-        scn_s,
-        "--quiet",
-        "--run-id",
-        &run_id,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let agents: Vec<Child> = (0..9)
-        .map(|k| spawn(&["agent", scn_s, "--run-id", &run_id, "--id", &k.to_string()]))
-        .collect();
+    let world = spawn_world(scn_s, &run_id, &out);
+    let agents: Vec<Child> = (0..9).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
 
     ipc_transport::quiet_logs();
     let space = RunSpace::new(&run_id).unwrap();
