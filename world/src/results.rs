@@ -199,10 +199,12 @@ impl Summary {
         let violations: u64 = self.violations.values().sum();
         let _ = write!(
             s,
-            "  runtime   {} ticks in {:.2} s ({:.0} ticks/s), {} deadline misses, {} violations, {} failed",
+            "  runtime   {} ticks in {:.2} s ({:.0} ticks/s, tick p50 {:.2} ms, p99 {:.2} ms), {} deadline misses, {} violations, {} failed",
             self.ticks,
             self.wall_s,
             self.ticks_per_s,
+            self.tick_ms_p50,
+            self.tick_ms_p99,
             self.deadline_misses,
             violations,
             self.robots_failed
