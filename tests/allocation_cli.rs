@@ -159,3 +159,29 @@ fn train_writes_curve_and_checkpoints_and_resumes() {
     assert!(md.contains("| quick | 3 | attention |"), "{md}");
     assert!(md.contains("| quick | 5 | nearest |"), "{md}");
 }
+
+#[test]
+fn attention_agents_as_processes_match_the_simulator() {
+    // Every agent process loads the weights and decides on one thread; in lockstep the
+    // episode must be the one `sim` computes.
+    let dir = scratch("attention-run");
+    let (run, simd) = (dir.join("run"), dir.join("sim"));
+    for (cmd, out) in [("run", &run), ("sim", &simd)] {
+        let o = sim(&[
+            cmd,
+            "scenarios/quick.toml",
+            "--policy",
+            "attention",
+            "--agents",
+            "6",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_ok(&o, cmd);
+    }
+    let a = std::fs::read_to_string(run.join("tasks.csv")).unwrap();
+    let b = std::fs::read_to_string(simd.join("tasks.csv")).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(summary(&run)["outcome"], "completed");
+}

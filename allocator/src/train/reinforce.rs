@@ -12,8 +12,9 @@
 //! the greedy rollout's makespan on the same instance): 1 per completed task, 0 otherwise.
 //!
 //! Expected result (checked on a small case by `tests::a_short_run_beats_the_random_policy`):
-//! from the random initial policy, the greedy policy's cost falls within a few dozen steps to
-//! the level of `nearest`; with the coupled reward it goes below it where coordination pays.
+//! from the random initial policy (TTD 2–3× `nearest`'s), the greedy policy's cost falls within
+//! a few dozen to a few hundred steps to the level of `nearest`. Measured on the paper's
+//! 10-robot layouts (`docs/allocation.md`): 900 steps end 0.2–4.7 % below `nearest`'s TTD.
 
 use std::sync::Arc;
 
