@@ -47,6 +47,8 @@ pub struct WorldReport {
 
 /// Seconds the world waits for agents to leave after the episode.
 const LEAVE_TIMEOUT: Duration = Duration::from_secs(10);
+/// In lockstep, no `ready` notification for this long makes the world look for answers anyway.
+const QUIET_SPELL: Duration = Duration::from_millis(2);
 /// Period of `Starting` snapshots while agents join.
 const JOIN_PERIOD: Duration = Duration::from_millis(50);
 
@@ -159,6 +161,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             // is done once per tick where possible: in lockstep when the ready notifications
             // say every missing answer may be in, in realtime at the deadline.
             let mut ready_hint: u64 = 0;
+            let mut quiet = false;
             loop {
                 for id in pids.exited() {
                     pids.unwatch(id);
@@ -173,15 +176,22 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 let now = Instant::now();
                 let due = now >= deadline;
                 let lockstep = f.sim.mode == Mode::Lockstep;
-                if due || (lockstep && ready_hint >= world.missing_answers() as u64) {
+                // Notifications can be dropped when a listener's socket is full (1000 agents
+                // answering at once), so a quiet spell also triggers a drain.
+                if due || quiet || (lockstep && ready_hint >= world.missing_answers() as u64) {
                     drain(&ports, &mut world, &pids, &mut owners, true)?;
                     ready_hint = 0;
                     if due || world.missing_answers() == 0 {
                         break;
                     }
                 }
-                let (go_on, ready) = wait(deadline.saturating_duration_since(now))?;
+                let mut timeout = deadline.saturating_duration_since(now);
+                if lockstep {
+                    timeout = timeout.min(QUIET_SPELL);
+                }
+                let (go_on, ready) = wait(timeout)?;
                 ready_hint += ready;
+                quiet = lockstep && ready == 0;
                 if !go_on {
                     interrupted = true;
                     break;
