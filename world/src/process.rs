@@ -350,14 +350,7 @@ fn drain(
             continue;
         }
         if running {
-            let r: Receipt = world.receive(&msg);
-            if std::env::var_os("DCMRTA_DEBUG").is_some() && r != Receipt::Accepted {
-                eprintln!(
-                    "tick {} robot {id}: {r:?} (msg tick {})",
-                    world.tick(),
-                    msg.tick
-                );
-            }
+            let _: Receipt = world.receive(&msg);
         }
     }
     Ok(())
