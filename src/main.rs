@@ -282,7 +282,9 @@ fn real_main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Cmd::Run { common, mode } => {
-            let (scenario, out) = common.load(mode)?;
+            // Loading here checks the scenario before any process starts and names the
+            // default results folder.
+            let (_, out) = common.load(mode)?;
             let report = dcmrta::launch::run(
                 &common.scenario,
                 &common.overrides(mode),
@@ -304,7 +306,6 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     report.run_id
                 );
             }
-            let _ = scenario;
             Ok(finished(&report.summary.outcome))
         }
         Cmd::Sim { common } => {
