@@ -13,7 +13,7 @@ use world::scenario::{Overrides, Scenario};
 #[test]
 fn agents_and_world_agree_on_every_booking() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
-    for policy in ["nearest", "regret"] {
+    for policy in allocator::policy::POLICY_NAMES.iter().copied() {
         let overrides = Overrides {
             agents: Some(16),
             policy: Some(policy.into()),
