@@ -405,13 +405,9 @@ impl Brain {
             time_s: snap.time_s,
             others: &self.others,
         };
-        let (planner, cache, origins, views) = (
-            &mut self.planner,
-            &mut self.pickup_cache,
-            &self.origins,
-            &self.views,
-        );
-        let ids: Vec<u32> = views.iter().map(|v| v.id).collect();
+        let (planner, cache, origins) = (&mut self.planner, &mut self.pickup_cache, &self.origins);
+        // Views are in snapshot order, so task i of the views is task i of the snapshot.
+        let tasks = snap.tasks();
         let choice = choose_refining(
             self.policy.as_mut(),
             ctx,
@@ -420,7 +416,7 @@ impl Brain {
             |i| {
                 let k = path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY);
                 if let Some(cell) = my_cell {
-                    cache.insert(ids[i], (cell, k));
+                    cache.insert(tasks[i].id, (cell, k));
                 }
                 k
             },
