@@ -335,7 +335,10 @@ fn drain(
         let id = msg.robot_id;
         let slot = world.robots().get(id as usize).map(|r| r.status);
         let waiting = matches!(slot, Some(BodyStatus::Waiting | BodyStatus::Failed));
-        if waiting && msg.schema_version == ipc_schema::SCHEMA_VERSION {
+        // Only a hello admits a robot: a dead agent's last state can still sit in the queue, and
+        // its zombie pid would pass the pidfd check, so it must not re-admit the failed robot.
+        let hello = msg.status == BodyStatus::Waiting as u8;
+        if waiting && hello && msg.schema_version == ipc_schema::SCHEMA_VERSION {
             if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
                 owners[id as usize] = Some(origin);
             } else {
