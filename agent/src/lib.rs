@@ -4,6 +4,8 @@
 //!   octile heuristic), line-of-sight smoothing, and path following into a preferred velocity.
 //! - [`orca`]: ORCA (van den Berg et al. 2011) turning the preferred velocity into a safe one
 //!   against the neighbours inside the sensing radius and the static obstacle edges.
+//! - [`crowd`]: many agents with fixed goals stepped together (two phases, a spatial grid,
+//!   threads): the reference ORCA experiments and navigation benchmarks.
 //! - [`brain`]: the robot's state machine, a pure function of the snapshot it perceives:
 //!   task claims through its `allocator::Policy`, goal selection, navigation, stuck recovery.
 //! - [`process`]: the `agent` OS process hosting one brain over iceoryx2.
@@ -13,6 +15,7 @@
 //! memory while the multi-process runtime stays the product.
 
 pub mod brain;
+pub mod crowd;
 pub mod nav;
 pub mod orca;
 pub mod process;

@@ -1,6 +1,7 @@
 //! The DC-MRTA world: the referee of an episode, and the process that plays it.
 //!
-//! - [`map`] and [`scenario`] read and check the inputs (MovingAI maps, TOML scenarios).
+//! - [`map`] and [`scenario`] read and check the inputs (MovingAI maps, TOML scenarios);
+//!   [`goals`] the goal scenarios of the navigation benchmarks (RVO2's Circle and Blocks).
 //! - [`tasks`] draws the lifelong task stream and books every task's fate.
 //! - [`referee`] is the simulation loop, written once: validate answers → book claims with the
 //!   shared rule (`allocator::claims`) → integrate → [`contacts`] → pickups/deliveries →
@@ -15,6 +16,7 @@
 //! identical trajectories for the same seed in lockstep mode.
 
 pub mod contacts;
+pub mod goals;
 pub mod map;
 pub mod metrics;
 pub mod process;

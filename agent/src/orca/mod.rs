@@ -105,6 +105,13 @@ pub struct Orca {
     num_obst_lines: usize,
     /// True when the last call needed the LP3 fallback.
     used_lp3: bool,
+    /// Half-planes of the separation guard of the last call.
+    guard_lines: Vec<Line>,
+    /// The separation guard: `Some(shrink)` limits the ORCA velocity so that this robot closes
+    /// no gap to a neighbour by more than half of it within the step, gaps measured between the
+    /// radii less `shrink` (metres, >= 0; the safety margin when ORCA sees inflated radii).
+    /// Neighbours doing the same never overlap at the end of a step. `None`: off (RVO2).
+    pub separation_guard: Option<f32>,
 }
 
 impl Orca {
@@ -212,7 +219,92 @@ impl Orca {
         if !result.is_finite() {
             return Vec2::ZERO;
         }
-        result.clamp_length_max(params.max_speed)
+        let result = result.clamp_length_max(params.max_speed);
+        match self.separation_guard {
+            Some(shrink) => self.guard(position, result, candidates, params, shrink, dt),
+            None => result,
+        }
+    }
+
+    /// The velocity nearest `velocity` that closes the gap to every neighbour by at most half
+    /// within `dt` (see [`Orca::separation_guard`]). Any two robots that both keep to it end
+    /// the step no closer than their radii allow: the new centre distance is at least the old
+    /// one minus the two projected displacements, each at most half the gap. Zero velocity
+    /// satisfies every such half-plane while the bodies do not overlap, so the guard is always
+    /// feasible then.
+    fn guard(
+        &mut self,
+        position: Vec2,
+        velocity: Vec2,
+        candidates: &[Neighbor],
+        params: &OrcaParams,
+        shrink: f32,
+        dt: f32,
+    ) -> Vec2 {
+        let reach = 2.0 * params.max_speed * dt;
+        let own = params.radius - shrink;
+        self.guard_lines.clear();
+        for other in candidates {
+            let rel = other.position - position;
+            let d = rel.length();
+            let gap = d - own - (other.radius - shrink);
+            if !(gap.is_finite() && gap < reach && d > 0.0) {
+                continue;
+            }
+            let u = rel / d;
+            let limit = 0.5 * gap / dt;
+            if velocity.dot(u) <= limit {
+                continue;
+            }
+            // Permitted: v·u <= limit (the left of this line).
+            self.guard_lines.push(Line {
+                point: limit * u,
+                direction: u.perp(),
+            });
+        }
+        if self.guard_lines.is_empty() {
+            return velocity;
+        }
+        // Constraints not binding at `velocity` are left out above; bring them all back.
+        self.guard_lines.clear();
+        for other in candidates {
+            let rel = other.position - position;
+            let d = rel.length();
+            let gap = d - own - (other.radius - shrink);
+            if !(gap.is_finite() && gap < reach && d > 0.0) {
+                continue;
+            }
+            let u = rel / d;
+            self.guard_lines.push(Line {
+                point: (0.5 * gap / dt) * u,
+                direction: u.perp(),
+            });
+        }
+        let mut guarded = velocity;
+        linear_program_2(
+            &self.guard_lines,
+            params.max_speed,
+            velocity,
+            false,
+            &mut guarded,
+        );
+        if !guarded.is_finite() {
+            guarded = velocity;
+        }
+        let guarded = guarded.clamp_length_max(params.max_speed);
+        // LP2 can give up on nearly parallel, opposed lines (a robot squeezed between two
+        // others): then slow down along the chosen direction until every line holds, which
+        // zero velocity does whenever no bodies overlap.
+        let mut scale = 1.0f32;
+        for line in &self.guard_lines {
+            let u = -line.direction.perp();
+            let limit = line.point.dot(u);
+            let along = guarded.dot(u);
+            if along > limit + 1e-6 {
+                scale = scale.min((limit / along).max(0.0));
+            }
+        }
+        guarded * scale
     }
 
     /// Keeps the `max_neighbors` candidates nearest to `position` and closer than

@@ -1,0 +1,179 @@
+//! A uniform grid over agent centres, rebuilt every step by a counting sort (two passes over the
+//! agents, no comparison sort, no allocation once grown): the neighbour search of the crowd
+//! stepper. With cells at least as large as the query range a query visits at most 3 × 3 cells,
+//! so a step costs O(N + neighbours) instead of RVO2's O(N log N) k-d tree build, and never
+//! O(N²).
+
+use glam::Vec2;
+
+/// Agent indices bucketed by grid cell.
+#[derive(Clone, Debug, Default)]
+pub struct SpatialGrid {
+    /// Lower corner of cell (0, 0); metres.
+    origin: Vec2,
+    /// Cell edge length; metres, > 0.
+    cell: f32,
+    /// 1 / `cell`.
+    inv_cell: f32,
+    /// Columns.
+    cols: usize,
+    /// Rows.
+    rows: usize,
+    /// Per cell `c` (row-major) its agents are `items[start[c]..start[c + 1]]`.
+    start: Vec<u32>,
+    /// Agent indices grouped by cell, ascending within a cell.
+    items: Vec<u32>,
+    /// Cell of every agent (scratch of the counting sort).
+    cell_of: Vec<u32>,
+}
+
+impl SpatialGrid {
+    /// An empty grid.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Rebuilds the grid over `points` with cells of at least `min_cell` metres (> 0). The cell
+    /// grows when the points are spread so thin that the grid would have more than about four
+    /// cells per point. Non-finite points are left out.
+    pub fn rebuild(&mut self, points: &[Vec2], min_cell: f32) {
+        let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+        for p in points.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        if lo.x > hi.x {
+            lo = Vec2::ZERO;
+            hi = Vec2::ZERO;
+        }
+        let extent = hi - lo;
+        let mut cell = min_cell.max(f32::MIN_POSITIVE);
+        let budget = (4 * points.len() + 64) as f32;
+        let cells_at = |c: f32| ((extent.x / c).floor() + 1.0) * ((extent.y / c).floor() + 1.0);
+        if cells_at(cell) > budget {
+            cell *= (cells_at(cell) / budget).sqrt();
+            while cells_at(cell) > budget {
+                cell *= 1.25;
+            }
+        }
+        self.origin = lo;
+        self.cell = cell;
+        self.inv_cell = 1.0 / cell;
+        self.cols = (extent.x * self.inv_cell) as usize + 1;
+        self.rows = (extent.y * self.inv_cell) as usize + 1;
+        let cells = self.cols * self.rows;
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        self.cell_of.clear();
+        for p in points {
+            let c = if p.is_finite() {
+                self.cell_index(*p)
+            } else {
+                u32::MAX
+            };
+            self.cell_of.push(c);
+            if c != u32::MAX {
+                self.start[c as usize + 1] += 1;
+            }
+        }
+        for c in 0..cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.items.clear();
+        self.items.resize(self.start[cells] as usize, 0);
+        // Fill from the back so each cell ends up ascending without a second cursor array.
+        for (i, &c) in self.cell_of.iter().enumerate().rev() {
+            if c != u32::MAX {
+                let slot = &mut self.start[c as usize + 1];
+                *slot -= 1;
+                self.items[*slot as usize] = i as u32;
+            }
+        }
+        // `start[c + 1]` now holds the start of cell `c`; shift back into place.
+        self.start.rotate_left(1);
+        self.start[cells] = self.items.len() as u32;
+    }
+
+    fn cell_index(&self, p: Vec2) -> u32 {
+        let q = (p - self.origin) * self.inv_cell;
+        let c = (q.x.max(0.0) as usize).min(self.cols - 1);
+        let r = (q.y.max(0.0) as usize).min(self.rows - 1);
+        (r * self.cols + c) as u32
+    }
+
+    /// Cell edge length in use; metres.
+    pub fn cell_size(&self) -> f32 {
+        self.cell
+    }
+
+    /// Calls `visit(j)` for every indexed point whose cell overlaps the square of half-side
+    /// `range` around `p`, in ascending cell then index order; the caller filters by distance.
+    #[inline]
+    pub fn for_each_near(&self, p: Vec2, range: f32, mut visit: impl FnMut(u32)) {
+        if self.cols == 0 || !p.is_finite() {
+            return;
+        }
+        let lo = (p - range - self.origin) * self.inv_cell;
+        let hi = (p + range - self.origin) * self.inv_cell;
+        if hi.x < 0.0 || hi.y < 0.0 || lo.x >= self.cols as f32 || lo.y >= self.rows as f32 {
+            return;
+        }
+        let c0 = lo.x.max(0.0) as usize;
+        let r0 = lo.y.max(0.0) as usize;
+        let c1 = (hi.x as usize).min(self.cols - 1);
+        let r1 = (hi.y as usize).min(self.rows - 1);
+        for r in r0..=r1 {
+            let row = r * self.cols;
+            // Cells of one row are contiguous in `items`.
+            let from = self.start[row + c0] as usize;
+            let to = self.start[row + c1 + 1] as usize;
+            for &j in &self.items[from..to] {
+                visit(j);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn finds_exactly_the_brute_force_neighbours() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for (n, spread) in [(1usize, 1.0f32), (50, 10.0), (400, 300.0), (1000, 5.0)] {
+            let pts: Vec<Vec2> = (0..n)
+                .map(|_| Vec2::new(rng.random::<f32>() * spread, rng.random::<f32>() * spread))
+                .collect();
+            let mut grid = SpatialGrid::new();
+            grid.rebuild(&pts, 2.0);
+            assert!(grid.cell_size() >= 2.0);
+            for (i, p) in pts.iter().enumerate() {
+                let mut got = Vec::new();
+                grid.for_each_near(*p, 2.0, |j| {
+                    if j as usize != i && p.distance(pts[j as usize]) < 2.0 {
+                        got.push(j)
+                    }
+                });
+                got.sort_unstable();
+                let want: Vec<u32> = (0..n as u32)
+                    .filter(|&j| j as usize != i && p.distance(pts[j as usize]) < 2.0)
+                    .collect();
+                assert_eq!(got, want, "n {n} spread {spread} agent {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_points_enlarge_the_cells_and_nan_is_skipped() {
+        let pts = vec![Vec2::ZERO, Vec2::new(1e5, 1e5), Vec2::NAN];
+        let mut grid = SpatialGrid::new();
+        grid.rebuild(&pts, 1.0);
+        assert!(grid.cell_size() > 1.0);
+        let mut seen = Vec::new();
+        grid.for_each_near(Vec2::ZERO, 1.0, |j| seen.push(j));
+        assert!(seen.contains(&0) && !seen.contains(&2));
+    }
+}
