@@ -6,6 +6,7 @@
 
 pub mod clean;
 pub mod eval;
+pub mod goal_sim;
 pub mod launch;
 pub mod outdir;
 pub mod replay;

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
+use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 use world::scenario::{Mode, Overrides, Scenario};
 
@@ -34,9 +35,16 @@ enum Cmd {
         mode: Option<Mode>,
     },
     /// Run an episode in this one process (same brain and referee code, no shared memory).
+    ///
+    /// A goal scenario (a `[goals]` table: RVO2's Circle or Blocks, fixed goals, no tasks) runs
+    /// the crowd stepper instead and reports steps to all-at-goal and the minimum separation.
     Sim {
         #[command(flatten)]
         common: Common,
+        /// Threads for the velocity phase of goal scenarios (results are identical for any
+        /// count); task scenarios run on one thread.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
+        threads: u64,
     },
     /// The world process of a run (started by `run` or `scripts/launch`).
     World {
@@ -259,6 +267,27 @@ impl Common {
     }
 }
 
+/// `dcmrta sim` on a goal scenario.
+fn sim_goals(common: &Common, threads: usize, text: &str) -> anyhow::Result<ExitCode> {
+    if common.policy.is_some() {
+        anyhow::bail!(
+            "{}: --policy: a goal scenario has no tasks to allocate",
+            common.scenario.display()
+        );
+    }
+    let scenario =
+        world::goals::GoalScenario::from_toml(text, &common.scenario, common.agents, common.seed)?;
+    let out = common
+        .out
+        .clone()
+        .unwrap_or_else(|| dcmrta::outdir::default_out(&scenario.file.name, scenario.file.seed));
+    let (summary, crowd) = dcmrta::goal_sim::simulate_goals(&scenario, threads, common.progress());
+    dcmrta::goal_sim::write_goal_results(&out, &scenario, &summary, &crowd)?;
+    println!("{}", summary.human());
+    println!("  results   {}", out.display());
+    Ok(finished(&summary.outcome))
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(code) => code,
@@ -308,7 +337,12 @@ fn real_main() -> anyhow::Result<ExitCode> {
             }
             Ok(finished(&report.summary.outcome))
         }
-        Cmd::Sim { common } => {
+        Cmd::Sim { common, threads } => {
+            let text = std::fs::read_to_string(&common.scenario)
+                .with_context(|| format!("{}: cannot read", common.scenario.display()))?;
+            if world::goals::is_goal_scenario(&text) {
+                return sim_goals(&common, threads as usize, &text);
+            }
             let (scenario, out) = common.load(None)?;
             let (world, summary) =
                 dcmrta::sim::simulate_logged(&scenario, common.progress(), Some(&out))?;

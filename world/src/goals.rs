@@ -138,8 +138,11 @@ pub struct AgentsSection {
     pub preferred_speed_mps: f32,
     /// Added to the radius inside ORCA only (not when measuring separation), so that the small
     /// overlaps ORCA allows when its constraints are infeasible stay clear of real contact;
-    /// metres, >= 0 and < the radius.
+    /// metres, >= 0 and < the radius. Default 0.1.
     pub safety_margin_m: f32,
+    /// After ORCA, limit each velocity so that no step closes more than half of the gap to any
+    /// neighbour (bodies then never overlap at a step); false: plain ORCA as in RVO2.
+    pub separation_guard: bool,
 }
 
 impl Default for AgentsSection {
@@ -152,7 +155,8 @@ impl Default for AgentsSection {
             radius_m: 1.5,
             max_speed_mps: 2.0,
             preferred_speed_mps: 1.0,
-            safety_margin_m: 0.0,
+            safety_margin_m: 0.1,
+            separation_guard: true,
         }
     }
 }

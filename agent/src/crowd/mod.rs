@@ -100,7 +100,16 @@ struct Planned {
 struct Worker {
     orca: Orca,
     candidates: Vec<Neighbor>,
+    /// Close agents beyond the `k` nearest.
+    close: Vec<u32>,
 }
+
+/// Grid cells are this fraction of the neighbour distance: small enough that the ring scan
+/// stops after a few rings in a crowd, large enough that an empty neighbourhood costs little.
+const GRID_CELL_FRACTION: f32 = 0.5;
+
+/// Most neighbours ORCA may take (the scenario check allows 1..=64).
+const MAX_NEIGHBORS: usize = 64;
 
 /// A solid polygon with its bounding box, for penetration checks.
 #[derive(Clone, Debug)]
@@ -170,7 +179,8 @@ impl Crowd {
                 .collect(),
             ..Snapshot::default()
         };
-        snap.grid.rebuild(&snap.pos, cfg.orca.neighbor_dist);
+        snap.grid
+            .rebuild(&snap.pos, cfg.orca.neighbor_dist * GRID_CELL_FRACTION);
         Self {
             obstacles: ObstacleSet::from_polygons(obstacles, None),
             solids,
@@ -386,28 +396,81 @@ impl Ctx<'_> {
         let reach = cfg.orca.neighbor_dist;
         let reach_sq = reach * reach;
         let radius = self.inflated.radius;
+        let k = cfg.orca.max_neighbors.clamp(1, MAX_NEIGHBORS);
+        // Neighbours this close may matter to the separation guard even when they are not among
+        // the `k` nearest (a superset of the guard's own test).
+        let close = 2.0 * radius + 2.0 * cfg.orca.max_speed * cfg.dt;
+        let close_sq = close * close;
         for (slot, i) in out.iter_mut().zip(range) {
             let p = snap.pos[i];
-            worker.candidates.clear();
+            // The `k` nearest by (squared distance, index), kept sorted while scanning, and the
+            // close ones pushed out of them: ORCA then selects exactly the neighbours it would
+            // from every agent in range, without the cost of handing it all of them.
+            let mut top = [(0.0f32, 0u32); MAX_NEIGHBORS];
+            let mut len = 0usize;
             let mut nearest_sq = f32::INFINITY;
-            let candidates = &mut worker.candidates;
-            snap.grid.for_each_near(p, reach, |j| {
-                let j = j as usize;
-                if j == i {
-                    return;
-                }
-                let q = snap.pos[j];
-                let d = p.distance_squared(q);
-                if d < reach_sq {
+            let extra = &mut worker.close;
+            extra.clear();
+            let cell = snap.grid.cell_size();
+            // Rings of cells, nearest first; ring `r + 1` is at least `r · cell` away, so the
+            // scan stops once that is beyond the neighbour range, or beyond both the k-th
+            // nearest and the close distance (RVO2's shrinking query range, on a grid).
+            let mut ring = 0usize;
+            loop {
+                let visit = |j: u32| {
+                    if j as usize == i {
+                        return;
+                    }
+                    let d = p.distance_squared(snap.pos[j as usize]);
+                    if d >= reach_sq {
+                        return;
+                    }
                     nearest_sq = nearest_sq.min(d);
-                    candidates.push(Neighbor {
-                        id: j as u32,
-                        position: q,
-                        velocity: snap.vel[j],
-                        radius,
-                    });
+                    let key = (d, j);
+                    if len == k {
+                        if key >= top[k - 1] {
+                            if d < close_sq {
+                                extra.push(j);
+                            }
+                            return;
+                        }
+                        if top[k - 1].0 < close_sq {
+                            extra.push(top[k - 1].1);
+                        }
+                        len -= 1;
+                    }
+                    let mut at = len;
+                    while at > 0 && top[at - 1] > key {
+                        top[at] = top[at - 1];
+                        at -= 1;
+                    }
+                    top[at] = key;
+                    len += 1;
+                };
+                let inside = snap.grid.for_each_in_ring(p, ring, visit);
+                let bound = ring as f32 * cell;
+                let bound_sq = bound * bound;
+                if !inside && ring > 0 || bound_sq >= reach_sq {
+                    break;
                 }
-            });
+                if len == k && top[k - 1].0 < bound_sq && close_sq < bound_sq {
+                    break;
+                }
+                ring += 1;
+            }
+            worker.candidates.clear();
+            let neighbor = |j: u32| Neighbor {
+                id: j,
+                position: snap.pos[j as usize],
+                velocity: snap.vel[j as usize],
+                radius,
+            };
+            worker
+                .candidates
+                .extend(top[..len].iter().map(|&(_, j)| neighbor(j)));
+            worker
+                .candidates
+                .extend(worker.close.iter().map(|&j| neighbor(j)));
             let pref = self.preferred_velocity(snap, i);
             worker.orca.separation_guard = cfg.separation_guard.then_some(cfg.safety_margin_m);
             let vel = worker.orca.compute_velocity(
@@ -524,7 +587,8 @@ impl Ctx<'_> {
                 snap.anchor[i] = left;
             }
         }
-        snap.grid.rebuild(&snap.pos, cfg.orca.neighbor_dist);
+        snap.grid
+            .rebuild(&snap.pos, cfg.orca.neighbor_dist * GRID_CELL_FRACTION);
     }
 }
 

@@ -106,6 +106,54 @@ impl SpatialGrid {
         self.cell
     }
 
+    /// Calls `visit(j)` for every indexed point in the cells at Chebyshev distance exactly
+    /// `ring` (in cells) from the cell of `p`: ring 0 is that cell, ring 1 the eight around it.
+    /// Every point of ring `r >= 1` is at least `(r - 1) · cell_size()` from `p`. Returns false
+    /// when the ring lies wholly outside the grid (and so do all larger rings).
+    #[inline]
+    pub fn for_each_in_ring(&self, p: Vec2, ring: usize, mut visit: impl FnMut(u32)) -> bool {
+        if self.cols == 0 || !p.is_finite() {
+            return false;
+        }
+        // Truncation is the floor for the points of the grid (q >= 0); points outside it land
+        // in a nearby cell, which only shifts where the rings start.
+        let q = (p - self.origin) * self.inv_cell;
+        let (pc, pr) = (q.x as isize, q.y as isize);
+        let r = ring as isize;
+        let (c0, c1) = (pc - r, pc + r);
+        let (r0, r1) = (pr - r, pr + r);
+        let (cols, rows) = (self.cols as isize, self.rows as isize);
+        if c1 < 0 || r1 < 0 || c0 >= cols || r0 >= rows {
+            return false;
+        }
+        let mut span = |row: isize, from: isize, to: isize| {
+            if row < 0 || row >= rows {
+                return;
+            }
+            let (from, to) = (from.max(0), to.min(cols - 1));
+            if from > to {
+                return;
+            }
+            let base = row as usize * self.cols;
+            let a = self.start[base + from as usize] as usize;
+            let b = self.start[base + to as usize + 1] as usize;
+            for &j in &self.items[a..b] {
+                visit(j);
+            }
+        };
+        if r == 0 {
+            span(pr, pc, pc);
+            return true;
+        }
+        span(r0, c0, c1);
+        span(r1, c0, c1);
+        for row in (r0 + 1)..r1 {
+            span(row, c0, c0);
+            span(row, c1, c1);
+        }
+        true
+    }
+
     /// Calls `visit(j)` for every indexed point whose cell overlaps the square of half-side
     /// `range` around `p`, in ascending cell then index order; the caller filters by distance.
     #[inline]
@@ -163,6 +211,30 @@ mod tests {
                     .collect();
                 assert_eq!(got, want, "n {n} spread {spread} agent {i}");
             }
+        }
+    }
+
+    #[test]
+    fn rings_cover_the_grid_once() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<Vec2> = (0..300)
+            .map(|_| Vec2::new(rng.random::<f32>() * 50.0, rng.random::<f32>() * 30.0))
+            .collect();
+        let mut grid = SpatialGrid::new();
+        grid.rebuild(&pts, 2.5);
+        for p in [pts[0], Vec2::new(-7.0, 3.0), Vec2::new(25.0, 15.0)] {
+            let mut seen = vec![0u32; pts.len()];
+            let mut ring = 0;
+            while grid.for_each_in_ring(p, ring, |j| seen[j as usize] += 1) || ring < 40 {
+                ring += 1;
+                if ring > 200 {
+                    break;
+                }
+            }
+            assert!(
+                seen.iter().all(|&c| c == 1),
+                "every point exactly once from {p}"
+            );
         }
     }
 

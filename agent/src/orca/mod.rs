@@ -265,8 +265,11 @@ impl Orca {
         if self.guard_lines.is_empty() {
             return velocity;
         }
-        // Constraints not binding at `velocity` are left out above; bring them all back.
+        // Constraints not binding at `velocity` are left out above; bring them all back, behind
+        // the obstacle lines, which stay hard.
         self.guard_lines.clear();
+        self.guard_lines
+            .extend_from_slice(&self.lines[..self.num_obst_lines]);
         for other in candidates {
             let rel = other.position - position;
             let d = rel.length();
@@ -294,7 +297,7 @@ impl Orca {
         let guarded = guarded.clamp_length_max(params.max_speed);
         // LP2 can give up on nearly parallel, opposed lines (a robot squeezed between two
         // others): then slow down along the chosen direction until every line holds, which
-        // zero velocity does whenever no bodies overlap.
+        // zero velocity does whenever no bodies overlap (obstacle lines admit it too).
         let mut scale = 1.0f32;
         for line in &self.guard_lines {
             let u = -line.direction.perp();
