@@ -503,6 +503,32 @@ fn randomized_lines_are_satisfied_or_lp3_was_taken() {
         let num_obst = orca.num_obstacle_lines();
         if orca.used_lp3() {
             lp3_taken += 1;
+            // LP3 minimises the largest violation of the agent lines, keeping the obstacle
+            // lines: no sampled velocity that keeps them does better.
+            let worst = |u: Vec2| {
+                orca.lines()[orca.num_obstacle_lines()..]
+                    .iter()
+                    .map(|l| l.violation(u))
+                    .fold(0.0f32, f32::max)
+            };
+            let keeps_obstacles = |u: Vec2| {
+                orca.lines()[..orca.num_obstacle_lines()]
+                    .iter()
+                    .all(|l| l.violation(u) <= 0.0)
+            };
+            if keeps_obstacles(v) {
+                let mine = worst(v);
+                for _ in 0..400 {
+                    let u = random_vec(&mut rng, p.max_speed);
+                    if u.length() <= p.max_speed && keeps_obstacles(u) {
+                        assert!(
+                            mine <= worst(u) + 1e-3,
+                            "case {case}: LP3 result worst violation {mine} > {} at {u}",
+                            worst(u)
+                        );
+                    }
+                }
+            }
         } else {
             for (i, line) in lines.iter().enumerate() {
                 assert!(
@@ -563,4 +589,56 @@ fn agents_in_a_grid_corridor_pass_without_touching_walls_or_each_other() {
     for q in &pos {
         assert!(wall_distance(&map, *q) >= p.radius - 1e-3, "{q}");
     }
+}
+
+#[test]
+fn separation_guard_never_closes_more_than_half_a_gap() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6A2D);
+    let mut orca = Orca::new();
+    let mut bound = 0;
+    for case in 0..2000 {
+        let p = params();
+        let dt = rng.random_range(0.05..0.3);
+        let shrink = rng.random_range(0.0..0.05);
+        orca.separation_guard = Some(shrink);
+        let position = Vec2::ZERO;
+        let velocity = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let pref = Vec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0));
+        // Neighbours at gaps between 0 and 0.6 m (never overlapping), random velocities.
+        let cands: Vec<Neighbor> = (0..rng.random_range(1..8))
+            .map(|id| {
+                let dir = Vec2::from_angle(rng.random_range(0.0..std::f32::consts::TAU));
+                let gap = rng.random_range(0.0..0.6);
+                Neighbor {
+                    id,
+                    position: dir * (2.0 * (p.radius - shrink) + gap),
+                    velocity: Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
+                    radius: p.radius,
+                }
+            })
+            .collect();
+        let v = orca.compute_velocity(
+            position,
+            velocity,
+            pref,
+            &cands,
+            &ObstacleSet::empty(),
+            &p,
+            dt,
+        );
+        assert!(v.is_finite() && v.length() <= p.max_speed * (1.0 + 1e-5));
+        for c in &cands {
+            let d = c.position.length();
+            let gap = d - 2.0 * (p.radius - shrink);
+            let closing = v.dot(c.position / d) * dt;
+            assert!(
+                closing <= 0.5 * gap + 1e-4,
+                "case {case}: closes {closing} of a {gap} gap"
+            );
+            if closing > 0.5 * gap - 1e-3 {
+                bound += 1;
+            }
+        }
+    }
+    assert!(bound > 100, "the guard bound only {bound} times");
 }
