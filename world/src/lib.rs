@@ -1,6 +1,8 @@
 //! The DC-MRTA world: the referee of an episode, and the process that plays it.
 //!
-//! - [`map`] and [`scenario`] read and check the inputs (MovingAI maps, TOML scenarios).
+//! - [`map`] and [`scenario`] read and check the inputs (MovingAI maps, TOML scenarios);
+//!   [`import`] reads other tools' instances (MovingAI `.scen` starts, League of Robot Runners
+//!   problems) and [`task_list`] an explicit task list (`tasks.file`).
 //! - [`tasks`] draws the lifelong task stream and books every task's fate.
 //! - [`referee`] is the simulation loop, written once: validate answers → book claims with the
 //!   shared rule (`allocator::claims`) → integrate → [`contacts`] → pickups/deliveries →
@@ -15,6 +17,7 @@
 //! identical trajectories for the same seed in lockstep mode.
 
 pub mod contacts;
+pub mod import;
 pub mod map;
 pub mod metrics;
 pub mod process;
@@ -22,6 +25,7 @@ pub mod referee;
 pub mod results;
 pub mod scenario;
 pub mod snapshot;
+pub mod task_list;
 pub mod tasks;
 pub mod trajectory;
 

@@ -163,7 +163,11 @@ impl World {
                 spawn: p,
             })
             .collect::<Vec<_>>();
-        let mut book = TaskBook::new(generate(map, &reachable, &f.tasks, f.seed), f.tasks.window);
+        let specs = match &scenario.task_list {
+            Some(list) => list.iter().take(f.tasks.count).copied().collect(),
+            None => generate(map, &reachable, &f.tasks, f.seed),
+        };
+        let mut book = TaskBook::new(specs, f.tasks.window);
         book.refill(0.0);
         Ok(Self {
             scenario: scenario.clone(),
@@ -517,10 +521,17 @@ impl World {
 }
 
 /// `count` distinct spawn points on reachable cell centres, at least a diameter (+5 cm) apart,
-/// drawn from the scenario's seed.
+/// drawn from the scenario's seed; or the centres of the `robots.scen` start cells, as given.
 fn spawn_points(scenario: &Scenario, reachable: &[Cell]) -> Vec<Vec2> {
     let f = &scenario.file;
     let n = f.robots.count.min(MAX_ROBOTS);
+    if let Some(starts) = &scenario.starts {
+        return starts
+            .iter()
+            .take(n)
+            .map(|&c| scenario.map.cell_center(c))
+            .collect();
+    }
     let mut cells = reachable.to_vec();
     let mut rng = crate::rng_for(f.seed, SPAWN_STREAM);
     cells.shuffle(&mut rng);

@@ -9,7 +9,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::{GridMap, MapError};
+use crate::import::FileError;
+use crate::import::scen::Scen;
+use crate::map::{Cell, GridMap, MapError};
+use crate::task_list::TaskList;
+use crate::tasks::TaskSpec;
 
 /// The scenario file as written by the user.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -58,6 +62,10 @@ pub struct RobotsSection {
     /// Robots farther than this are not perceived (ORCA's neighbour distance); metres, > 0.
     /// Paper: 7.5.
     pub sensing_radius_m: f32,
+    /// MovingAI `.scen` file whose first `count` starts are the robots' start cells (see
+    /// [`crate::import::scen`]); relative paths are relative to the scenario file. Empty (the
+    /// default): start cells drawn from the seed.
+    pub scen: PathBuf,
 }
 
 /// `[orca]`.
@@ -144,6 +152,10 @@ pub struct TasksSection {
     pub sigma_cells: f32,
     /// A robot picks up / delivers when its centre is this close to the point; metres, > 0.
     pub arrival_tolerance_m: f32,
+    /// Explicit task list (CSV of cells and release times, see [`crate::task_list`]) whose first
+    /// `count` tasks replace the generated stream; relative paths are relative to the scenario
+    /// file. Empty (the default): tasks drawn by `generator`.
+    pub file: PathBuf,
 }
 
 /// `[policy]`.
@@ -215,6 +227,7 @@ impl Default for RobotsSection {
             radius_m: 0.125,
             max_speed_mps: 1.0,
             sensing_radius_m: 7.5,
+            scen: PathBuf::new(),
         }
     }
 }
@@ -259,6 +272,7 @@ impl Default for TasksSection {
             ],
             sigma_cells: 5.0,
             arrival_tolerance_m: 0.25,
+            file: PathBuf::new(),
         }
     }
 }
@@ -302,6 +316,10 @@ pub struct Scenario {
     pub file: ScenarioFile,
     /// The loaded map.
     pub map: GridMap,
+    /// The robots' start cells from `robots.scen`, `robots.count` of them; `None`: drawn.
+    pub starts: Option<Vec<Cell>>,
+    /// The tasks from `tasks.file`, `tasks.count` of them; `None`: generated.
+    pub task_list: Option<Vec<TaskSpec>>,
 }
 
 /// Why a scenario could not be loaded.
@@ -332,6 +350,8 @@ pub enum ScenarioError {
     },
     /// The map named by `map.path` is bad.
     Map(MapError),
+    /// A file named by `robots.scen` or `tasks.file` is bad (the error names file, line, field).
+    File(FileError),
 }
 
 impl fmt::Display for ScenarioError {
@@ -347,11 +367,18 @@ impl fmt::Display for ScenarioError {
                 write!(f, "scenario {}: key `{key}`: {message}", path.display())
             }
             ScenarioError::Map(e) => write!(f, "{e}"),
+            ScenarioError::File(e) => write!(f, "{e}"),
         }
     }
 }
 
 impl std::error::Error for ScenarioError {}
+
+impl From<FileError> for ScenarioError {
+    fn from(e: FileError) -> Self {
+        ScenarioError::File(e)
+    }
+}
 
 impl From<MapError> for ScenarioError {
     fn from(e: MapError) -> Self {
@@ -398,17 +425,26 @@ impl Scenario {
             let base = path.parent().unwrap_or(Path::new("."));
             file.map.path = base.join(&file.map.path);
         }
-        if !file.policy.weights.as_os_str().is_empty() && file.policy.weights.is_relative() {
-            let base = path.parent().unwrap_or(Path::new("."));
-            file.policy.weights = base.join(&file.policy.weights);
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [
+            &mut file.policy.weights,
+            &mut file.robots.scen,
+            &mut file.tasks.file,
+        ] {
+            if !p.as_os_str().is_empty() && p.is_relative() {
+                *p = base.join(&*p);
+            }
         }
         check(&file, path)?;
         let map = GridMap::load(&file.map.path, file.map.cell_size_m)?;
         check_against_map(&file, &map, path)?;
+        let (starts, task_list) = load_lists(&file, &map)?;
         Ok(Self {
             source: path.to_path_buf(),
             file,
             map,
+            starts,
+            task_list,
         })
     }
 
@@ -416,12 +452,34 @@ impl Scenario {
     pub fn from_parts(file: ScenarioFile, map: GridMap) -> Result<Self, ScenarioError> {
         check(&file, Path::new("<code>"))?;
         check_against_map(&file, &map, Path::new("<code>"))?;
+        let (starts, task_list) = load_lists(&file, &map)?;
         Ok(Self {
             source: PathBuf::from("<code>"),
             file,
             map,
+            starts,
+            task_list,
         })
     }
+}
+
+/// The start cells of `robots.scen` and the tasks of `tasks.file`, each `None` where not set.
+type Lists = (Option<Vec<Cell>>, Option<Vec<TaskSpec>>);
+
+/// Reads `robots.scen` and `tasks.file` where set (paths as in `f`).
+fn load_lists(f: &ScenarioFile, map: &GridMap) -> Result<Lists, ScenarioError> {
+    let starts = if f.robots.scen.as_os_str().is_empty() {
+        None
+    } else {
+        let scen = Scen::load(&f.robots.scen)?;
+        Some(scen.starts_on(map, f.robots.count, f.robots.radius_m)?)
+    };
+    let tasks = if f.tasks.file.as_os_str().is_empty() {
+        None
+    } else {
+        Some(TaskList::load(&f.tasks.file)?.specs_on(map, f.tasks.count)?)
+    };
+    Ok((starts, tasks))
 }
 
 fn invalid(path: &Path, key: &'static str, message: String) -> ScenarioError {
@@ -434,7 +492,7 @@ fn invalid(path: &Path, key: &'static str, message: String) -> ScenarioError {
 
 /// Checks that need the map: hotspots inside it, cell size consistent.
 fn check_against_map(f: &ScenarioFile, map: &GridMap, path: &Path) -> Result<(), ScenarioError> {
-    if f.tasks.generator == Generator::Hotspots {
+    if f.tasks.generator == Generator::Hotspots && f.tasks.file.as_os_str().is_empty() {
         for (i, h) in f.tasks.hotspots.iter().enumerate() {
             let inside =
                 h[0] >= 0.0 && h[1] >= 0.0 && h[0] < map.width as f32 && h[1] < map.height as f32;
@@ -538,7 +596,10 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             ),
         ));
     }
-    if f.tasks.generator == Generator::Hotspots && f.tasks.hotspots.is_empty() {
+    if f.tasks.generator == Generator::Hotspots
+        && f.tasks.hotspots.is_empty()
+        && f.tasks.file.as_os_str().is_empty()
+    {
         return Err(invalid(
             path,
             "tasks.hotspots",

@@ -17,7 +17,12 @@ use crate::scenario::{Generator, TasksSection};
 /// RNG stream of task generation (see [`crate::rng_for`]).
 pub const TASK_STREAM: u64 = 1;
 
-/// A task as generated.
+/// Relative slack when comparing a release time with the tick time `tick × dt`: `dt` is an
+/// `f32` (0.7 s is stored as 0.69999999 s), so tick times drift from their decimal value by up
+/// to ~6e-8 of themselves.
+pub const RELEASE_REL_EPS: f64 = 1e-6;
+
+/// A task as generated or listed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TaskSpec {
     /// Task id, `0..count`.
@@ -26,6 +31,9 @@ pub struct TaskSpec {
     pub origin: Vec2,
     /// Delivery point (a cell centre); metres, world frame.
     pub destination: Vec2,
+    /// Earliest time the task may enter the open window; seconds, >= 0. Generated tasks: 0
+    /// (released as soon as the window has room); an explicit list (`tasks.file`) may say more.
+    pub release_s: f64,
 }
 
 /// Where a task is in its life.
@@ -102,6 +110,7 @@ pub fn generate(map: &GridMap, reachable: &[Cell], cfg: &TasksSection, seed: u64
                 id,
                 origin: map.cell_center(origin),
                 destination: map.cell_center(destination),
+                release_s: 0.0,
             }
         })
         .collect()
@@ -152,10 +161,14 @@ impl TaskBook {
         }
     }
 
-    /// Releases pending tasks until the window is full.
+    /// Releases pending tasks, in id order, until the window is full or the next task's
+    /// `release_s` is still ahead of `now_s` (beyond a relative [`RELEASE_REL_EPS`]).
     pub fn refill(&mut self, now_s: f64) {
         while self.open.len() < self.window && self.next_release < self.records.len() {
             let rec = &mut self.records[self.next_release];
+            if rec.spec.release_s > now_s + now_s.abs() * RELEASE_REL_EPS {
+                break;
+            }
             rec.phase = TaskPhase::Open;
             rec.release_s = Some(now_s);
             self.open.push(rec.spec.id);
@@ -298,5 +311,26 @@ mod tests {
             (TaskPhase::Open, 1, None, None)
         );
         assert_eq!(r.release_s, Some(0.0));
+    }
+
+    #[test]
+    fn release_times_hold_tasks_back_in_id_order() {
+        let at = |id: u32, release_s: f64| TaskSpec {
+            id,
+            origin: Vec2::ZERO,
+            destination: Vec2::ONE,
+            release_s,
+        };
+        let mut book = TaskBook::new(vec![at(0, 0.0), at(1, 0.7), at(2, 0.7), at(3, 5.0)], 10);
+        book.refill(0.0);
+        assert_eq!(book.open(), &[0]);
+        // Tick 1 of dt = 0.7 s is at 0.69999998 s (dt is an f32): the tasks of 0.7 s are due.
+        book.refill(0.7f32 as f64);
+        assert_eq!(book.open(), &[0, 1, 2]);
+        book.refill(4.9);
+        assert_eq!(book.open(), &[0, 1, 2]);
+        book.refill(5.0);
+        assert_eq!(book.open(), &[0, 1, 2, 3]);
+        assert_eq!(book.get(3).unwrap().release_s, Some(5.0));
     }
 }

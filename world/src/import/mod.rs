@@ -1,0 +1,67 @@
+//! Readers of other tools' problem formats, so that a DC-MRTA scenario can start from the same
+//! instance as a MAPF or lifelong-MAPF benchmark:
+//!
+//! - [`scen`]: MovingAI `.scen` files (the MAPF benchmark's start/goal pairs), used by the
+//!   scenario key `robots.scen` for the robots' start cells;
+//! - [`lorr`]: League of Robot Runners problem files (JSON naming a map, an agent file and a task
+//!   file), which `dcmrta import lorr` turns into a scenario with an explicit task list.
+//!
+//! Every reader works in map cells `(col, row)` and leaves metres to [`crate::map::GridMap`], so
+//! imported cells map to the very same cell centres as every other cell in the runtime. Every
+//! error is one [`FileError`] naming the file, the 1-based line and the field.
+
+pub mod lorr;
+pub mod scen;
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// A problem with one line of an input file; `Display` gives it as one line,
+/// `KIND PATH:LINE: field `FIELD`: MESSAGE`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FileError {
+    /// What the file is, e.g. `scen`, `tasks`, `lorr problem`.
+    pub kind: &'static str,
+    /// The file.
+    pub path: PathBuf,
+    /// 1-based line number; 0 when the problem is the whole file (e.g. it cannot be read).
+    pub line: usize,
+    /// The field (column or key) at fault, if one is.
+    pub field: Option<String>,
+    /// What is wrong, with the value found.
+    pub message: String,
+}
+
+impl FileError {
+    /// An error at `line` of `path` about `field`.
+    pub fn at(
+        kind: &'static str,
+        path: impl Into<PathBuf>,
+        line: usize,
+        field: Option<&str>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            kind,
+            path: path.into(),
+            line,
+            field: field.map(str::to_owned),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for FileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.kind, self.path.display())?;
+        if self.line > 0 {
+            write!(f, ":{}", self.line)?;
+        }
+        if let Some(field) = &self.field {
+            write!(f, ": field `{field}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for FileError {}
