@@ -1,11 +1,15 @@
 //! `dcmrta`, the front door of the DC-MRTA runtime: `run` (one world process and N agent
 //! processes over iceoryx2), `sim` (the same code in one process), `clean`, and the hidden role
-//! commands `world` and `agent` that `run` and `scripts/launch` start.
+//! commands `world` and `agent` that `run` and `scripts/launch` start. [`import`] and
+//! [`export`] connect it to other tools (League of Robot Runners problems in, Kei18's
+//! mapf-visualizer plans out).
 //!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
 pub mod clean;
 pub mod eval;
+pub mod export;
+pub mod import;
 pub mod launch;
 pub mod outdir;
 pub mod replay;

@@ -82,6 +82,64 @@ enum Cmd {
     Train(TrainArgs),
     /// Evaluate policies over a grid of scenarios x robot counts x policies x seeds in `sim`.
     Eval(EvalArgs),
+    /// Turn another tool's problem into a scenario (see docs/interop.md).
+    #[command(subcommand)]
+    Import(ImportCmd),
+    /// Write an episode in another tool's format (see docs/interop.md).
+    #[command(subcommand)]
+    Export(ExportCmd),
+}
+
+/// `dcmrta import`.
+#[derive(Subcommand)]
+enum ImportCmd {
+    /// Import a League of Robot Runners problem as a scenario.
+    ///
+    /// The problem (JSON naming map, agent and task files) becomes OUT.toml with OUT.scen (the
+    /// robots' starts) and OUT.tasks.csv (the task list) beside it; the map is referenced (or
+    /// copied with --copy-map). A task of errands e0,...,ek is pickup at e0, delivery at ek;
+    /// see --single for one-location (2023-format) tasks. The window of open tasks is
+    /// ceil(numTasksReveal x teamSize), at most 64. The result is loaded back as a check.
+    Lorr {
+        /// The problem JSON (its file paths are relative to it).
+        problem: PathBuf,
+        /// The scenario to write, e.g. scenarios/lorr-warehouse.toml.
+        #[arg(long)]
+        out: PathBuf,
+        /// Keep only the first N tasks (default: all, at most 100000).
+        #[arg(long)]
+        tasks: Option<usize>,
+        /// A single-location (2023-format) task becomes a `visit` (pickup and delivery at its
+        /// cell) or consecutive ones are paired (`pair`: pickup at task 2j, delivery at 2j+1).
+        #[arg(long, default_value = "visit", value_parser = parse_single)]
+        single: world::import::lorr::SingleLocation,
+        /// Copy the map beside the scenario as OUT.map instead of referencing it.
+        #[arg(long)]
+        copy_map: bool,
+    },
+}
+
+/// `dcmrta export`.
+#[derive(Subcommand)]
+enum ExportCmd {
+    /// Export DIR/trajectory.bin as a plan for Kei18/mapf-visualizer.
+    ///
+    /// Writes DIR/mapf-visualizer.txt, one line `t:(x,y),(x,y),...,` per logged tick with x the
+    /// column and y the row of the cell holding each robot's centre (a centre inside an obstacle
+    /// becomes the nearest free cell), and DIR/mapf-visualizer.map, the map as the log has it;
+    /// prints the command that opens them.
+    MapfVisualizer {
+        /// A results folder: the `--out` of `run` or `sim`.
+        dir: PathBuf,
+    },
+}
+
+fn parse_single(s: &str) -> Result<world::import::lorr::SingleLocation, String> {
+    match s {
+        "visit" => Ok(world::import::lorr::SingleLocation::Visit),
+        "pair" => Ok(world::import::lorr::SingleLocation::Pair),
+        _ => Err(format!("`{s}`: expected visit or pair")),
+    }
 }
 
 /// `dcmrta train`.
@@ -419,6 +477,28 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 r.bytes.div_ceil(1024),
                 if r.truncated { " (log truncated)" } else { "" }
             );
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Import(ImportCmd::Lorr {
+            problem,
+            out,
+            tasks,
+            single,
+            copy_map,
+        }) => {
+            let report = dcmrta::import::lorr(&dcmrta::import::LorrImport {
+                problem,
+                out,
+                tasks,
+                single,
+                copy_map,
+            })?;
+            println!("{}", report.human());
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Export(ExportCmd::MapfVisualizer { dir }) => {
+            let report = dcmrta::export::mapf_visualizer(&dir)?;
+            println!("{}", report.human());
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Clean { run_id } => {

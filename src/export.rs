@@ -1,0 +1,223 @@
+//! `dcmrta export mapf-visualizer DIR`: an episode's trajectory log as the plan format of
+//! Kei18/mapf-visualizer (<https://github.com/Kei18/mapf-visualizer>), so an episode can be
+//! watched next to discrete MAPF solvers' plans in the same tool.
+//!
+//! The visualizer reads a MovingAI map and a plan of one line per timestep,
+//! `t:(x,y),(x,y),...,` — every agent's cell as `(column, row)`, origin top-left, each pair
+//! followed by a comma; lines without `:(` are skipped. Both files are written into DIR:
+//!
+//! - [`MAP_NAME`]: the map as the log's header has it (`@` blocked, `.` free), so the plan and the
+//!   map always agree, whatever characters the scenario's map file used;
+//! - [`PLAN_NAME`]: one line per logged frame of `trajectory.bin` (every tick up to 256 robots,
+//!   see `world::trajectory`), labelled with the frame's tick, robots in id order.
+//!
+//! A robot's continuous position is rounded to the cell containing its centre
+//! (`GridMap::cell_of`, the same cells as everywhere in the runtime), clamped into the map.
+//! The visualizer has no vertex for a blocked cell, so a centre inside an obstacle (only during a
+//! deep robot–map contact) is written as the nearest free cell instead and counted in
+//! [`ExportReport::moved_off_obstacles`]. Every robot is written, whatever its status (waiting,
+//! failed and left robots stand where they are).
+
+use std::fmt::Write as _;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use glam::Vec2;
+use world::map::{Cell, GridMap};
+use world::trajectory::{FILE_NAME, Frame, Header, TrajectoryReader};
+
+/// The map file written into the results folder.
+pub const MAP_NAME: &str = "mapf-visualizer.map";
+/// The plan file written into the results folder.
+pub const PLAN_NAME: &str = "mapf-visualizer.txt";
+
+/// What [`mapf_visualizer`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportReport {
+    /// The map file.
+    pub map: PathBuf,
+    /// The plan file.
+    pub plan: PathBuf,
+    /// Plan lines (logged frames).
+    pub lines: usize,
+    /// Robots per line.
+    pub agents: usize,
+    /// Robot positions whose centre was inside an obstacle, written as the nearest free cell.
+    pub moved_off_obstacles: usize,
+    /// The log ended inside a frame (its host was stopped); the plan has the whole frames.
+    pub truncated: bool,
+}
+
+impl ExportReport {
+    /// A few lines for the terminal, with the command that opens the plan.
+    pub fn human(&self) -> String {
+        let mut s = format!(
+            "wrote {} ({} timesteps x {} agents{}) and {}",
+            self.plan.display(),
+            self.lines,
+            self.agents,
+            if self.truncated {
+                ", log truncated"
+            } else {
+                ""
+            },
+            self.map.display()
+        );
+        if self.moved_off_obstacles > 0 {
+            let _ = write!(
+                s,
+                "\n  note     {} positions inside an obstacle were written as the nearest free cell",
+                self.moved_off_obstacles
+            );
+        }
+        let _ = write!(
+            s,
+            "\n  open it  mapf-visualizer {} {}",
+            self.map.display(),
+            self.plan.display()
+        );
+        s
+    }
+}
+
+/// Writes [`MAP_NAME`] and [`PLAN_NAME`] into `dir` from `dir/trajectory.bin`.
+pub fn mapf_visualizer(dir: &Path) -> Result<ExportReport> {
+    let log = dir.join(FILE_NAME);
+    if !log.exists() {
+        bail!(
+            "{}: no {FILE_NAME} (give a results folder of `dcmrta run` or `dcmrta sim`)",
+            dir.display()
+        );
+    }
+    let mut reader =
+        TrajectoryReader::open(&log).with_context(|| format!("cannot read {}", log.display()))?;
+    let header = reader.header().clone();
+    let map = map_of(&header)?;
+    let map_path = dir.join(MAP_NAME);
+    std::fs::write(&map_path, map_text(&header))
+        .with_context(|| format!("cannot write {}", map_path.display()))?;
+    let plan_path = dir.join(PLAN_NAME);
+    let file = std::fs::File::create(&plan_path)
+        .with_context(|| format!("cannot write {}", plan_path.display()))?;
+    let mut out = BufWriter::new(file);
+    let mut frame = Frame::default();
+    let mut line = String::new();
+    let (mut lines, mut moved) = (0, 0);
+    while reader
+        .next_frame(&mut frame)
+        .with_context(|| format!("cannot read {}", log.display()))?
+    {
+        line.clear();
+        let _ = write!(line, "{}:", frame.tick);
+        for r in &frame.robots {
+            let (cell, was_blocked) = plan_cell(&map, Vec2::from(r.position));
+            moved += was_blocked as usize;
+            let _ = write!(line, "({},{}),", cell.0, cell.1);
+        }
+        line.push('\n');
+        out.write_all(line.as_bytes())?;
+        lines += 1;
+    }
+    out.flush()?;
+    Ok(ExportReport {
+        map: map_path,
+        plan: plan_path,
+        lines,
+        agents: header.robots,
+        moved_off_obstacles: moved,
+        truncated: reader.truncated(),
+    })
+}
+
+/// The map of a log's header.
+fn map_of(h: &Header) -> Result<GridMap> {
+    let rows: Vec<&str> = h.map.rows.iter().map(String::as_str).collect();
+    GridMap::from_rows(&rows, h.map.cell_size_m).context("the log's header has a bad map")
+}
+
+/// The header's map as a MovingAI file.
+fn map_text(h: &Header) -> String {
+    let mut s = format!(
+        "type octile\nheight {}\nwidth {}\nmap\n",
+        h.map.height, h.map.width
+    );
+    for row in &h.map.rows {
+        s.push_str(row);
+        s.push('\n');
+    }
+    s
+}
+
+/// The plan cell of a robot centred at `p`: the cell containing `p`, clamped into the map; if
+/// that cell is blocked, the free cell whose centre is nearest to `p` (true in the second field).
+pub fn plan_cell(map: &GridMap, p: Vec2) -> (Cell, bool) {
+    let cell = map.cell_of(p).unwrap_or_else(|| {
+        let clamp = |v: f32, n: usize| {
+            let i = (v / map.cell_size).floor();
+            if i.is_nan() || i < 0.0 {
+                0
+            } else {
+                (i as usize).min(n - 1)
+            }
+        };
+        (clamp(p.x, map.width), clamp(p.y, map.height))
+    });
+    if map.is_free(cell) {
+        return (cell, false);
+    }
+    // Rings of growing Chebyshev radius k around the cell that holds p: every cell of ring k+1
+    // has its centre at least (k + 0.5) cells from p, so the search stops once the best free
+    // cell found is nearer than that.
+    let mut best: Option<(f32, Cell)> = None;
+    let reach = map.width.max(map.height) as isize;
+    for radius in 1..=reach {
+        for dr in -radius..=radius {
+            for dc in -radius..=radius {
+                if dr.abs() != radius && dc.abs() != radius {
+                    continue;
+                }
+                let (c, r) = (cell.0 as isize + dc, cell.1 as isize + dr);
+                if map.is_blocked(c, r) {
+                    continue;
+                }
+                let d = map
+                    .cell_center((c as usize, r as usize))
+                    .distance_squared(p);
+                if best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, (c as usize, r as usize)));
+                }
+            }
+        }
+        if let Some((d, _)) = best {
+            let ring = (radius as f32 + 0.5) * map.cell_size;
+            if d.sqrt() <= ring {
+                break;
+            }
+        }
+    }
+    (best.map_or(cell, |(_, c)| c), true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centre_cells_are_col_row_and_clamped() {
+        let map = GridMap::from_rows(&["...", ".@.", "..."], 0.5).unwrap();
+        assert_eq!(plan_cell(&map, Vec2::new(1.4, 0.1)), ((2, 0), false));
+        assert_eq!(plan_cell(&map, Vec2::new(0.5, 1.0)), ((1, 2), false));
+        assert_eq!(plan_cell(&map, Vec2::new(-0.2, 9.0)), ((0, 2), false));
+        assert_eq!(plan_cell(&map, Vec2::NAN), ((0, 0), false));
+    }
+
+    #[test]
+    fn a_centre_inside_an_obstacle_goes_to_the_nearest_free_cell() {
+        let map = GridMap::from_rows(&["...", ".@.", "..."], 1.0).unwrap();
+        assert_eq!(plan_cell(&map, Vec2::new(1.5, 1.1)), ((1, 0), true));
+        assert_eq!(plan_cell(&map, Vec2::new(1.9, 1.5)), ((2, 1), true));
+        let wall = GridMap::from_rows(&["@@@@@", "@@@@@", "@@@@.", "@@@@@"], 1.0).unwrap();
+        assert_eq!(plan_cell(&wall, Vec2::new(0.5, 0.5)), ((4, 2), true));
+    }
+}
