@@ -42,20 +42,28 @@ fn first_frame(dir: &Path) -> Frame {
     f
 }
 
-/// `tasks.csv` rows as `(origin, destination, release_s, delivery_s)`.
-fn task_rows(dir: &Path) -> Vec<([f32; 2], [f32; 2], f64, Option<f64>)> {
+/// One row of `tasks.csv`: points in metres, times in seconds.
+#[derive(Debug)]
+struct TaskRow {
+    origin: [f32; 2],
+    destination: [f32; 2],
+    release_s: f64,
+    delivery_s: Option<f64>,
+}
+
+fn task_rows(dir: &Path) -> Vec<TaskRow> {
     let text = std::fs::read_to_string(dir.join("tasks.csv")).unwrap();
     text.lines()
         .skip(1)
         .map(|l| {
             let v: Vec<&str> = l.split(',').collect();
             let f = |i: usize| v[i].parse::<f32>().unwrap();
-            (
-                [f(1), f(2)],
-                [f(3), f(4)],
-                v[5].parse().unwrap(),
-                v[8].parse().ok(),
-            )
+            TaskRow {
+                origin: [f(1), f(2)],
+                destination: [f(3), f(4)],
+                release_s: v[5].parse().unwrap(),
+                delivery_s: v[8].parse().ok(),
+            }
         })
         .collect()
 }
@@ -214,8 +222,11 @@ fn lorr_problems_import_in_both_task_formats() {
     let rows = task_rows(&res);
     assert_eq!(rows.len(), 3);
     for (row, &(o, d)) in rows.iter().zip(&want) {
-        assert_eq!((row.0, row.1), (centre(&map, o), centre(&map, d)));
-        assert!(row.3.is_some(), "delivered: {row:?}");
+        assert_eq!(
+            (row.origin, row.destination),
+            (centre(&map, o), centre(&map, d))
+        );
+        assert!(row.delivery_s.is_some(), "delivered: {row:?}");
     }
 
     // 2023: one location per task; visits by default, pairs on request.
@@ -243,7 +254,7 @@ fn lorr_problems_import_in_both_task_formats() {
     let res = dir.join("res");
     sim(&out, &res, &[]);
     assert!(
-        task_rows(&res).iter().all(|r| r.3.is_some()),
+        task_rows(&res).iter().all(|r| r.delivery_s.is_some()),
         "every visit delivered"
     );
     let out = dir.join("pairs.toml");
@@ -304,13 +315,16 @@ fn task_file_release_times_hold_tasks_back() {
     ];
     assert_eq!(rows.len(), 3);
     for (row, &(o, d, release)) in rows.iter().zip(&want) {
-        assert_eq!((row.0, row.1), (centre(&map, o), centre(&map, d)));
+        assert_eq!(
+            (row.origin, row.destination),
+            (centre(&map, o), centre(&map, d))
+        );
         // Released at the first tick (dt 0.25 s) at or after its release time.
         assert!(
-            row.2 >= release && row.2 < release + 0.25 + 1e-6,
+            row.release_s >= release && row.release_s < release + 0.25 + 1e-6,
             "{row:?} vs {release}"
         );
-        assert!(row.3.is_some(), "delivered: {row:?}");
+        assert!(row.delivery_s.is_some(), "delivered: {row:?}");
     }
     // A bad line is named with the file, line and column.
     std::fs::write(

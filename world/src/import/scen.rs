@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! version 1
-//! bucket	map	map_width	map_height	start_x	start_y	goal_x	goal_y	optimal_length
+//! bucket <TAB> map <TAB> map_width <TAB> map_height <TAB> start_x <TAB> start_y <TAB> goal_x <TAB> goal_y <TAB> optimal_length
 //! ```
 //!
 //! One agent per line after the `version` line, fields separated by tabs (or, in files without
