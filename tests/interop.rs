@@ -408,3 +408,39 @@ fn mapf_visualizer_plan_is_the_trajectory_in_cells() {
     assert!(lines.next().is_none(), "no extra lines");
     assert_eq!(n, ticks + 1, "ticks 0..=last");
 }
+
+#[test]
+fn run_and_sim_agree_on_a_scenario_of_scen_starts_and_a_task_list() {
+    // Every process of a run loads the scenario with its .scen and task list: the world's
+    // referee and the agents must see the same starts and tasks, so a lockstep run gives the
+    // very same results as sim.
+    let dir = scratch("mpinterop");
+    std::fs::write(dir.join("m.map"), MAP).unwrap();
+    std::fs::write(
+        dir.join("s.scen"),
+        "version 1\n0\tm.map\t8\t6\t0\t0\t0\t0\t0\n0\tm.map\t8\t6\t7\t5\t0\t0\t0\n0\tm.map\t8\t6\t5\t0\t0\t0\t0\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("t.csv"),
+        "origin_col,origin_row,destination_col,destination_row,release_s\n1,1,7,4,0\n6,3,0,5,0.5\n4,0,2,2,2\n0,4,5,5,4\n",
+    )
+    .unwrap();
+    let toml = "name = \"mp\"\n[map]\npath = \"m.map\"\n[robots]\ncount = 3\nscen = \"s.scen\"\n\
+                [tasks]\ncount = 4\nwindow = 2\nfile = \"t.csv\"\n[sim]\nmax_time_s = 300.0\n";
+    std::fs::write(dir.join("s.toml"), toml).unwrap();
+    let (sim_out, run_out) = (dir.join("sim"), dir.join("run"));
+    sim(&dir.join("s.toml"), &sim_out, &[]);
+    let mut c = dcmrta();
+    c.arg("run")
+        .arg(dir.join("s.toml"))
+        .args(["--quiet", "--mode", "lockstep", "--out"])
+        .arg(&run_out);
+    assert_ok(&run_watched(c, WATCHDOG), "run");
+    for file in ["tasks.csv", "positions.csv"] {
+        let a = std::fs::read_to_string(sim_out.join(file)).unwrap();
+        let b = std::fs::read_to_string(run_out.join(file)).unwrap();
+        assert_eq!(a, b, "{file} differs between sim and run");
+    }
+    assert_eq!(summary(&run_out)["tasks_delivered"], 4);
+}
