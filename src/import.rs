@@ -255,8 +255,8 @@ fn toml_string(s: &str) -> String {
     serde_json::to_string(s).expect("a string serialises")
 }
 
-/// `target` as a path relative to the folder `from` (both resolved); `target` made absolute
-/// where either cannot be resolved.
+/// `target` as a path relative to the folder `from` (both resolved); absolute where either
+/// cannot be resolved or they share no folder below the root.
 fn relative_path(target: &Path, from: &Path) -> PathBuf {
     let (Ok(t), Ok(f)) = (target.canonicalize(), from.canonicalize()) else {
         return std::path::absolute(target).unwrap_or_else(|_| target.to_path_buf());
@@ -264,6 +264,10 @@ fn relative_path(target: &Path, from: &Path) -> PathBuf {
     let tc: Vec<Component> = t.components().collect();
     let fc: Vec<Component> = f.components().collect();
     let common = tc.iter().zip(&fc).take_while(|(a, b)| a == b).count();
+    if common <= 1 {
+        // Only the root in common: the absolute path says more than a climb to `/`.
+        return t;
+    }
     let mut out = PathBuf::new();
     for _ in common..fc.len() {
         out.push("..");
