@@ -2,7 +2,8 @@
 //! section has defaults: the DC-MRTA paper's setup), misspelt keys rejected with their name.
 //!
 //! Raw input ([`ScenarioFile`]) is parsed and then checked once into a [`Scenario`], which the
-//! rest of the runtime trusts.
+//! rest of the runtime trusts; the files it names (`robots.scen`, `tasks.file`) are read and
+//! checked against the map then too. Every key is listed in `docs/scenario.md`.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
