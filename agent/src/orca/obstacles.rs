@@ -25,6 +25,9 @@ use super::lines::det;
 /// Buckets of a grid map's obstacle index span this many cells.
 pub const GRID_BUCKET_CELLS: f32 = 4.0;
 
+/// Sets of at most this many edges are queried by testing every edge.
+pub const LINEAR_SCAN_EDGES: usize = 64;
+
 /// Explicit polygons get about this many buckets along the longer side of their bounding box.
 pub const POLYGON_BUCKETS_PER_SIDE: f32 = 32.0;
 
@@ -288,6 +291,26 @@ impl ObstacleSet {
             return;
         }
         let range_sq = range * range;
+        if self.vertices.len() <= LINEAR_SCAN_EDGES {
+            // A handful of edges: testing each beats walking the buckets of a large range.
+            for (e, v) in self.vertices.iter().enumerate() {
+                let b = self.vertices[v.next as usize].point;
+                if left_of(v.point, b, point) >= 0.0 {
+                    continue;
+                }
+                let dist_sq = dist_sq_point_segment(v.point, b, point);
+                if dist_sq < range_sq {
+                    out.push(ObstacleNeighbor {
+                        dist_sq,
+                        edge: e as u32,
+                    });
+                }
+            }
+            out.sort_unstable_by(|x, y| {
+                x.dist_sq.total_cmp(&y.dist_sq).then(x.edge.cmp(&y.edge))
+            });
+            return;
+        }
         let [c0, r0] = self.bucket_of(point - range);
         let [c1, r1] = self.bucket_of(point + range);
         for r in r0..=r1 {
