@@ -96,17 +96,30 @@ struct Planned {
 }
 
 /// Per-thread scratch of phase 1.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Worker {
     orca: Orca,
     candidates: Vec<Neighbor>,
     /// Close agents beyond the `k` nearest.
     close: Vec<u32>,
+    /// The `k` nearest so far, sorted by (squared distance, index).
+    top: [(f32, u32); MAX_NEIGHBORS],
+}
+
+impl Default for Worker {
+    fn default() -> Self {
+        Self {
+            orca: Orca::default(),
+            candidates: Vec::new(),
+            close: Vec::new(),
+            top: [(0.0, 0); MAX_NEIGHBORS],
+        }
+    }
 }
 
 /// Grid cells are this fraction of the neighbour distance: small enough that the ring scan
 /// stops after a few rings in a crowd, large enough that an empty neighbourhood costs little.
-const GRID_CELL_FRACTION: f32 = 0.5;
+const GRID_CELL_FRACTION: f32 = 0.1667;
 
 /// Most neighbours ORCA may take (the scenario check allows 1..=64).
 const MAX_NEIGHBORS: usize = 64;
@@ -357,9 +370,9 @@ impl Crowd {
         let snap = &self.snap;
         let mut best = self.stats.min_separation * self.stats.min_separation;
         for (i, p) in snap.pos.iter().enumerate() {
-            snap.grid.for_each_near(*p, range, |j| {
+            snap.grid.for_each_near(*p, range, |j, q| {
                 if j as usize != i {
-                    best = best.min(p.distance_squared(snap.pos[j as usize]));
+                    best = best.min(p.distance_squared(q));
                 }
             });
         }
@@ -406,7 +419,7 @@ impl Ctx<'_> {
             // The `k` nearest by (squared distance, index), kept sorted while scanning, and the
             // close ones pushed out of them: ORCA then selects exactly the neighbours it would
             // from every agent in range, without the cost of handing it all of them.
-            let mut top = [(0.0f32, 0u32); MAX_NEIGHBORS];
+            let top = &mut worker.top;
             let mut len = 0usize;
             let mut nearest_sq = f32::INFINITY;
             let extra = &mut worker.close;
@@ -417,11 +430,11 @@ impl Ctx<'_> {
             // nearest and the close distance (RVO2's shrinking query range, on a grid).
             let mut ring = 0usize;
             loop {
-                let visit = |j: u32| {
+                let visit = |j: u32, q: Vec2| {
                     if j as usize == i {
                         return;
                     }
-                    let d = p.distance_squared(snap.pos[j as usize]);
+                    let d = p.distance_squared(q);
                     if d >= reach_sq {
                         return;
                     }

@@ -23,6 +23,9 @@ pub struct SpatialGrid {
     start: Vec<u32>,
     /// Agent indices grouped by cell, ascending within a cell.
     items: Vec<u32>,
+    /// The point of every entry of `items`, in the same order: a scan reads memory in order
+    /// instead of jumping through the caller's array.
+    points: Vec<Vec2>,
     /// Cell of every agent (scratch of the counting sort).
     cell_of: Vec<u32>,
 }
@@ -81,12 +84,15 @@ impl SpatialGrid {
         }
         self.items.clear();
         self.items.resize(self.start[cells] as usize, 0);
+        self.points.clear();
+        self.points.resize(self.items.len(), Vec2::ZERO);
         // Fill from the back so each cell ends up ascending without a second cursor array.
         for (i, &c) in self.cell_of.iter().enumerate().rev() {
             if c != u32::MAX {
                 let slot = &mut self.start[c as usize + 1];
                 *slot -= 1;
                 self.items[*slot as usize] = i as u32;
+                self.points[*slot as usize] = points[i];
             }
         }
         // `start[c + 1]` now holds the start of cell `c`; shift back into place.
@@ -106,12 +112,17 @@ impl SpatialGrid {
         self.cell
     }
 
-    /// Calls `visit(j)` for every indexed point in the cells at Chebyshev distance exactly
+    /// Calls `visit(j, point_j)` for every indexed point in the cells at Chebyshev distance exactly
     /// `ring` (in cells) from the cell of `p`: ring 0 is that cell, ring 1 the eight around it.
     /// Every point of ring `r >= 1` is at least `(r - 1) · cell_size()` from `p`. Returns false
     /// when the ring lies wholly outside the grid (and so do all larger rings).
     #[inline]
-    pub fn for_each_in_ring(&self, p: Vec2, ring: usize, mut visit: impl FnMut(u32)) -> bool {
+    pub fn for_each_in_ring(
+        &self,
+        p: Vec2,
+        ring: usize,
+        mut visit: impl FnMut(u32, Vec2),
+    ) -> bool {
         if self.cols == 0 || !p.is_finite() {
             return false;
         }
@@ -137,8 +148,8 @@ impl SpatialGrid {
             let base = row as usize * self.cols;
             let a = self.start[base + from as usize] as usize;
             let b = self.start[base + to as usize + 1] as usize;
-            for &j in &self.items[a..b] {
-                visit(j);
+            for (&j, &q) in self.items[a..b].iter().zip(&self.points[a..b]) {
+                visit(j, q);
             }
         };
         if r == 0 {
@@ -154,10 +165,10 @@ impl SpatialGrid {
         true
     }
 
-    /// Calls `visit(j)` for every indexed point whose cell overlaps the square of half-side
+    /// Calls `visit(j, point_j)` for every indexed point whose cell overlaps the square of half-side
     /// `range` around `p`, in ascending cell then index order; the caller filters by distance.
     #[inline]
-    pub fn for_each_near(&self, p: Vec2, range: f32, mut visit: impl FnMut(u32)) {
+    pub fn for_each_near(&self, p: Vec2, range: f32, mut visit: impl FnMut(u32, Vec2)) {
         if self.cols == 0 || !p.is_finite() {
             return;
         }
@@ -175,8 +186,8 @@ impl SpatialGrid {
             // Cells of one row are contiguous in `items`.
             let from = self.start[row + c0] as usize;
             let to = self.start[row + c1 + 1] as usize;
-            for &j in &self.items[from..to] {
-                visit(j);
+            for (&j, &q) in self.items[from..to].iter().zip(&self.points[from..to]) {
+                visit(j, q);
             }
         }
     }
@@ -200,7 +211,8 @@ mod tests {
             assert!(grid.cell_size() >= 2.0);
             for (i, p) in pts.iter().enumerate() {
                 let mut got = Vec::new();
-                grid.for_each_near(*p, 2.0, |j| {
+                grid.for_each_near(*p, 2.0, |j, q| {
+                    assert_eq!(q, pts[j as usize]);
                     if j as usize != i && p.distance(pts[j as usize]) < 2.0 {
                         got.push(j)
                     }
@@ -225,7 +237,7 @@ mod tests {
         for p in [pts[0], Vec2::new(-7.0, 3.0), Vec2::new(25.0, 15.0)] {
             let mut seen = vec![0u32; pts.len()];
             let mut ring = 0;
-            while grid.for_each_in_ring(p, ring, |j| seen[j as usize] += 1) || ring < 40 {
+            while grid.for_each_in_ring(p, ring, |j, _| seen[j as usize] += 1) || ring < 40 {
                 ring += 1;
                 if ring > 200 {
                     break;
@@ -245,7 +257,7 @@ mod tests {
         grid.rebuild(&pts, 1.0);
         assert!(grid.cell_size() > 1.0);
         let mut seen = Vec::new();
-        grid.for_each_near(Vec2::ZERO, 1.0, |j| seen.push(j));
+        grid.for_each_near(Vec2::ZERO, 1.0, |j, _| seen.push(j));
         assert!(seen.contains(&0) && !seen.contains(&2));
     }
 }
