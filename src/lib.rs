@@ -8,6 +8,7 @@ pub mod clean;
 pub mod eval;
 pub mod launch;
 pub mod outdir;
+pub mod plot;
 pub mod replay;
 pub mod sim;
 pub mod train;

@@ -82,6 +82,43 @@ enum Cmd {
     Train(TrainArgs),
     /// Evaluate policies over a grid of scenarios x robot counts x policies x seeds in `sim`.
     Eval(EvalArgs),
+    /// Draw (again) the plots of `train` and `eval` from their CSV files, as SVG and PNG.
+    #[command(long_about = PLOT_ABOUT, after_long_help = PLOT_EXAMPLES)]
+    Plot(PlotArgs),
+}
+
+const PLOT_ABOUT: &str =
+    "Draw (again) the plots of `train` and `eval` from their CSV files, as SVG and PNG.
+
+Which plot a CSV gets is told by its header:
+  curve.csv          (train)  the learning curve: greedy-rollout TTD per step and validation TTD
+                              vs nearest
+  summary.csv        (eval)   bar charts of mean makespan, TTD and collisions per policy with
+                              95 % intervals, one row per scenario and robot count
+  throughput-*.csv   (eval)   tasks delivered over simulated time, one line per run
+
+Each picture is named after its CSV (curve.csv -> curve.svg, curve.png) and written next to it
+unless --out names a folder. Text uses the font embedded in the binary (DejaVu Sans), so the
+pictures look the same on every machine. `train` and `eval` draw these plots themselves at the
+end; this command is for drawing them again, e.g. from edited or merged CSVs.";
+
+const PLOT_EXAMPLES: &str = "Examples:
+  dcmrta plot models/attention-curve.csv --out assets/readme
+  dcmrta plot results/eval/summary.csv results/eval/throughput-*.csv
+  dcmrta plot results/train/curve.csv --format png";
+
+/// `dcmrta plot`.
+#[derive(Args)]
+struct PlotArgs {
+    /// CSV files written by `train` (curve.csv) or `eval` (summary.csv, throughput-*.csv).
+    #[arg(required = true, value_name = "CSV")]
+    csv: Vec<PathBuf>,
+    /// Folder for the pictures (created if missing); default: next to each CSV.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Picture formats, comma-separated: svg, png.
+    #[arg(long, value_delimiter = ',', default_value = "svg,png", value_parser = dcmrta::plot::Format::parse)]
+    format: Vec<dcmrta::plot::Format>,
 }
 
 /// `dcmrta train`.
@@ -407,6 +444,14 @@ fn real_main() -> anyhow::Result<ExitCode> {
             })?;
             print!("{}", dcmrta::eval::summary_markdown(&summary));
             println!("results in {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Plot(a) => {
+            for csv in &a.csv {
+                for path in dcmrta::plot::plot_file(csv, a.out.as_deref(), &a.format)? {
+                    println!("{}", path.display());
+                }
+            }
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Replay { dir } => {
