@@ -6,6 +6,10 @@
 //!
 //! Every run is `dcmrta::sim::simulate`, i.e. the same referee and brains as `dcmrta sim` and
 //! `dcmrta run`. Runs are spread over `threads` worker threads; each run is single-threaded.
+//!
+//! Plots (`crate::plot`), each beside the CSV it is drawn from: `summary.svg`/`.png` (bars per
+//! policy with 95 % intervals) and, per scenario and robot count, the tasks delivered over time
+//! of every run, `throughput-<scenario>-<N>robots.csv` with its `.svg`/`.png`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -18,6 +22,9 @@ use std::time::Instant;
 use anyhow::{Context as _, Result, bail};
 use serde::{Deserialize, Serialize};
 use world::scenario::{Overrides, Scenario};
+
+use crate::plot::throughput::Series;
+use crate::progress::{Display, Reporter, Status};
 
 /// Everything `dcmrta eval` needs.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -315,7 +322,7 @@ struct Job {
     seed: u64,
 }
 
-fn run_one(job: &Job, opts: &EvalOptions) -> Result<RunRow> {
+fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
     let overrides = Overrides {
         agents: job.agents,
         seed: Some(job.seed),
@@ -333,8 +340,15 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<RunRow> {
     }
     let mut scenario = Scenario::from_parts(file, loaded.map.clone())?;
     scenario.source = loaded.source;
-    let (_, s) = crate::sim::simulate(&scenario, None)?;
-    Ok(RunRow {
+    let (world, s) = crate::sim::simulate(&scenario, None)?;
+    let deliveries = world
+        .book()
+        .records()
+        .iter()
+        .filter_map(|r| r.delivery_s)
+        .collect();
+    let series = Series::new(&s.scenario, s.agents, &s.policy, s.seed, deliveries);
+    let row = RunRow {
         scenario: s.scenario.clone(),
         map: Path::new(&s.map)
             .file_name()
@@ -354,7 +368,68 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<RunRow> {
         decision_us_mean: s.decision_us_mean,
         wall_s: s.wall_s,
         git_rev: s.git_rev.clone(),
-    })
+    };
+    Ok((row, series))
+}
+
+/// The file stem of the throughput plot of one scenario and robot count.
+fn throughput_stem(scenario: &str, agents: usize) -> String {
+    let safe: String = scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("throughput-{safe}-{agents}robots")
+}
+
+/// Writes one throughput CSV per scenario and robot count into `out` and draws each, then
+/// draws `summary.csv`.
+fn write_plots(out: &Path, series: &[Series]) -> Result<()> {
+    let mut groups: BTreeMap<(String, usize), Vec<Series>> = BTreeMap::new();
+    for s in series {
+        groups
+            .entry((s.scenario.clone(), s.agents))
+            .or_default()
+            .push(s.clone());
+    }
+    for ((scenario, agents), runs) in &groups {
+        let csv = out.join(throughput_stem(scenario, *agents) + ".csv");
+        std::fs::write(&csv, crate::plot::throughput::csv(runs))
+            .with_context(|| format!("cannot write {}", csv.display()))?;
+        crate::plot::plot_or_warn(&csv);
+    }
+    crate::plot::plot_or_warn(&out.join("summary.csv"));
+    Ok(())
+}
+
+/// What the progress display says after run `n` of `total` finished with `row`.
+fn run_status(row: &RunRow, n: usize, total: usize, started: Instant) -> Status {
+    let run = format!(
+        "{} {} robots {} seed {}: {} makespan {:.1} s TTD {:.1} s collisions {} ({:.1} s)",
+        row.scenario,
+        row.agents,
+        row.policy,
+        row.seed,
+        row.outcome,
+        row.makespan_s,
+        row.ttd_s,
+        row.collisions_agent_agent + row.collisions_agent_obstacle,
+        row.wall_s
+    );
+    Status {
+        position: n as u64,
+        length: total as u64,
+        line: format!(
+            "[eval] {n}/{total} {:.0} s | {run}",
+            started.elapsed().as_secs_f64()
+        ),
+        message: format!("last: {run}"),
+    }
 }
 
 /// Runs the grid; returns every run's row and the summary.
@@ -400,7 +475,14 @@ pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
     let file = Mutex::new(file);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<(usize, RunRow)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(usize, RunRow, Series)>> = Mutex::new(Vec::new());
+    let progress = Mutex::new(Reporter::new(
+        Display::choose(opts.quiet),
+        "eval",
+        "runs",
+        jobs.len() as u64,
+        0,
+    ));
     let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let started = Instant::now();
     std::thread::scope(|s| {
@@ -412,30 +494,19 @@ pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
                         break;
                     }
                     match run_one(&jobs[i], opts) {
-                        Ok(row) => {
+                        Ok((row, series)) => {
                             if let Ok(mut f) = file.lock() {
                                 let _ = writeln!(f, "{}", row.csv());
                                 let _ = f.flush();
                             }
                             let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                            if !opts.quiet {
-                                eprintln!(
-                                    "[eval] {n}/{} {:.0} s | {} {} robots {} seed {}: {} makespan {:.1} s TTD {:.1} s collisions {} ({:.1} s)",
-                                    jobs.len(),
-                                    started.elapsed().as_secs_f64(),
-                                    row.scenario,
-                                    row.agents,
-                                    row.policy,
-                                    row.seed,
-                                    row.outcome,
-                                    row.makespan_s,
-                                    row.ttd_s,
-                                    row.collisions_agent_agent + row.collisions_agent_obstacle,
-                                    row.wall_s
-                                );
+                            if let Ok(mut p) = progress.lock() {
+                                p.update(n == jobs.len(), || {
+                                    run_status(&row, n, jobs.len(), started)
+                                });
                             }
                             if let Ok(mut r) = results.lock() {
-                                r.push((i, row));
+                                r.push((i, row, series));
                             }
                         }
                         Err(e) => {
@@ -451,12 +522,16 @@ pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
     if let Some(e) = first_error.into_inner().unwrap_or(None) {
         return Err(e);
     }
-    let mut rows = results.into_inner().unwrap_or_default();
-    rows.sort_by_key(|r| r.0);
-    let rows: Vec<RunRow> = rows.into_iter().map(|r| r.1).collect();
+    if let Ok(p) = progress.into_inner() {
+        p.finish();
+    }
+    let mut done = results.into_inner().unwrap_or_default();
+    done.sort_by_key(|r| r.0);
+    let (rows, series): (Vec<RunRow>, Vec<Series>) = done.into_iter().map(|r| (r.1, r.2)).unzip();
     let summary = summarize(&rows);
     std::fs::write(opts.out.join("summary.csv"), summary_csv(&summary))?;
     std::fs::write(opts.out.join("summary.md"), summary_markdown(&summary))?;
+    write_plots(&opts.out, &series)?;
     Ok((rows, summary))
 }
 

@@ -1,20 +1,26 @@
 //! `dcmrta run`: starts one `world` process and N `agent` processes (this same executable with
 //! a role subcommand), waits for the episode, stops every child, and reports.
 //!
-//! Each agent's stderr goes to `OUT/logs/agent-K.log`; the world's progress goes to our stderr.
+//! Each agent's stderr goes to `OUT/logs/agent-K.log`. The world's stderr comes to us through a
+//! pipe: its progress lines drive our progress display (`crate::progress`), every other line
+//! goes to `OUT/logs/world.log`, and its warnings and errors are shown on our stderr as well.
 //! When the world exits, agents get [`AGENT_GRACE`] to leave on their own, then SIGKILL. Whatever
 //! shared memory a crash left is removed here and reported, so a failed run never poisons the
 //! next one.
 
 use std::fs::File;
+use std::io::{BufRead as _, BufReader, Write as _};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, ChildStderr, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use ipc_transport::RunSpace;
+use world::progress::EpisodeProgress;
 use world::results::Summary;
 use world::scenario::{Overrides, Scenario};
+
+use crate::progress::{Display, Reporter, episode_status};
 
 /// How long agents may take to leave after the world exited.
 pub const AGENT_GRACE: Duration = Duration::from_secs(10);
@@ -139,11 +145,21 @@ pub fn run(
         .arg(out)
         .args(&args)
         .stdin(Stdio::null())
-        .stdout(Stdio::null());
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
     if quiet {
         world.arg("--quiet");
+    } else {
+        world.arg("--progress-lines");
     }
-    let world = world.spawn().context("cannot start the world process")?;
+    let world_log = logs.join("world.log");
+    let world_log = File::create(&world_log)
+        .with_context(|| format!("cannot create {}", world_log.display()))?;
+    let mut world = world.spawn().context("cannot start the world process")?;
+    let relay = world.stderr.take().map(|stderr| {
+        let progress = Reporter::new(Display::choose(quiet), "run", "tasks", 0, 0);
+        std::thread::spawn(move || relay_world_stderr(stderr, world_log, progress))
+    });
     let mut world = Proc {
         role: "world",
         id: None,
@@ -190,6 +206,10 @@ pub fn run(
     std::fs::write(out.join("pids.csv"), pids)?;
 
     let world_exit = wait_forwarding_signals(&mut world, &mut agents);
+    // The world's stderr ends with the world: the relay has seen every line and cleared the bar.
+    if let Some(relay) = relay {
+        let _ = relay.join();
+    }
     let grace = Instant::now() + AGENT_GRACE;
     let mut agents_killed = 0;
     for a in &mut agents {
@@ -226,7 +246,7 @@ pub fn run(
         0 | 1 => {}
         code => bail!(
             "the world process failed (exit {code}); see the lines above and {}",
-            logs.display()
+            logs.join("world.log").display()
         ),
     }
     let text = std::fs::read_to_string(out.join("summary.json"))
@@ -238,6 +258,31 @@ pub fn run(
         agents_killed,
         leftovers,
     })
+}
+
+/// Reads the world's stderr to its end: progress lines update `progress`; every other line is
+/// appended to `log`, and shown on our stderr too unless it is a routine log event.
+fn relay_world_stderr(stderr: ChildStderr, mut log: File, mut progress: Reporter) {
+    let mut input = BufReader::new(stderr);
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        match input.read_until(b'\n', &mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(_) => {}
+        }
+        let line = String::from_utf8_lossy(&buf);
+        let line = line.trim_end_matches(['\n', '\r']);
+        if let Some(p) = EpisodeProgress::parse(line) {
+            progress.update(false, || episode_status("run", &p));
+            continue;
+        }
+        let _ = writeln!(log, "{line}");
+        if !crate::logging::is_routine(line) {
+            crate::progress::above_bars(|| eprintln!("{line}"));
+        }
+    }
+    progress.finish();
 }
 
 /// Waits for the world; on SIGINT/SIGTERM passes SIGTERM on to every child. Returns the

@@ -2,13 +2,18 @@
 //! processes over iceoryx2), `sim` (the same code in one process), `clean`, and the hidden role
 //! commands `world` and `agent` that `run` and `scripts/launch` start.
 //!
+//! `train` and `eval` write CSVs and draw them ([`plot`], also the `plot` command); long
+//! commands show [`progress`] on stderr, and every process logs through [`logging`].
+//!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
 pub mod clean;
 pub mod eval;
 pub mod launch;
+pub mod logging;
 pub mod outdir;
 pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod sim;
 pub mod train;

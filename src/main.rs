@@ -48,6 +48,9 @@ enum Cmd {
         /// The run id shared by the world and its agents (a-z, 0-9, '-'; at most 24).
         #[arg(long)]
         run_id: String,
+        /// Machine-readable progress lines on stderr, for `run`'s progress bar.
+        #[arg(long, hide = true)]
+        progress_lines: bool,
     },
     /// One agent (robot) process of a run.
     Agent {
@@ -317,6 +320,7 @@ fn finished(outcome: &str) -> ExitCode {
 
 fn real_main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
+    dcmrta::logging::init();
     match cli.command {
         Cmd::Run { common, mode } => {
             // Loading here checks the scenario before any process starts and names the
@@ -359,6 +363,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             common,
             mode,
             run_id,
+            progress_lines,
         } => {
             let (scenario, out) = common.load(mode)?;
             let report = world::process::run_world(
@@ -367,16 +372,11 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     run_id,
                     out: out.clone(),
                     progress_every_s: common.progress(),
+                    progress_lines,
                 },
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
             dcmrta::replay::build_or_warn(&out);
-            if report.notify_mismatches > 0 {
-                eprintln!(
-                    "[world] warning: {} ticks reached fewer agents than were alive (fd limit?)",
-                    report.notify_mismatches
-                );
-            }
             println!("{}", report.summary.human());
             Ok(finished(&report.summary.outcome))
         }
@@ -398,10 +398,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             )
             .map_err(|e| anyhow::anyhow!("agent {id}: {e}"))?;
             match exit {
-                agent::process::AgentExit::WorldGone => {
-                    eprintln!("agent {id}: the world fell silent; leaving");
-                    Ok(ExitCode::from(3))
-                }
+                agent::process::AgentExit::WorldGone => Ok(ExitCode::from(3)),
                 _ => Ok(ExitCode::SUCCESS),
             }
         }

@@ -230,15 +230,11 @@ fn is_collision(k: EventKind) -> bool {
     matches!(k, EventKind::AgentAgent | EventKind::AgentObstacle)
 }
 
-/// [`build`] for the hosts: a failure is one warning on stderr, never an error of the episode.
+/// [`build`] for the hosts: a failure is one warning (a log event), never an error of the
+/// episode.
 pub fn build_or_warn(dir: &Path) -> Option<ReplayReport> {
     build(dir)
-        .map_err(|e| {
-            eprintln!(
-                "dcmrta: warning: no {HTML_NAME} in {}: {e:#}",
-                dir.display()
-            )
-        })
+        .map_err(|e| tracing::warn!("no {HTML_NAME} in {}: {e:#}", dir.display()))
         .ok()
 }
 

@@ -4,18 +4,21 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use agent::brain::{Brain, BrainConfig, NavContext};
 use anyhow::Result;
 use ipc_schema::{EpisodeState, WorldSnapshot};
+use world::progress::EpisodeProgress;
 use world::referee::{Outcome, World};
 use world::results::{RunInfo, Summary};
 use world::scenario::Scenario;
 use world::trajectory::Recorder;
 
-/// Runs `scenario` to its end in this process; progress lines on stderr every
-/// `progress_every_s` seconds when given.
+use crate::progress::{Display, Reporter, episode_status};
+
+/// Runs `scenario` to its end in this process; progress on stderr when `progress_every_s` is
+/// given (a bar on a terminal, else a line every `progress_every_s` seconds).
 pub fn simulate(scenario: &Scenario, progress_every_s: Option<f64>) -> Result<(World, Summary)> {
     simulate_logged(scenario, progress_every_s, None)
 }
@@ -42,7 +45,11 @@ pub fn simulate_logged(
     }
     let mut snap: Box<WorldSnapshot> = WorldSnapshot::boxed();
     let started = Instant::now();
-    let mut last_progress = Instant::now();
+    let mut progress = progress_every_s.map(|every| {
+        let total = world.book().total() as u64;
+        Reporter::new(Display::choose(false), "sim", "tasks", total, 0)
+            .lines_every(Duration::from_secs_f64(every.max(0.0)))
+    });
     let mut tick_ms = Vec::new();
     let mut log = Recorder::open(log_dir, &world, "sim");
     while world.outcome() == Outcome::Running {
@@ -57,21 +64,16 @@ pub fn simulate_logged(
         world.step();
         tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
         log.record(&world);
-        if let Some(every) = progress_every_s
-            && last_progress.elapsed().as_secs_f64() >= every
-        {
-            let t = world.task_figures();
-            eprintln!(
-                "[sim] tick {} t={:.1}s delivered {}/{} {:.0} ticks/s",
-                world.tick(),
-                world.time_s(),
-                t.delivered,
-                world.book().total(),
-                world.tick() as f64 / started.elapsed().as_secs_f64()
-            );
-            last_progress = Instant::now();
+        if let Some(progress) = &mut progress {
+            progress.update(false, || {
+                episode_status(
+                    "sim",
+                    &EpisodeProgress::of(&world, started.elapsed().as_secs_f64()),
+                )
+            });
         }
     }
+    drop(progress);
     log.finish(&world);
     let summary = Summary::of(
         &world,

@@ -14,7 +14,9 @@
 //! Output folder: `curve.csv` (one row per step, validation columns every
 //! `validate_every` steps), `checkpoint.safetensors` + `.json` and `state.json` (every
 //! `checkpoint_every` steps; `--resume` continues from them), `best.safetensors` (best
-//! validation score), `attention.safetensors` (last), `train.json` (the options).
+//! validation score), `attention.safetensors` (last), `train.json` (the options), and at the
+//! end the learning curve drawn from `curve.csv` as `curve.svg` and `curve.png`
+//! (`crate::plot::curve`).
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -34,6 +36,8 @@ use ipc_schema::{EpisodeState, WorldSnapshot};
 use serde::{Deserialize, Serialize};
 use world::referee::{Outcome as WorldOutcome, World};
 use world::scenario::{Overrides, Scenario};
+
+use crate::progress::{Display, Reporter, Status};
 
 /// Which environment plays the training episodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -453,22 +457,27 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
         writeln!(curve, "{CURVE_HEADER}")?;
     }
     let mut envs = make_envs(opts.env, &scenarios, opts.threads);
-    if !opts.quiet {
-        eprintln!(
-            "[train] {} | {} | reward {:?} | {} tasks/episode | batch {} | steps {}..{}",
-            envs[0].describe(),
-            opts.scenarios
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-            opts.train.reward,
-            opts.episode_tasks,
-            opts.train.batch,
-            trainer.state.step + 1,
-            opts.train.steps
-        );
-    }
+    let mut progress = Reporter::new(
+        Display::choose(opts.quiet),
+        "train",
+        "steps",
+        opts.train.steps as u64,
+        trainer.state.step as u64,
+    );
+    progress.note(&format!(
+        "[train] {} | {} | reward {:?} | {} tasks/episode | batch {} | steps {}..{}",
+        envs[0].describe(),
+        opts.scenarios
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+        opts.train.reward,
+        opts.episode_tasks,
+        opts.train.batch,
+        trainer.state.step + 1,
+        opts.train.steps
+    ));
     let session = Instant::now();
     let wall_before = trainer.state.wall_s;
     let mut nearest = Vec::new();
@@ -488,12 +497,10 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
             ..StepStats::default()
         };
         writeln!(curve, "{}", curve_row(&s, 0.0, Some(&v), opts.train.reward))?;
-        if !opts.quiet {
-            eprintln!(
-                "[train] step 0 (initial): val TTD {:.1} s vs nearest {:.1} s, makespan {:.1} vs {:.1} s",
-                v.ttd_s, v.nearest_ttd_s, v.makespan_s, v.nearest_makespan_s
-            );
-        }
+        progress.note(&format!(
+            "[train] step 0 (initial): val TTD {:.1} s vs nearest {:.1} s, makespan {:.1} vs {:.1} s",
+            v.ttd_s, v.nearest_ttd_s, v.makespan_s, v.nearest_makespan_s
+        ));
         last_val = Some(v);
     }
     while trainer.state.step < opts.train.steps {
@@ -528,39 +535,56 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
         if step % opts.checkpoint_every == 0 || step == opts.train.steps {
             save_state(&trainer)?;
         }
-        if !opts.quiet {
-            let per_step = t0.elapsed().as_secs_f64();
+        let per_step = t0.elapsed().as_secs_f64();
+        let validation = val.as_ref().map(|v| {
+            format!(
+                "val TTD {:.1} vs nearest {:.1} ({:+.1} %), makespan {:+.1} %",
+                v.ttd_s,
+                v.nearest_ttd_s,
+                100.0 * (v.ttd_s / v.nearest_ttd_s - 1.0),
+                100.0 * (v.makespan_s / v.nearest_makespan_s - 1.0)
+            )
+        });
+        if let Some(text) = &validation
+            && progress.has_bar()
+        {
+            progress.note(&format!("[train] step {step}: {text}"));
+        }
+        let last_step = step == opts.train.steps;
+        progress.update(last_step || validation.is_some(), || {
             let left = (opts.train.steps - step) as f64 * per_step;
+            let figures = format!(
+                "greedy TTD {:.1} s sample cost {:.1} | β {:.2}",
+                stats.ttd_greedy_s, stats.cost_sample, stats.distance_prior
+            );
             let mut line = format!(
-                "[train] {} {step}/{} {per_step:.1} s/step eta {:.0} min | greedy TTD {:.1} s sample cost {:.1} | β {:.2}",
+                "[train] {} {step}/{} {per_step:.1} s/step eta {:.0} min | {figures}",
                 bar(step, opts.train.steps),
                 opts.train.steps,
                 left / 60.0,
-                stats.ttd_greedy_s,
-                stats.cost_sample,
-                stats.distance_prior
             );
-            if let Some(v) = &val {
-                let _ = write!(
-                    line,
-                    " | val TTD {:.1} vs nearest {:.1} ({:+.1} %), makespan {:+.1} %",
-                    v.ttd_s,
-                    v.nearest_ttd_s,
-                    100.0 * (v.ttd_s / v.nearest_ttd_s - 1.0),
-                    100.0 * (v.makespan_s / v.nearest_makespan_s - 1.0)
-                );
+            if let Some(text) = &validation {
+                let _ = write!(line, " | {text}");
             }
-            eprintln!("{line}");
-        }
+            Status {
+                position: step as u64,
+                length: opts.train.steps as u64,
+                message: format!("{per_step:.1} s/step · {figures}"),
+                line,
+            }
+        });
         if val.is_some() {
             last_val = val;
         }
     }
+    progress.finish();
     trainer.save(&last)?;
     save_state(&trainer)?;
     if !best.exists() {
         trainer.save(&best)?;
     }
+    drop(curve);
+    crate::plot::plot_or_warn(&curve_path);
     Ok(TrainReport {
         steps: trainer.state.step,
         wall_s: trainer.state.wall_s,

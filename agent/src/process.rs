@@ -59,6 +59,8 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
         )
         .into());
     }
+    let _span = tracing::info_span!("agent", robot = opts.id).entered();
+    tracing::info!(run_id = %opts.run_id, pid = std::process::id(), policy = %f.policy.name, "agent starting");
     let space = RunSpace::new(&opts.run_id)?;
     let node = space.node(&format!("agent-{}", opts.id))?;
     let opened = Instant::now();
@@ -123,6 +125,13 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             match EpisodeState::from_u8(snap.episode) {
                 Some(EpisodeState::Finished) => break AgentExit::Finished,
                 Some(EpisodeState::Running) if me.is_some_and(|s| s.is_active()) => {
+                    if last_answered.is_none() {
+                        tracing::info!(
+                            tick = snap.tick,
+                            world_pid = snap.world_pid,
+                            "admitted; driving"
+                        );
+                    }
                     if last_answered != Some(snap.tick) {
                         let mut state = brain.step(snap);
                         drop(sample);
@@ -161,6 +170,15 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             HELLO_PERIOD,
         )?;
     };
+    match exit {
+        AgentExit::WorldGone => tracing::warn!(
+            admitted = last_answered.is_some(),
+            "the world fell silent; leaving"
+        ),
+        _ => {
+            tracing::info!(reason = ?exit, answered_up_to_tick = last_answered.map_or(-1, |t| t as i64), "leaving")
+        }
+    }
     drop(tick_guard);
     drop(waitset);
     drop(ports);

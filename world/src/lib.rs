@@ -7,7 +7,8 @@
 //!   [`metrics`]. [`snapshot`] publishes the state, with a grid index of bodies.
 //! - [`results`] writes `summary.json`, `tasks.csv` and `positions.csv`; [`trajectory`] the
 //!   per-tick log `trajectory.bin` that `dcmrta replay` draws.
-//! - [`process`] hosts the referee as the `world` OS process over iceoryx2.
+//! - [`process`] hosts the referee as the `world` OS process over iceoryx2; [`progress`] is what
+//!   it reports while it runs.
 //!
 //! The referee never decides for a robot: it only validates, integrates and books outcomes that
 //! every agent can compute itself from the same snapshot. Because the in-process simulator
@@ -18,6 +19,7 @@ pub mod contacts;
 pub mod map;
 pub mod metrics;
 pub mod process;
+pub mod progress;
 pub mod referee;
 pub mod results;
 pub mod scenario;

@@ -19,6 +19,7 @@ use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
 
 use crate::metrics::Violation;
+use crate::progress::EpisodeProgress;
 use crate::referee::{Outcome, Receipt, World};
 use crate::results::{RunInfo, Summary, write_all};
 use crate::scenario::{Mode, Scenario};
@@ -30,8 +31,11 @@ pub struct WorldOptions {
     pub run_id: String,
     /// Where the result files go.
     pub out: PathBuf,
-    /// Progress lines on stderr every this many seconds; `None` for none.
+    /// A progress log event every this many seconds; `None` for none.
     pub progress_every_s: Option<f64>,
+    /// Also an [`EpisodeProgress`] line on stderr every [`PROGRESS_LINE_PERIOD`], for the
+    /// progress bar of `dcmrta run`.
+    pub progress_lines: bool,
 }
 
 /// What the world process reports at the end.
@@ -51,6 +55,8 @@ const LEAVE_TIMEOUT: Duration = Duration::from_secs(10);
 const QUIET_SPELL: Duration = Duration::from_millis(2);
 /// Period of `Starting` snapshots while agents join.
 const JOIN_PERIOD: Duration = Duration::from_millis(50);
+/// Period of the [`EpisodeProgress`] lines ([`WorldOptions::progress_lines`]).
+pub const PROGRESS_LINE_PERIOD: Duration = Duration::from_millis(250);
 
 /// Runs the episode of `scenario` as the world process; returns when it is over.
 pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport, Error> {
@@ -59,6 +65,14 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     ipc_transport::raise_fd_limit();
     ipc_transport::raise_priority();
     let f = &scenario.file;
+    tracing::info!(
+        run_id = %opts.run_id,
+        scenario = %f.name,
+        robots = f.robots.count,
+        mode = %f.sim.mode,
+        seed = f.seed,
+        "world starting"
+    );
     let space = RunSpace::new(&opts.run_id)?;
     space.remove_stale()?;
     let mut world = World::new(scenario)?;
@@ -104,7 +118,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         };
 
         // --- join ---
-        let join_deadline = Instant::now() + Duration::from_secs_f64(f.sim.join_timeout_s);
+        let joining = Instant::now();
+        let join_deadline = joining + Duration::from_secs_f64(f.sim.join_timeout_s);
         let mut last_publish = Instant::now() - JOIN_PERIOD;
         while world.active_count() < need {
             if ipc_transport::stop_requested() {
@@ -125,6 +140,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
             drain(&ports, &mut world, &pids, &mut owners, false)?;
             for id in pids.exited() {
+                tracing::info!(robot = id, "agent process died while joining");
                 pids.unwatch(id);
                 world.fail(id);
                 owners[id as usize] = None;
@@ -132,6 +148,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
             let _ = wait(JOIN_PERIOD)?;
         }
+        tracing::info!(
+            agents = world.active_count(),
+            join_s = format_args!("{:.2}", joining.elapsed().as_secs_f64()),
+            "agents joined; ticks start"
+        );
 
         // --- ticks ---
         let started = Instant::now();
@@ -141,6 +162,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             crate::trajectory::Recorder::open(Some(&opts.out), &world, &f.sim.mode.to_string());
         let deadline_len = Duration::from_millis(f.sim.deadline_ms);
         let mut last_progress = Instant::now();
+        let mut last_line = Instant::now();
         let mut interrupted = false;
         loop {
             let tick_start = Instant::now();
@@ -164,6 +186,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             let mut quiet = false;
             loop {
                 for id in pids.exited() {
+                    tracing::info!(
+                        robot = id,
+                        tick = world.tick(),
+                        "agent process died; robot failed"
+                    );
                     pids.unwatch(id);
                     world.fail(id);
                     owners[id as usize] = None;
@@ -203,18 +230,23 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             world.step();
             tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
             log.record(&world);
+            if opts.progress_lines && last_line.elapsed() >= PROGRESS_LINE_PERIOD {
+                let p = EpisodeProgress::of(&world, started.elapsed().as_secs_f64());
+                eprintln!("{}", p.line());
+                last_line = Instant::now();
+            }
             if let Some(every) = opts.progress_every_s
                 && last_progress.elapsed().as_secs_f64() >= every
             {
-                let t = world.task_figures();
-                eprintln!(
-                    "[world] tick {} t={:.1}s delivered {}/{} alive {} {:.0} ticks/s",
-                    world.tick(),
-                    world.time_s(),
-                    t.delivered,
-                    world.book().total(),
-                    world.active_count(),
-                    world.tick() as f64 / started.elapsed().as_secs_f64()
+                let p = EpisodeProgress::of(&world, started.elapsed().as_secs_f64());
+                tracing::info!(
+                    tick = p.tick,
+                    time_s = p.time_s,
+                    delivered = p.delivered,
+                    total = p.total,
+                    alive = p.alive,
+                    ticks_per_s = format_args!("{:.0}", p.ticks_per_s),
+                    "progress"
                 );
                 last_progress = Instant::now();
             }
@@ -223,6 +255,12 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
         }
         let wall_s = started.elapsed().as_secs_f64();
+        tracing::info!(
+            outcome = %if interrupted { "interrupted" } else { world.outcome().name() },
+            ticks = world.tick(),
+            wall_s = format_args!("{wall_s:.2}"),
+            "episode over"
+        );
         log.finish(&world);
         summary = Summary::of(
             &world,
@@ -242,7 +280,15 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             for id in pids.exited() {
                 pids.unwatch(id);
             }
-            if pids.is_empty() || Instant::now() >= leave_deadline {
+            if pids.is_empty() {
+                break;
+            }
+            if Instant::now() >= leave_deadline {
+                tracing::warn!(
+                    still_running = pids.len(),
+                    "agents did not leave within {} s of the episode's end",
+                    LEAVE_TIMEOUT.as_secs()
+                );
                 break;
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
@@ -257,6 +303,13 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         }
     }
     write_all(&opts.out, &world, &summary)?;
+    tracing::info!(out = %opts.out.display(), "result files written");
+    if notify_mismatches > 0 {
+        tracing::warn!(
+            ticks = notify_mismatches,
+            "ticks reached fewer agents than were alive (fd limit?)"
+        );
+    }
     drop(janitor);
     let agents_left = pids.is_empty();
     drop(waitset);

@@ -498,7 +498,7 @@ fn overlap(a: &Disc, b: &Disc) -> bool {
     a.center.distance_squared(b.center) < (a.radius + b.radius).powi(2) && discs_overlap(a, b)
 }
 
-/// The log writer as a host uses it: errors become one warning on stderr and switch the log
+/// The log writer as a host uses it: errors become one warning (a log event) and switch the log
 /// off; the episode never stops because of its log.
 pub struct Recorder {
     writer: Option<TrajectoryWriter>,
@@ -544,8 +544,8 @@ impl Recorder {
 
     fn check<T>(&self, r: io::Result<T>) -> Option<T> {
         r.map_err(|e| {
-            eprintln!(
-                "dcmrta: warning: trajectory log {}: {e}; the episode goes on without it",
+            tracing::warn!(
+                "trajectory log {}: {e}; the episode goes on without it",
                 self.path.display()
             )
         })
