@@ -96,11 +96,17 @@ fn ten_agent_processes_deliver_every_task_and_leave_nothing_behind_even_two_runs
             .map(|l| l.split(',').nth(9).unwrap())
             .collect();
         assert!(robots.len() >= 10, "only robots {robots:?} delivered");
+        let logs: Vec<String> = std::fs::read_dir(out.join("logs"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
         assert_eq!(
-            std::fs::read_dir(out.join("logs")).unwrap().count(),
+            logs.iter().filter(|n| n.starts_with("agent-")).count(),
             12,
-            "one log per agent"
+            "one log per agent: {logs:?}"
         );
+        let world_log = std::fs::read_to_string(out.join("logs/world.log")).unwrap();
+        assert!(world_log.contains("episode over"), "{world_log}");
     }
     let (a, b) = (summary(&outs[0]), summary(&outs[1]));
     assert_ne!(a["run_id"], b["run_id"]);

@@ -144,6 +144,10 @@ fn draw_panel<DB: DrawingBackend>(
         .iter()
         .map(|p| top(figure(p)))
         .fold(0.0, f64::max);
+    // The x axis counts hundredths of a slot (plotters formats integer axes with key points
+    // of our choosing, not float ones): policy i's bar spans [100 i + 15, 100 i + 85] and its
+    // name labels the axis at 100 i + 50.
+    let centers: Vec<i32> = (0..n as i32).map(|i| 100 * i + 50).collect();
     let mut chart = ChartBuilder::on(area)
         .caption(
             format!("{}, {} robots: {caption}", group.scenario, group.agents),
@@ -152,40 +156,36 @@ fn draw_panel<DB: DrawingBackend>(
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(64)
-        .build_cartesian_2d((0..n - 1).into_segmented(), zero_based(hi))?;
+        .build_cartesian_2d(
+            (0..100 * n as i32).with_key_points(centers),
+            zero_based(hi),
+        )?;
     let names: Vec<&str> = group.policies.iter().map(|p| p.policy.as_str()).collect();
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|v| match v {
-            SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
-                names.get(*i).copied().unwrap_or("").to_string()
-            }
-            SegmentValue::Last => String::new(),
+        .x_label_formatter(&|x| {
+            let i = (*x).max(0) as usize / 100;
+            names.get(i).copied().unwrap_or("").to_string()
         })
+        .y_label_formatter(&number_label)
         .x_desc("policy")
         .y_desc(y_desc)
-        .y_label_formatter(&number_label)
         .label_style(text(13))
         .axis_desc_style(text(14))
         .draw()?;
     chart.draw_series(group.policies.iter().enumerate().map(|(i, p)| {
-        let mut bar = Rectangle::new(
-            [
-                (SegmentValue::Exact(i), 0.0),
-                (SegmentValue::Exact(i + 1), figure(p).0),
-            ],
+        let x = 100 * i as i32;
+        Rectangle::new(
+            [(x + 15, 0.0), (x + 85, figure(p).0)],
             policy_color(&p.policy, i).filled(),
-        );
-        bar.set_margin(0, 0, 14, 14);
-        bar
+        )
     }))?;
     chart.draw_series(group.policies.iter().enumerate().filter_map(|(i, p)| {
         let (mean, half) = figure(p);
         half.is_finite().then(|| {
             ErrorBar::new_vertical(
-                SegmentValue::CenterOf(i),
+                100 * i as i32 + 50,
                 (mean - half).max(0.0),
                 mean,
                 mean + half,
