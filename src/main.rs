@@ -106,7 +106,7 @@ pictures look the same on every machine. `train` and `eval` draw these plots the
 end; this command is for drawing them again, e.g. from edited or merged CSVs.";
 
 const PLOT_EXAMPLES: &str = "Examples:
-  dcmrta plot models/attention-curve.csv --out assets/readme
+  dcmrta plot models/attention-curve.csv --out assets/readme --format png
   dcmrta plot results/eval/summary.csv results/eval/throughput-*.csv
   dcmrta plot results/train/curve.csv --format png";
 

@@ -148,7 +148,8 @@ fn plot_draws_every_kind_as_svg_and_png() {
     assert_png(&out.join("summary.png"), 1200, 60 + 2 * 330);
     // Every panel names its policies, also one with a single policy.
     let summary = std::fs::read_to_string(out.join("summary.svg")).unwrap();
-    assert_eq!(summary.matches(">nearest</text>").count(), 6, "{summary}");
+    let labels = summary.lines().filter(|l| l.trim() == "nearest").count();
+    assert_eq!(labels, 6, "{summary}");
     assert_svg(
         &out.join("throughput-quick-10robots.svg"),
         &["simulated time (s)", "tasks delivered", "nearest", "regret"],

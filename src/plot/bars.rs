@@ -156,10 +156,7 @@ fn draw_panel<DB: DrawingBackend>(
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(64)
-        .build_cartesian_2d(
-            (0..100 * n as i32).with_key_points(centers),
-            zero_based(hi),
-        )?;
+        .build_cartesian_2d((0..100 * n as i32).with_key_points(centers), zero_based(hi))?;
     let names: Vec<&str> = group.policies.iter().map(|p| p.policy.as_str()).collect();
     chart
         .configure_mesh()
