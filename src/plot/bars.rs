@@ -45,8 +45,11 @@ pub struct PolicyBars {
     pub groups: Vec<Group>,
 }
 
-/// The three panels of a row: caption, y axis, which figure.
-const METRICS: [(&str, &str, fn(&PolicyFigures) -> Bar); 3] = [
+/// One panel of a row: caption, y axis, which figure.
+type Metric = (&'static str, &'static str, fn(&PolicyFigures) -> Bar);
+
+/// The three panels of a row.
+const METRICS: [Metric; 3] = [
     ("makespan", "makespan (s)", |p| p.makespan_s),
     ("total travel delay", "TTD (s)", |p| p.ttd_s),
     ("collisions", "collisions per run", |p| p.collisions),
