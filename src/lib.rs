@@ -4,6 +4,9 @@
 //! [`export`] connect it to other tools (League of Robot Runners problems in, Kei18's
 //! mapf-visualizer plans out).
 //!
+//! `train` and `eval` write CSVs and draw them ([`plot`], also the `plot` command); long
+//! commands show [`progress`] on stderr, and every process logs through [`logging`].
+//!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
 pub mod clean;
@@ -12,7 +15,10 @@ pub mod export;
 pub mod goal_sim;
 pub mod import;
 pub mod launch;
+pub mod logging;
 pub mod outdir;
+pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod sim;
 pub mod train;

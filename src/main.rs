@@ -56,6 +56,9 @@ enum Cmd {
         /// The run id shared by the world and its agents (a-z, 0-9, '-'; at most 24).
         #[arg(long)]
         run_id: String,
+        /// Machine-readable progress lines on stderr, for `run`'s progress bar.
+        #[arg(long, hide = true)]
+        progress_lines: bool,
     },
     /// One agent (robot) process of a run.
     Agent {
@@ -96,6 +99,9 @@ enum Cmd {
     /// Write an episode in another tool's format (see docs/interop.md).
     #[command(subcommand)]
     Export(ExportCmd),
+    /// Draw (again) the plots of `train` and `eval` from their CSV files, as SVG and PNG.
+    #[command(long_about = PLOT_ABOUT, after_long_help = PLOT_EXAMPLES)]
+    Plot(PlotArgs),
 }
 
 /// `dcmrta import`.
@@ -148,6 +154,40 @@ fn parse_single(s: &str) -> Result<world::import::lorr::SingleLocation, String> 
         "pair" => Ok(world::import::lorr::SingleLocation::Pair),
         _ => Err(format!("`{s}`: expected visit or pair")),
     }
+}
+
+const PLOT_ABOUT: &str =
+    "Draw (again) the plots of `train` and `eval` from their CSV files, as SVG and PNG.
+
+Which plot a CSV gets is told by its header:
+  curve.csv          (train)  the learning curve: greedy-rollout TTD per step and validation TTD
+                              vs nearest
+  summary.csv        (eval)   bar charts of mean makespan, TTD and collisions per policy with
+                              95 % intervals, one row per scenario and robot count
+  throughput-*.csv   (eval)   tasks delivered over simulated time, one line per run
+
+Each picture is named after its CSV (curve.csv -> curve.svg, curve.png) and written next to it
+unless --out names a folder. Text uses the font embedded in the binary (DejaVu Sans), so the
+pictures look the same on every machine. `train` and `eval` draw these plots themselves at the
+end; this command is for drawing them again, e.g. from edited or merged CSVs.";
+
+const PLOT_EXAMPLES: &str = "Examples:
+  dcmrta plot models/attention-curve.csv --out assets/readme --format png
+  dcmrta plot results/eval/summary.csv results/eval/throughput-*.csv
+  dcmrta plot results/train/curve.csv --format png";
+
+/// `dcmrta plot`.
+#[derive(Args)]
+struct PlotArgs {
+    /// CSV files written by `train` (curve.csv) or `eval` (summary.csv, throughput-*.csv).
+    #[arg(required = true, value_name = "CSV")]
+    csv: Vec<PathBuf>,
+    /// Folder for the pictures (created if missing); default: next to each CSV.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Picture formats, comma-separated: svg, png.
+    #[arg(long, value_delimiter = ',', default_value = "svg,png", value_parser = dcmrta::plot::Format::parse)]
+    format: Vec<dcmrta::plot::Format>,
 }
 
 /// `dcmrta train`.
@@ -367,6 +407,7 @@ fn finished(outcome: &str) -> ExitCode {
 
 fn real_main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
+    dcmrta::logging::init();
     match cli.command {
         Cmd::Run { common, mode } => {
             // Loading here checks the scenario before any process starts and names the
@@ -414,6 +455,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             common,
             mode,
             run_id,
+            progress_lines,
         } => {
             let (scenario, out) = common.load(mode)?;
             let report = world::process::run_world(
@@ -422,16 +464,11 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     run_id,
                     out: out.clone(),
                     progress_every_s: common.progress(),
+                    progress_lines,
                 },
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
             dcmrta::replay::build_or_warn(&out);
-            if report.notify_mismatches > 0 {
-                eprintln!(
-                    "[world] warning: {} ticks reached fewer agents than were alive (fd limit?)",
-                    report.notify_mismatches
-                );
-            }
             println!("{}", report.summary.human());
             Ok(finished(&report.summary.outcome))
         }
@@ -453,10 +490,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             )
             .map_err(|e| anyhow::anyhow!("agent {id}: {e}"))?;
             match exit {
-                agent::process::AgentExit::WorldGone => {
-                    eprintln!("agent {id}: the world fell silent; leaving");
-                    Ok(ExitCode::from(3))
-                }
+                agent::process::AgentExit::WorldGone => Ok(ExitCode::from(3)),
                 _ => Ok(ExitCode::SUCCESS),
             }
         }
@@ -499,6 +533,14 @@ fn real_main() -> anyhow::Result<ExitCode> {
             })?;
             print!("{}", dcmrta::eval::summary_markdown(&summary));
             println!("results in {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Plot(a) => {
+            for csv in &a.csv {
+                for path in dcmrta::plot::plot_file(csv, a.out.as_deref(), &a.format)? {
+                    println!("{}", path.display());
+                }
+            }
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Replay { dir } => {

@@ -117,12 +117,7 @@ impl SpatialGrid {
     /// Every point of ring `r >= 1` is at least `(r - 1) · cell_size()` from `p`. Returns false
     /// when the ring lies wholly outside the grid (and so do all larger rings).
     #[inline]
-    pub fn for_each_in_ring(
-        &self,
-        p: Vec2,
-        ring: usize,
-        mut visit: impl FnMut(u32, Vec2),
-    ) -> bool {
+    pub fn for_each_in_ring(&self, p: Vec2, ring: usize, mut visit: impl FnMut(u32, Vec2)) -> bool {
         if self.cols == 0 || !p.is_finite() {
             return false;
         }

@@ -306,9 +306,7 @@ impl ObstacleSet {
                     });
                 }
             }
-            out.sort_unstable_by(|x, y| {
-                x.dist_sq.total_cmp(&y.dist_sq).then(x.edge.cmp(&y.edge))
-            });
+            out.sort_unstable_by(|x, y| x.dist_sq.total_cmp(&y.dist_sq).then(x.edge.cmp(&y.edge)));
             return;
         }
         let [c0, r0] = self.bucket_of(point - range);
