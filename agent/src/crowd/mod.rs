@@ -486,11 +486,12 @@ impl Ctx<'_> {
                 .extend(worker.close.iter().map(|&j| neighbor(j)));
             let pref = self.preferred_velocity(snap, i);
             worker.orca.separation_guard = cfg.separation_guard.then_some(cfg.safety_margin_m);
-            let vel = worker.orca.compute_velocity(
+            let vel = worker.orca.compute_velocity_selected(
                 p,
                 snap.vel[i],
                 pref,
                 &worker.candidates,
+                len,
                 self.obstacles,
                 self.inflated,
                 cfg.dt,

@@ -105,6 +105,9 @@ pub struct Orca {
     num_obst_lines: usize,
     /// True when the last call needed the LP3 fallback.
     used_lp3: bool,
+    /// Set by [`Orca::compute_velocity_selected`] for one call: the neighbours are the first
+    /// this many candidates.
+    preselected: Option<usize>,
     /// Half-planes of the separation guard of the last call.
     guard_lines: Vec<Line>,
     /// The separation guard: `Some(shrink)` limits the ORCA velocity so that this robot closes
@@ -179,7 +182,19 @@ impl Orca {
         self.num_obst_lines = self.lines.len();
 
         // Agent lines, nearest neighbour first.
-        self.select_neighbors(position, candidates, params);
+        match self.preselected.take() {
+            Some(nearest) => {
+                let nearest = nearest.min(candidates.len()).min(params.max_neighbors);
+                self.agent_neighbors.extend(
+                    candidates[..nearest]
+                        .iter()
+                        .enumerate()
+                        .map(|(k, c)| (position.distance_squared(c.position), c.id, k)),
+                );
+                debug_assert!(self.agent_neighbors.is_sorted_by_key(|&(d, id, _)| (d, id)));
+            }
+            None => self.select_neighbors(position, candidates, params),
+        }
         let inv_time_horizon = 1.0 / params.time_horizon;
         let inv_time_step = 1.0 / dt;
         // Coincident agents with equal velocities: push towards where this robot wants to go.
@@ -308,6 +323,37 @@ impl Orca {
             }
         }
         guarded * scale
+    }
+
+    /// [`Orca::compute_velocity`] for a caller that already selected the neighbours (the crowd
+    /// stepper, whose grid scan finds them nearest first): `candidates[..nearest]` must be the
+    /// `max_neighbors` nearest finite candidates closer than `neighbor_dist`, in (squared
+    /// distance, id) order, exactly as `compute_velocity` would choose them; the candidates
+    /// after them are seen by the separation guard only. Saves the selection pass.
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute_velocity_selected(
+        &mut self,
+        position: Vec2,
+        velocity: Vec2,
+        pref_velocity: Vec2,
+        candidates: &[Neighbor],
+        nearest: usize,
+        obstacles: &ObstacleSet,
+        params: &OrcaParams,
+        dt: f32,
+    ) -> Vec2 {
+        self.preselected = Some(nearest);
+        let v = self.compute_velocity(
+            position,
+            velocity,
+            pref_velocity,
+            candidates,
+            obstacles,
+            params,
+            dt,
+        );
+        self.preselected = None;
+        v
     }
 
     /// Keeps the `max_neighbors` candidates nearest to `position` and closer than
