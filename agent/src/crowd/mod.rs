@@ -119,7 +119,7 @@ impl Default for Worker {
 
 /// Grid cells are this fraction of the neighbour distance: small enough that the ring scan
 /// stops after a few rings in a crowd, large enough that an empty neighbourhood costs little.
-const GRID_CELL_FRACTION: f32 = 0.1667;
+const GRID_CELL_FRACTION: f32 = 0.5;
 
 /// Most neighbours ORCA may take (the scenario check allows 1..=64).
 const MAX_NEIGHBORS: usize = 64;
@@ -425,7 +425,9 @@ impl Ctx<'_> {
             let extra = &mut worker.close;
             extra.clear();
             let cell = snap.grid.cell_size();
-            // Rings of cells, nearest first; ring `r + 1` is at least `r · cell` away, so the
+            let border = snap.grid.border_distance(p);
+            // Rings of cells, nearest first; ring `r + 1` is at least `r · cell + border` away
+            // (`border`: from `p` to the edge of its own cell), so the
             // scan stops once that is beyond the neighbour range, or beyond both the k-th
             // nearest and the close distance (RVO2's shrinking query range, on a grid).
             let mut ring = 0usize;
@@ -461,7 +463,7 @@ impl Ctx<'_> {
                     len += 1;
                 };
                 let inside = snap.grid.for_each_in_ring(p, ring, visit);
-                let bound = ring as f32 * cell;
+                let bound = ring as f32 * cell + border;
                 let bound_sq = bound * bound;
                 if !inside && ring > 0 || bound_sq >= reach_sq {
                     break;

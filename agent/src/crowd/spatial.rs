@@ -112,6 +112,14 @@ impl SpatialGrid {
         self.cell
     }
 
+    /// Distance from `p` to the border of its own cell; metres. Every point of ring `r >= 1`
+    /// is at least `(r - 1) · cell_size() + border_distance(p)` from `p`.
+    pub fn border_distance(&self, p: Vec2) -> f32 {
+        let q = (p - self.origin) * self.inv_cell;
+        let f = q - q.floor();
+        f.min(Vec2::ONE - f).min_element().max(0.0) * self.cell
+    }
+
     /// Calls `visit(j, point_j)` for every indexed point in the cells at Chebyshev distance exactly
     /// `ring` (in cells) from the cell of `p`: ring 0 is that cell, ring 1 the eight around it.
     /// Every point of ring `r >= 1` is at least `(r - 1) · cell_size()` from `p`. Returns false

@@ -261,6 +261,10 @@ impl Orca {
         self.guard_lines.clear();
         for other in candidates {
             let rel = other.position - position;
+            let far = own + (other.radius - shrink) + reach;
+            if rel.length_squared() >= far * far {
+                continue;
+            }
             let d = rel.length();
             let gap = d - own - (other.radius - shrink);
             if !(gap.is_finite() && gap < reach && d > 0.0) {
@@ -287,6 +291,10 @@ impl Orca {
             .extend_from_slice(&self.lines[..self.num_obst_lines]);
         for other in candidates {
             let rel = other.position - position;
+            let far = own + (other.radius - shrink) + reach;
+            if rel.length_squared() >= far * far {
+                continue;
+            }
             let d = rel.length();
             let gap = d - own - (other.radius - shrink);
             if !(gap.is_finite() && gap < reach && d > 0.0) {
