@@ -36,8 +36,8 @@ fn crowd(scenario: &str, warm: usize) -> Crowd {
 }
 
 /// One step of every agent of Circle N (grid rebuild + neighbour search + ORCA + separation
-/// guard + commit), single-threaded, taken after N/2·... steps when the agents crowd the centre
-/// (the warm-up is the time to cover the circle's radius at 1 m/s).
+/// guard + commit), single-threaded, taken when the agents crowd the centre (the warm-up is the
+/// time to cover the circle's radius at 1 m/s): the densest, slowest moment of the run.
 #[divan::bench(args = [250, 1000, 5000], sample_count = 20)]
 fn orca_step_circle(bencher: Bencher, n: usize) {
     let warm = (200.0 * n as f32 / 250.0 / 0.25) as usize;
@@ -52,6 +52,25 @@ fn orca_step_blocks(bencher: Bencher) {
     bencher
         .counter(ItemsCount::new(c.len()))
         .bench_local(|| c.step());
+}
+
+/// A whole episode of a shipped goal scenario, start to all-at-goal, single-threaded: the
+/// throughput figure comparable with a whole RVO2 run (the per-step benches above pick the
+/// densest moment). `items` = agent-steps of the episode.
+#[divan::bench(args = ["circle-250.toml", "blocks.toml"], sample_count = 3)]
+fn orca_episode(bencher: Bencher, scenario: &str) {
+    let agent_steps = {
+        let mut c = crowd(scenario, 0);
+        assert!(
+            c.run(1, 200_000, |_, _| true),
+            "{scenario} did not complete"
+        );
+        c.stats().steps as usize * c.len()
+    };
+    bencher
+        .counter(ItemsCount::new(agent_steps))
+        .with_inputs(|| crowd(scenario, 0))
+        .bench_local_values(|mut c| c.run(1, 200_000, |_, _| true));
 }
 
 fn map(name: &str) -> GridMap {

@@ -5,13 +5,15 @@
 
 use std::io::Write as _;
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use agent::crowd::{Crowd, CrowdConfig};
 use agent::orca::OrcaParams;
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
 use world::goals::GoalScenario;
+
+use crate::progress::{Display, Reporter, Status};
 
 /// `summary.json` of a goal scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -126,8 +128,8 @@ fn cpu_seconds() -> f64 {
     t(usage.ru_utime) + t(usage.ru_stime)
 }
 
-/// Runs `scenario` to its end on `threads` threads; a progress line on stderr every
-/// `progress_every_s` seconds when given. Returns the summary and the crowd at the end.
+/// Runs `scenario` to its end on `threads` threads; progress on stderr when `progress_every_s`
+/// is given (a bar on a terminal, else a line every `progress_every_s` seconds). Returns the summary and the crowd at the end.
 pub fn simulate_goals(
     scenario: &GoalScenario,
     threads: usize,
@@ -143,28 +145,38 @@ pub fn simulate_goals(
     let n = crowd.len();
     let started = Instant::now();
     let cpu0 = cpu_seconds();
-    let mut last = Instant::now();
     let tol_sq = cfg.goal_tolerance * cfg.goal_tolerance;
     let goals = scenario.goals.clone();
+    let mut progress = progress_every_s.map(|every| {
+        Reporter::new(Display::choose(false), "sim", "agents at goal", n as u64, 0)
+            .lines_every(Duration::from_secs_f64(every.max(0.0)))
+    });
     let completed = crowd.run(threads, scenario.file.goals.max_steps, |stats, pos| {
-        if let Some(every) = progress_every_s
-            && last.elapsed().as_secs_f64() >= every
-        {
-            let at = pos
-                .iter()
-                .zip(&goals)
-                .filter(|(p, g)| p.distance_squared(**g) <= tol_sq)
-                .count();
-            eprintln!(
-                "[sim] step {} at goal {at}/{n} min separation {:.3} m {:.0} steps/s",
-                stats.steps,
-                stats.min_separation,
-                stats.steps as f64 / started.elapsed().as_secs_f64()
-            );
-            last = Instant::now();
+        if let Some(progress) = &mut progress {
+            progress.update(false, || {
+                let at = pos
+                    .iter()
+                    .zip(&goals)
+                    .filter(|(p, g)| p.distance_squared(**g) <= tol_sq)
+                    .count();
+                let rate = stats.steps as f64 / started.elapsed().as_secs_f64();
+                Status {
+                    position: at as u64,
+                    length: n as u64,
+                    message: format!(
+                        "step {} · min separation {:.3} m · {:.0} steps/s",
+                        stats.steps, stats.min_separation, rate
+                    ),
+                    line: format!(
+                        "[sim] step {} at goal {at}/{n} min separation {:.3} m {:.0} steps/s",
+                        stats.steps, stats.min_separation, rate
+                    ),
+                }
+            });
         }
         true
     });
+    drop(progress);
     let wall_s = started.elapsed().as_secs_f64();
     let cpu_s = cpu_seconds() - cpu0;
     let st = crowd.stats().clone();
