@@ -57,7 +57,7 @@ fn orca_step_blocks(bencher: Bencher) {
 /// A whole episode of a shipped goal scenario, start to all-at-goal, single-threaded: the
 /// throughput figure comparable with a whole RVO2 run (the per-step benches above pick the
 /// densest moment). `items` = agent-steps of the episode.
-#[divan::bench(args = ["circle-250.toml", "blocks.toml"], sample_count = 3)]
+#[divan::bench(args = ["circle-250.toml", "circle-1000.toml", "blocks.toml"], sample_count = 3)]
 fn orca_episode(bencher: Bencher, scenario: &str) {
     let agent_steps = {
         let mut c = crowd(scenario, 0);

@@ -102,8 +102,8 @@ struct Worker {
     candidates: Vec<Neighbor>,
     /// Close agents beyond the `k` nearest.
     close: Vec<u32>,
-    /// The `k` nearest so far, sorted by (squared distance, index).
-    top: [(f32, u32); MAX_NEIGHBORS],
+    /// The `k` nearest so far as keys `(squared distance bits << 32) | index`, ascending.
+    top: [u64; MAX_NEIGHBORS],
 }
 
 impl Default for Worker {
@@ -112,7 +112,7 @@ impl Default for Worker {
             orca: Orca::default(),
             candidates: Vec::new(),
             close: Vec::new(),
-            top: [(0.0, 0); MAX_NEIGHBORS],
+            top: [0; MAX_NEIGHBORS],
         }
     }
 }
@@ -441,7 +441,9 @@ impl Ctx<'_> {
                         return;
                     }
                     nearest_sq = nearest_sq.min(d);
-                    let key = (d, j);
+                    // (distance, index) as one integer: the bits of a non-negative finite f32
+                    // order like the number, so the order is ORCA's own (distance, then id).
+                    let key = (u64::from(d.to_bits()) << 32) | u64::from(j);
                     if len == k {
                         if key >= top[k - 1] {
                             if d < close_sq {
@@ -449,8 +451,8 @@ impl Ctx<'_> {
                             }
                             return;
                         }
-                        if top[k - 1].0 < close_sq {
-                            extra.push(top[k - 1].1);
+                        if key_dist(top[k - 1]) < close_sq {
+                            extra.push(top[k - 1] as u32);
                         }
                         len -= 1;
                     }
@@ -468,7 +470,7 @@ impl Ctx<'_> {
                 if !inside && ring > 0 || bound_sq >= reach_sq {
                     break;
                 }
-                if len == k && top[k - 1].0 < bound_sq && close_sq < bound_sq {
+                if len == k && key_dist(top[k - 1]) < bound_sq && close_sq < bound_sq {
                     break;
                 }
                 ring += 1;
@@ -482,7 +484,7 @@ impl Ctx<'_> {
             };
             worker
                 .candidates
-                .extend(top[..len].iter().map(|&(_, j)| neighbor(j)));
+                .extend(top[..len].iter().map(|&key| neighbor(key as u32)));
             worker
                 .candidates
                 .extend(worker.close.iter().map(|&j| neighbor(j)));
@@ -606,6 +608,11 @@ impl Ctx<'_> {
         snap.grid
             .rebuild(&snap.pos, cfg.orca.neighbor_dist * GRID_CELL_FRACTION);
     }
+}
+
+/// The squared distance of a neighbour key; m².
+fn key_dist(key: u64) -> f32 {
+    f32::from_bits((key >> 32) as u32)
 }
 
 /// A 64-bit hash of (seed, agent, step) (SplitMix64 finaliser over a combination).
