@@ -103,6 +103,9 @@ pub struct ObstacleSet {
     bucket_edges: Vec<u32>,
     /// Per edge, the lowest bucket `(col, row)` its bounding box overlaps (for de-duplication).
     edge_bucket_lo: Vec<[u32; 2]>,
+    /// Per polygon: bounding box (lower, upper corner) and its vertex range; used by the
+    /// linear scan of small sets.
+    polygon_bounds: Vec<(Vec2, Vec2, u32, u32)>,
 }
 
 impl ObstacleSet {
@@ -118,6 +121,7 @@ impl ObstacleSet {
     pub fn new(polygons: &[Vec<Vec2>], bucket_size_m: f32) -> Self {
         let mut vertices = Vec::new();
         let mut polygon_count = 0;
+        let mut polygon_bounds = Vec::new();
         let mut clean = Vec::new();
         for polygon in polygons {
             clean.clear();
@@ -141,11 +145,15 @@ impl ObstacleSet {
                     prev: (base + prev) as u32,
                 });
             }
+            let lo = clean.iter().fold(Vec2::INFINITY, |a, b| a.min(*b));
+            let hi = clean.iter().fold(Vec2::NEG_INFINITY, |a, b| a.max(*b));
+            polygon_bounds.push((lo, hi, base as u32, (base + n) as u32));
             polygon_count += 1;
         }
         let mut set = Self {
             vertices,
             polygon_count,
+            polygon_bounds,
             ..Self::default()
         };
         set.build_index(bucket_size_m);
@@ -292,18 +300,22 @@ impl ObstacleSet {
         }
         let range_sq = range * range;
         if self.vertices.len() <= LINEAR_SCAN_EDGES {
-            // A handful of edges: testing each beats walking the buckets of a large range.
-            for (e, v) in self.vertices.iter().enumerate() {
-                let b = self.vertices[v.next as usize].point;
-                if left_of(v.point, b, point) >= 0.0 {
+            // A handful of edges: testing each (of the polygons whose box is in range) beats
+            // walking the buckets of a large range.
+            for &(lo, hi, first, end) in &self.polygon_bounds {
+                if (point + range).cmplt(lo).any() || (point - range).cmpgt(hi).any() {
                     continue;
                 }
-                let dist_sq = dist_sq_point_segment(v.point, b, point);
-                if dist_sq < range_sq {
-                    out.push(ObstacleNeighbor {
-                        dist_sq,
-                        edge: e as u32,
-                    });
+                for e in first..end {
+                    let v = &self.vertices[e as usize];
+                    let b = self.vertices[v.next as usize].point;
+                    if left_of(v.point, b, point) >= 0.0 {
+                        continue;
+                    }
+                    let dist_sq = dist_sq_point_segment(v.point, b, point);
+                    if dist_sq < range_sq {
+                        out.push(ObstacleNeighbor { dist_sq, edge: e });
+                    }
                 }
             }
             out.sort_unstable_by(|x, y| x.dist_sq.total_cmp(&y.dist_sq).then(x.edge.cmp(&y.edge)));
