@@ -60,8 +60,7 @@ pub struct TaskList {
 impl TaskList {
     /// Reads and parses the file at `path`.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| FileError::at(KIND, path, 0, None, format!("cannot read: {e}")))?;
+        let text = FileError::read(KIND, path)?;
         Self::parse(&text, path)
     }
 

@@ -258,7 +258,11 @@ impl Orca {
     ) -> Vec2 {
         let reach = 2.0 * params.max_speed * dt;
         let own = params.radius - shrink;
+        // The obstacle lines stay hard, then one half-plane per neighbour within reach.
         self.guard_lines.clear();
+        self.guard_lines
+            .extend_from_slice(&self.lines[..self.num_obst_lines]);
+        let mut binding = false;
         for other in candidates {
             let rel = other.position - position;
             let far = own + (other.radius - shrink) + reach;
@@ -272,39 +276,15 @@ impl Orca {
             }
             let u = rel / d;
             let limit = 0.5 * gap / dt;
-            if velocity.dot(u) <= limit {
-                continue;
-            }
+            binding |= velocity.dot(u) > limit;
             // Permitted: v·u <= limit (the left of this line).
             self.guard_lines.push(Line {
                 point: limit * u,
                 direction: u.perp(),
             });
         }
-        if self.guard_lines.is_empty() {
+        if !binding {
             return velocity;
-        }
-        // Constraints not binding at `velocity` are left out above; bring them all back, behind
-        // the obstacle lines, which stay hard.
-        self.guard_lines.clear();
-        self.guard_lines
-            .extend_from_slice(&self.lines[..self.num_obst_lines]);
-        for other in candidates {
-            let rel = other.position - position;
-            let far = own + (other.radius - shrink) + reach;
-            if rel.length_squared() >= far * far {
-                continue;
-            }
-            let d = rel.length();
-            let gap = d - own - (other.radius - shrink);
-            if !(gap.is_finite() && gap < reach && d > 0.0) {
-                continue;
-            }
-            let u = rel / d;
-            self.guard_lines.push(Line {
-                point: (0.5 * gap / dt) * u,
-                direction: u.perp(),
-            });
         }
         let mut guarded = velocity;
         linear_program_2(

@@ -121,8 +121,7 @@ impl Problem {
     /// cell edge (metres, > 0), which only matters to the map this returns.
     pub fn load(path: &Path, cell_size_m: f32) -> Result<Self, LorrError> {
         const KIND: &str = "lorr problem";
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| FileError::at(KIND, path, 0, None, format!("cannot read: {e}")))?;
+        let text = FileError::read(KIND, path)?;
         let json: ProblemJson = serde_json::from_str(&text).map_err(|e| {
             let full = e.to_string();
             let message = full
@@ -314,8 +313,7 @@ impl Locator<'_> {
 /// The entry lines of a counted file: `(line number, text)` of the `count` lines after the
 /// count line, comments (`#`) and blank lines skipped.
 fn counted_lines(kind: &'static str, path: &Path) -> Result<Vec<(usize, String)>, FileError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| FileError::at(kind, path, 0, None, format!("cannot read: {e}")))?;
+    let text = FileError::read(kind, path)?;
     let mut lines = text
         .lines()
         .enumerate()

@@ -33,6 +33,12 @@ pub struct FileError {
 }
 
 impl FileError {
+    /// Reads the whole file at `path`; a failure is a `kind` error naming it.
+    pub fn read(kind: &'static str, path: &std::path::Path) -> Result<String, Self> {
+        std::fs::read_to_string(path)
+            .map_err(|e| Self::at(kind, path, 0, None, format!("cannot read: {e}")))
+    }
+
     /// An error at `line` of `path` about `field`.
     pub fn at(
         kind: &'static str,
