@@ -427,9 +427,9 @@ impl Ctx<'_> {
             let cell = snap.grid.cell_size();
             let border = snap.grid.border_distance(p);
             // Rings of cells, nearest first; ring `r + 1` is at least `r · cell + border` away
-            // (`border`: from `p` to the edge of its own cell), so the
-            // scan stops once that is beyond the neighbour range, or beyond both the k-th
-            // nearest and the close distance (RVO2's shrinking query range, on a grid).
+            // (`border`: from `p` to the edge of its own cell), so the scan stops once that is
+            // beyond the neighbour range, or beyond both the k-th nearest and the close
+            // distance (RVO2's shrinking query range, on a grid).
             let mut ring = 0usize;
             loop {
                 let visit = |j: u32, q: Vec2| {
