@@ -88,3 +88,38 @@ fn bad_goal_scenarios_name_the_key() {
         "{err}"
     );
 }
+
+#[test]
+fn separation_guard_keeps_warehouse_robots_apart() {
+    // tight-100 with `orca.separation_guard = true`: the same 100 robots and 500 tasks, and no
+    // two live bodies ever overlap (without the guard this seed has 6 robot-robot contacts).
+    let dir = scratch("guard");
+    let text = std::fs::read_to_string(repo("scenarios/tight-100.toml"))
+        .unwrap()
+        .replace("\"../maps/", &format!("\"{}/", repo("maps").display()))
+        .replace(
+            "safety_margin_m = 0.05",
+            "safety_margin_m = 0.05\nseparation_guard = true",
+        );
+    assert!(text.contains("separation_guard = true"));
+    let path = dir.join("tight-guard.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let mut cmd = dcmrta();
+    cmd.arg("sim")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet");
+    let result = run_watched(cmd, Duration::from_secs(300));
+    assert_ok(&result, "dcmrta sim tight-100 with the separation guard");
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["tasks_delivered"], 500, "{s}");
+    assert_eq!(s["collisions_agent_agent"], 0, "{s}");
+    let min = s["min_separation_m"].as_f64().unwrap();
+    assert!(
+        min >= 0.25 - 1e-4,
+        "bodies of radius 0.125 m came within {min} m"
+    );
+}

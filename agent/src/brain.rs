@@ -32,7 +32,7 @@ use world::scenario::ScenarioFile;
 use crate::nav::astar::AStar;
 use crate::nav::grid::PlanningGrid;
 use crate::nav::path::{GlobalPath, path_distance, plan_path};
-use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
+use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams, SeparationGuard};
 
 /// Ticks without progress before a robot counts as stuck.
 pub const STUCK_TICKS: u64 = 24;
@@ -90,6 +90,8 @@ pub struct BrainConfig {
     pub dt: f32,
     /// ORCA parameters.
     pub orca: OrcaParams,
+    /// The separation guard after ORCA, if on (`orca.separation_guard`).
+    pub separation_guard: Option<SeparationGuard>,
 }
 
 impl BrainConfig {
@@ -111,6 +113,11 @@ impl BrainConfig {
                 radius: f.robots.radius_m + f.orca.safety_margin_m,
                 max_speed: f.robots.max_speed_mps,
             },
+            // Neighbours come with their body radius from the snapshot; only ours is grown.
+            separation_guard: f.orca.separation_guard.then_some(SeparationGuard {
+                radius: f.robots.radius_m,
+                neighbor_shrink: 0.0,
+            }),
         }
     }
 }
@@ -155,6 +162,7 @@ pub struct Brain {
 impl Brain {
     /// A brain for robot `cfg.id` that chooses tasks with `policy`.
     pub fn new(cfg: BrainConfig, nav: Arc<NavContext>, policy: Box<dyn Policy>) -> Self {
+        let guard = cfg.separation_guard;
         Self {
             open_ids: Vec::new(),
             claimed_ids: Vec::new(),
@@ -165,7 +173,11 @@ impl Brain {
             nav,
             policy,
             planner: AStar::new(),
-            orca: Orca::default(),
+            orca: {
+                let mut orca = Orca::default();
+                orca.separation_guard = guard;
+                orca
+            },
             job: None,
             path: None,
             task_length: BTreeMap::new(),

@@ -82,6 +82,11 @@ pub struct OrcaSection {
     /// Added to the robot radius inside ORCA (not for contacts), so that ORCA's rare overlaps
     /// under infeasibility stay clear of real contact; metres, >= 0 and < the radius.
     pub safety_margin_m: f32,
+    /// After ORCA, limit each robot's velocity so that no tick closes more than half of the gap
+    /// between its body and a sensed neighbour's (`agent::orca::SeparationGuard`): bodies of
+    /// live robots then never overlap at a tick. Off by default: it costs throughput in dense
+    /// runs (docs/navigation.md).
+    pub separation_guard: bool,
 }
 
 /// How the world paces ticks.
@@ -240,6 +245,7 @@ impl Default for OrcaSection {
             time_horizon_obst_s: 2.0,
             max_neighbors: 10,
             safety_margin_m: 0.05,
+            separation_guard: false,
         }
     }
 }

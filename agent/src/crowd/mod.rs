@@ -32,7 +32,7 @@ use std::sync::{Barrier, Mutex, RwLock};
 
 use glam::Vec2;
 
-use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams};
+use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams, SeparationGuard};
 pub use spatial::SpatialGrid;
 
 /// Parameters of a crowd run (all agents share them).
@@ -489,7 +489,10 @@ impl Ctx<'_> {
                 .candidates
                 .extend(worker.close.iter().map(|&j| neighbor(j)));
             let pref = self.preferred_velocity(snap, i);
-            worker.orca.separation_guard = cfg.separation_guard.then_some(cfg.safety_margin_m);
+            worker.orca.separation_guard = cfg.separation_guard.then_some(SeparationGuard {
+                radius: cfg.orca.radius,
+                neighbor_shrink: cfg.safety_margin_m,
+            });
             let vel = worker.orca.compute_velocity_selected(
                 p,
                 snap.vel[i],

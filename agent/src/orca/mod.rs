@@ -77,6 +77,17 @@ impl OrcaParams {
     }
 }
 
+/// The bodies the separation guard keeps apart ([`Orca::separation_guard`]): ORCA may see
+/// radii grown by a safety margin, the guard measures gaps between the true bodies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeparationGuard {
+    /// This robot's body radius; metres, >= 0.
+    pub radius: f32,
+    /// Subtracted from every neighbour's radius to get its body (the margin when neighbours
+    /// are given with grown radii, else 0); metres, >= 0.
+    pub neighbor_shrink: f32,
+}
+
 /// Another robot as this robot senses it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Neighbor {
@@ -110,11 +121,11 @@ pub struct Orca {
     preselected: Option<usize>,
     /// Half-planes of the separation guard of the last call.
     guard_lines: Vec<Line>,
-    /// The separation guard: `Some(shrink)` limits the ORCA velocity so that this robot closes
-    /// no gap to a neighbour by more than half of it within the step, gaps measured between the
-    /// radii less `shrink` (metres, >= 0; the safety margin when ORCA sees inflated radii).
-    /// Neighbours doing the same never overlap at the end of a step. `None`: off (RVO2).
-    pub separation_guard: Option<f32>,
+    /// The separation guard: `Some(g)` limits the ORCA velocity so that this robot closes no
+    /// gap to a neighbour by more than half of it within the step, gaps measured between the
+    /// bodies (see [`SeparationGuard`]). Neighbours doing the same never overlap at the end of a
+    /// step. `None`: off (RVO2).
+    pub separation_guard: Option<SeparationGuard>,
 }
 
 impl Orca {
@@ -236,7 +247,7 @@ impl Orca {
         }
         let result = result.clamp_length_max(params.max_speed);
         match self.separation_guard {
-            Some(shrink) => self.guard(position, result, candidates, params, shrink, dt),
+            Some(g) => self.guard(position, result, candidates, params, g, dt),
             None => result,
         }
     }
@@ -253,11 +264,12 @@ impl Orca {
         velocity: Vec2,
         candidates: &[Neighbor],
         params: &OrcaParams,
-        shrink: f32,
+        g: SeparationGuard,
         dt: f32,
     ) -> Vec2 {
         let reach = 2.0 * params.max_speed * dt;
-        let own = params.radius - shrink;
+        let own = g.radius;
+        let shrink = g.neighbor_shrink;
         // The obstacle lines stay hard, then one half-plane per neighbour within reach.
         self.guard_lines.clear();
         self.guard_lines

@@ -600,7 +600,10 @@ fn separation_guard_never_closes_more_than_half_a_gap() {
         let p = params();
         let dt = rng.random_range(0.05..0.3);
         let shrink = rng.random_range(0.0..0.05);
-        orca.separation_guard = Some(shrink);
+        orca.separation_guard = Some(SeparationGuard {
+            radius: p.radius - shrink,
+            neighbor_shrink: shrink,
+        });
         let position = Vec2::ZERO;
         let velocity = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
         let pref = Vec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0));
