@@ -220,17 +220,22 @@ pub struct FastEnv {
     scenarios: Vec<(Scenario, Arc<NavContext>)>,
 }
 
+/// Each scenario with its navigation context (planning grid and obstacles), built once.
+fn with_nav(scenarios: &[Scenario]) -> Vec<(Scenario, Arc<NavContext>)> {
+    scenarios
+        .iter()
+        .map(|s| {
+            let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
+            (s.clone(), nav)
+        })
+        .collect()
+}
+
 impl FastEnv {
     /// An environment playing instances of `scenarios`.
     pub fn new(scenarios: &[Scenario]) -> Self {
         Self {
-            scenarios: scenarios
-                .iter()
-                .map(|s| {
-                    let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
-                    (s.clone(), nav)
-                })
-                .collect(),
+            scenarios: with_nav(scenarios),
         }
     }
 
@@ -284,13 +289,7 @@ impl SimEnv {
     /// An environment playing instances of `scenarios` in the full simulator.
     pub fn new(scenarios: &[Scenario]) -> Self {
         Self {
-            scenarios: scenarios
-                .iter()
-                .map(|s| {
-                    let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
-                    (s.clone(), nav)
-                })
-                .collect(),
+            scenarios: with_nav(scenarios),
         }
     }
 }
