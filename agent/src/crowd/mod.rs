@@ -419,62 +419,51 @@ impl Ctx<'_> {
             // The `k` nearest by (squared distance, index), kept sorted while scanning, and the
             // close ones pushed out of them: ORCA then selects exactly the neighbours it would
             // from every agent in range, without the cost of handing it all of them.
-            let top = &mut worker.top;
-            let mut len = 0usize;
-            let mut nearest_sq = f32::INFINITY;
-            let extra = &mut worker.close;
-            extra.clear();
-            let cell = snap.grid.cell_size();
-            let border = snap.grid.border_distance(p);
-            // Rings of cells, nearest first; ring `r + 1` is at least `r · cell + border` away
-            // (`border`: from `p` to the edge of its own cell), so the scan stops once that is
-            // beyond the neighbour range, or beyond both the k-th nearest and the close
-            // distance (RVO2's shrinking query range, on a grid).
-            let mut ring = 0usize;
-            loop {
-                let visit = |j: u32, q: Vec2| {
-                    if j as usize == i {
-                        return;
-                    }
-                    let d = p.distance_squared(q);
-                    if d >= reach_sq {
-                        return;
-                    }
-                    nearest_sq = nearest_sq.min(d);
-                    // (distance, index) as one integer: the bits of a non-negative finite f32
-                    // order like the number, so the order is ORCA's own (distance, then id).
-                    let key = (u64::from(d.to_bits()) << 32) | u64::from(j);
-                    if len == k {
-                        if key >= top[k - 1] {
-                            if d < close_sq {
-                                extra.push(j);
-                            }
-                            return;
-                        }
-                        if key_dist(top[k - 1]) < close_sq {
-                            extra.push(top[k - 1] as u32);
-                        }
-                        len -= 1;
-                    }
-                    let mut at = len;
-                    while at > 0 && top[at - 1] > key {
-                        top[at] = top[at - 1];
-                        at -= 1;
-                    }
-                    top[at] = key;
-                    len += 1;
-                };
-                let inside = snap.grid.for_each_in_ring(p, ring, visit);
-                let bound = ring as f32 * cell + border;
-                let bound_sq = bound * bound;
-                if !inside && ring > 0 || bound_sq >= reach_sq {
-                    break;
+            let mut near = Nearest {
+                top: &mut worker.top,
+                len: 0,
+                k,
+                extra: &mut worker.close,
+                close_sq,
+                nearest_sq: f32::INFINITY,
+            };
+            near.extra.clear();
+            let offer = |j: u32, q: Vec2, near: &mut Nearest| {
+                let d = p.distance_squared(q);
+                if d < reach_sq && j as usize != i {
+                    near.offer(d, j);
                 }
-                if len == k && key_dist(top[k - 1]) < bound_sq && close_sq < bound_sq {
-                    break;
+            };
+            if snap.grid.count_in_cell(p) * 2 < k {
+                // Sparse: the k nearest lie far out, so scan the whole square of the range in
+                // row spans at once.
+                snap.grid
+                    .for_each_near(p, reach, |j, q| offer(j, q, &mut near));
+            } else {
+                // Rings of cells, nearest first; ring `r + 1` is at least `r · cell + border`
+                // away (`border`: from `p` to the edge of its own cell), so the scan stops once
+                // that is beyond the neighbour range, or beyond both the k-th nearest and the
+                // close distance (RVO2's shrinking query range, on a grid).
+                let cell = snap.grid.cell_size();
+                let border = snap.grid.border_distance(p);
+                let mut ring = 0usize;
+                loop {
+                    let inside = snap
+                        .grid
+                        .for_each_in_ring(p, ring, |j, q| offer(j, q, &mut near));
+                    let bound = ring as f32 * cell + border;
+                    let bound_sq = bound * bound;
+                    if !inside && ring > 0 || bound_sq >= reach_sq {
+                        break;
+                    }
+                    if near.len == k && near.kth_sq() < bound_sq && close_sq < bound_sq {
+                        break;
+                    }
+                    ring += 1;
                 }
-                ring += 1;
             }
+            let (len, nearest_sq) = (near.len, near.nearest_sq);
+            let top = &worker.top;
             worker.candidates.clear();
             let neighbor = |j: u32| Neighbor {
                 id: j,
@@ -610,6 +599,55 @@ impl Ctx<'_> {
         }
         snap.grid
             .rebuild(&snap.pos, cfg.orca.neighbor_dist * GRID_CELL_FRACTION);
+    }
+}
+
+/// The `k` nearest neighbours found so far, and the close ones beyond them.
+struct Nearest<'a> {
+    /// Keys `(squared distance bits << 32) | index`, ascending; `top[..len]` in use.
+    top: &'a mut [u64; MAX_NEIGHBORS],
+    len: usize,
+    k: usize,
+    /// Indices of agents closer than `close_sq` that are not among the `k` nearest.
+    extra: &'a mut Vec<u32>,
+    close_sq: f32,
+    /// Smallest squared distance offered.
+    nearest_sq: f32,
+}
+
+impl Nearest<'_> {
+    /// Takes agent `j` at squared distance `d` (m²; finite, within range).
+    #[inline]
+    fn offer(&mut self, d: f32, j: u32) {
+        self.nearest_sq = self.nearest_sq.min(d);
+        // (distance, index) as one integer: the bits of a non-negative finite f32 order like
+        // the number, so the order is ORCA's own (distance, then id).
+        let key = (u64::from(d.to_bits()) << 32) | u64::from(j);
+        let k = self.k;
+        if self.len == k {
+            if key >= self.top[k - 1] {
+                if d < self.close_sq {
+                    self.extra.push(j);
+                }
+                return;
+            }
+            if key_dist(self.top[k - 1]) < self.close_sq {
+                self.extra.push(self.top[k - 1] as u32);
+            }
+            self.len -= 1;
+        }
+        let mut at = self.len;
+        while at > 0 && self.top[at - 1] > key {
+            self.top[at] = self.top[at - 1];
+            at -= 1;
+        }
+        self.top[at] = key;
+        self.len += 1;
+    }
+
+    /// Squared distance of the k-th nearest; m² (only meaningful when `len == k`).
+    fn kth_sq(&self) -> f32 {
+        key_dist(self.top[self.k - 1])
     }
 }
 

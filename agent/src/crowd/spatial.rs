@@ -112,6 +112,16 @@ impl SpatialGrid {
         self.cell
     }
 
+    /// Number of indexed points in the cell of `p` (a point outside the grid: the nearest
+    /// border cell; 0 for an empty grid).
+    pub fn count_in_cell(&self, p: Vec2) -> usize {
+        if self.cols == 0 || !p.is_finite() {
+            return 0;
+        }
+        let c = self.cell_index(p) as usize;
+        (self.start[c + 1] - self.start[c]) as usize
+    }
+
     /// Distance from `p` to the border of its own cell; metres. Every point of ring `r >= 1`
     /// is at least `(r - 1) · cell_size() + border_distance(p)` from `p`.
     pub fn border_distance(&self, p: Vec2) -> f32 {
