@@ -171,22 +171,14 @@ fn headless(chrome: &Path, url: &str, extra: &[&str], profile: &str) -> String {
     let profile = scratch(&format!("chromium-{profile}"));
     let (out_path, err_path) = (profile.join("stdout"), profile.join("stderr"));
     let mut c = Command::new(chrome);
-    c.args([
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--no-first-run",
-        "--run-all-compositor-stages-before-draw",
-    ])
-    .arg(format!("--user-data-dir={}", profile.display()))
-    .args(extra)
-    .arg(url)
-    .stdin(Stdio::null())
-    .stdout(File::create(&out_path).unwrap())
-    .stderr(File::create(&err_path).unwrap());
+    c.args(common::CHROMIUM_FLAGS)
+        .arg("--run-all-compositor-stages-before-draw")
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(extra)
+        .arg(url)
+        .stdin(Stdio::null())
+        .stdout(File::create(&out_path).unwrap())
+        .stderr(File::create(&err_path).unwrap());
     let mut child = c.spawn().expect("spawn chromium");
     let start = Instant::now();
     let status = loop {

@@ -120,25 +120,19 @@ fn thousand_robots_ten_thousand_ticks_stay_practical() {
     if Command::new("chromium").arg("--version").output().is_ok() {
         let profile = scratch("replay-scale-profile");
         let mut c = Command::new("chromium");
-        c.args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--window-size=1280,800",
-            // No virtual time: the page draws and benchmarks synchronously before its load
-            // event, and the DOM is dumped at load.
-            "--dump-dom",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("file://{}#tick=5000&bench=1", page.display()))
-        // The dump is megabytes: into a file, not a pipe the child would block on.
-        .stdin(Stdio::null())
-        .stdout(File::create(profile.join("dom.html")).unwrap())
-        .stderr(Stdio::null());
+        c.args(common::CHROMIUM_FLAGS)
+            .args([
+                "--window-size=1280,800",
+                // No virtual time: the page draws and benchmarks synchronously before its load
+                // event, and the DOM is dumped at load.
+                "--dump-dom",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(format!("file://{}#tick=5000&bench=1", page.display()))
+            // The dump is megabytes: into a file, not a pipe the child would block on.
+            .stdin(Stdio::null())
+            .stdout(File::create(profile.join("dom.html")).unwrap())
+            .stderr(Stdio::null());
         let t = Instant::now();
         let mut child = c.spawn().unwrap();
         while child.try_wait().unwrap().is_none() {

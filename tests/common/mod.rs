@@ -6,6 +6,18 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// Flags every headless Chromium of the tests starts with: no sandbox (root in CI), no GPU, and
+/// none of the background connections this machine's closed network refuses.
+pub const CHROMIUM_FLAGS: &[&str] = &[
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+];
+
 /// The binary under test.
 pub fn dcmrta() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_dcmrta"));
