@@ -486,6 +486,8 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     run_id,
                     id,
                     world_timeout: Duration::from_secs_f64(world_timeout_s.max(0.1)),
+                    transport_only: std::env::var(agent::process::TRANSPORT_ONLY_ENV)
+                        .is_ok_and(|v| v == "1"),
                 },
             )
             .map_err(|e| anyhow::anyhow!("agent {id}: {e}"))?;

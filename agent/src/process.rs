@@ -28,7 +28,14 @@ pub struct AgentOptions {
     /// moment it dies), and only a world silent for [`HUNG_WORLD`] counts as gone, so a world
     /// that is merely starved of CPU for a while never loses its robots.
     pub world_timeout: Duration,
+    /// Benchmark mode: answer every tick at once with a standing robot (zero velocity, no
+    /// claim) instead of running the brain, so a run measures the transport alone
+    /// (`scripts/bench-system --transport-only`). Set from `DCMRTA_TRANSPORT_ONLY=1`.
+    pub transport_only: bool,
 }
+
+/// The environment variable that turns on [`AgentOptions::transport_only`].
+pub const TRANSPORT_ONLY_ENV: &str = "DCMRTA_TRANSPORT_ONLY";
 
 /// A live world silent for this long is taken as hung.
 pub const HUNG_WORLD: Duration = Duration::from_secs(60);
@@ -133,7 +140,16 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
                         );
                     }
                     if last_answered != Some(snap.tick) {
-                        let mut state = brain.step(snap);
+                        let mut state = if opts.transport_only {
+                            AgentState {
+                                robot_id: opts.id,
+                                tick: snap.tick,
+                                status: me.map_or(BodyStatus::Failed, |s| s) as u8,
+                                ..AgentState::default()
+                            }
+                        } else {
+                            brain.step(snap)
+                        };
                         drop(sample);
                         state.pid = pid;
                         ports.send(&state)?;

@@ -35,6 +35,10 @@ pub const PORT_MARGIN: usize = 16;
 pub const EVENT_TICK: EventId = EventId::new(0);
 /// Event id of the `ready` service: a new state is out.
 pub const EVENT_READY: EventId = EventId::new(0);
+/// Largest event id of the `tick` and `ready` services. Each uses id 0 only; a small maximum
+/// matters because a listener's wait scans one counter per possible id (iceoryx2's default is
+/// 255, which made that scan the largest user-space cost of an idle agent's tick).
+const EVENT_ID_MAX: usize = 1;
 
 /// Boxed error of the transport layer (iceoryx2's errors are many distinct types).
 pub type Error = Box<dyn std::error::Error + Send + Sync>;
@@ -256,6 +260,7 @@ impl Services {
         let tick = node
             .service_builder(&name(service::TICK)?)
             .event()
+            .event_id_max_value(EVENT_ID_MAX)
             .max_notifiers(2)
             .max_listeners(n)
             .max_nodes(n + 2)
@@ -263,6 +268,7 @@ impl Services {
         let ready = node
             .service_builder(&name(service::READY)?)
             .event()
+            .event_id_max_value(EVENT_ID_MAX)
             .max_notifiers(n)
             .max_listeners(2)
             .max_nodes(n + 2)

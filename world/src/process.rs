@@ -53,6 +53,12 @@ pub struct WorldReport {
 const LEAVE_TIMEOUT: Duration = Duration::from_secs(10);
 /// In lockstep, no `ready` notification for this long makes the world look for answers anyway.
 const QUIET_SPELL: Duration = Duration::from_millis(2);
+/// In lockstep, after a wake-up that found some but not all answers, the world sleeps this
+/// long before waiting again. The `ready` notifications of that spell coalesce into one
+/// wake-up (iceoryx2 sends a wake-up datagram only to an idle listener), so the world no longer
+/// preempts an agent for every answer: at 100 agents this halved the world's CPU per tick and
+/// raised lockstep ticks/s by about half (docs/performance.md).
+const READY_COALESCE: Duration = Duration::from_micros(50);
 /// Period of `Starting` snapshots while agents join.
 const JOIN_PERIOD: Duration = Duration::from_millis(50);
 /// Period of the [`EpisodeProgress`] lines ([`WorldOptions::progress_lines`]).
@@ -101,11 +107,16 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let ready_guard = waitset.attach_notification(&ports.ready)?;
         let pid_guard = waitset.attach_notification(&pids)?;
         // Sleeps until an agent published, an agent died, or `timeout`; returns whether to go
-        // on and how many `ready` notifications arrived (a hint of how many states wait).
-        let wait = |timeout: Duration| -> Result<(bool, u64), Error> {
+        // on, how many `ready` notifications arrived (a hint of how many states wait), and
+        // whether anything woke it before the timeout. A wake-up can carry no notification at
+        // all: a notifier's wake-up datagram may trail the count it announces, which an earlier
+        // wake-up already collected.
+        let wait = |timeout: Duration| -> Result<(bool, u64, bool), Error> {
             let mut ready = 0;
+            let mut woke = false;
             let r = waitset.wait_and_process_once_with_timeout(
                 |id| {
+                    woke = true;
                     if id.has_event_from(&ready_guard) {
                         let _ = ports.ready.try_wait(|a| ready += a.count);
                     }
@@ -114,7 +125,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 },
                 timeout,
             )?;
-            Ok((!matches!(r, WaitSetRunResult::TerminationRequest), ready))
+            Ok((
+                !matches!(r, WaitSetRunResult::TerminationRequest),
+                ready,
+                woke,
+            ))
         };
 
         // --- join ---
@@ -212,13 +227,20 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                         break;
                     }
                 }
+                if lockstep && ready_hint > 0 {
+                    // Answers are coming in but some are missing: give the core to the agents
+                    // for a moment instead of waking (and preempting one) for every `ready`.
+                    std::thread::sleep(READY_COALESCE);
+                }
                 let mut timeout = deadline.saturating_duration_since(now);
                 if lockstep {
                     timeout = timeout.min(QUIET_SPELL);
                 }
-                let (go_on, ready) = wait(timeout)?;
+                let (go_on, ready, woke) = wait(timeout)?;
                 ready_hint += ready;
-                quiet = lockstep && ready == 0;
+                // Only a real quiet spell (nothing at all for `QUIET_SPELL`) forces a drain;
+                // an empty wake-up does not.
+                quiet = lockstep && !woke;
                 if !go_on {
                     interrupted = true;
                     break;
