@@ -258,8 +258,8 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
             }
         }
     };
-    let me = AgentPorts::new(&services).unwrap();
-    let impostor = AgentPorts::new(&services).unwrap();
+    let me = AgentPorts::new(&services, 9).unwrap();
+    let impostor = AgentPorts::new(&services, 9).unwrap();
     let pid = std::process::id();
     let base = AgentState {
         schema_version: SCHEMA_VERSION,

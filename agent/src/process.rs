@@ -72,7 +72,7 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let node = space.node(&format!("agent-{}", opts.id))?;
     let opened = Instant::now();
     let services = loop {
-        match Services::open(&space, &node) {
+        match Services::open_for_robot(&space, &node, opts.id) {
             Ok(s) => break s,
             Err(e) if opened.elapsed() < opts.world_timeout => {
                 let _ = e;
@@ -83,7 +83,7 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             }
         }
     };
-    let ports = AgentPorts::new(&services)?;
+    let ports = AgentPorts::new(&services, opts.id)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()?;

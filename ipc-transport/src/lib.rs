@@ -4,7 +4,8 @@
 //!   tmpfs (`/dev/shm/dcmrta/<run-id>/`, for iceoryx2's files and sockets) and its own shared-memory
 //!   prefix (`dcmrta_<run-id>_`, since POSIX shm objects always live flat in `/dev/shm`), so
 //!   runs and tests never collide and "nothing left behind" is a listing of two places.
-//! - [`Endpoints`]: the four services of `ipc_schema::service`, opened with QoS sized for
+//! - [`Services`]: the services of `ipc_schema::service` (`state` in [`STATE_SHARDS`] shards),
+//!   opened with QoS sized for
 //!   `MAX_ROBOTS` plus a margin (iceoryx2's defaults of 2–16 fail at a few robots), automatic
 //!   dead-node scans off (they make start and stop O(N²)), signal handling left to us.
 //! - [`PidFd`]: a process handle the world puts in its WaitSet, so an agent's death wakes it
@@ -218,10 +219,28 @@ impl RunSpace {
     }
 }
 
-/// The run's four services, opened (or created) with QoS sized for `MAX_ROBOTS`.
+/// How many `state` services a run has. Robot `K` publishes on shard `K % STATE_SHARDS`
+/// ([`state_shard`]). iceoryx2's `Subscriber::receive` scans the publisher connections from the
+/// first one on every call, so draining `N` states from one service costs about `N²/2` scans
+/// (at 1000 agents that was 20 ms of the world's time per tick); over `S` shards it is `N²/2S`.
+pub const STATE_SHARDS: usize = 16;
+
+/// The `state` shard robot `robot_id` publishes on.
+pub fn state_shard(robot_id: u32) -> usize {
+    robot_id as usize % STATE_SHARDS
+}
+
+/// The name of `state` shard `shard` (`state-3`).
+fn state_service(shard: usize) -> String {
+    format!("{}-{shard}", service::STATE)
+}
+
+/// The run's services, opened (or created) with QoS sized for `MAX_ROBOTS`: the `state`
+/// shards, `snapshot`, `tick` and `ready`.
 pub struct Services {
-    /// Agents → world.
-    pub state: PubSubFactory<ipc::Service, AgentState, ()>,
+    /// Agents → world, one service per shard; `None` for the shards not opened
+    /// ([`Services::open_for_robot`] opens only its robot's).
+    pub state: Vec<Option<PubSubFactory<ipc::Service, AgentState, ()>>>,
     /// World → agents.
     pub snapshot: PubSubFactory<ipc::Service, WorldSnapshot, ()>,
     /// World → agents: tick event.
@@ -231,21 +250,49 @@ pub struct Services {
 }
 
 impl Services {
-    /// Opens the services of `space` through `node`, creating them if they do not exist.
+    /// Opens every service of `space` through `node`, creating them if they do not exist (the
+    /// world, and tools that watch a run).
     pub fn open(space: &RunSpace, node: &Node<ipc::Service>) -> Result<Self, Error> {
+        Self::open_shards(space, node, |_| true)
+    }
+
+    /// Opens the services an agent for robot `robot_id` needs: its own `state` shard and the
+    /// shared ones.
+    pub fn open_for_robot(
+        space: &RunSpace,
+        node: &Node<ipc::Service>,
+        robot_id: u32,
+    ) -> Result<Self, Error> {
+        Self::open_shards(space, node, |k| k == state_shard(robot_id))
+    }
+
+    fn open_shards(
+        space: &RunSpace,
+        node: &Node<ipc::Service>,
+        wanted: impl Fn(usize) -> bool,
+    ) -> Result<Self, Error> {
         let n = MAX_ROBOTS + PORT_MARGIN;
+        let per_shard = MAX_ROBOTS.div_ceil(STATE_SHARDS) + PORT_MARGIN;
         let name = |s: &str| ServiceName::new(&service::name(&space.run_id, s));
-        let state = node
-            .service_builder(&name(service::STATE)?)
-            .publish_subscribe::<AgentState>()
-            .max_publishers(n)
-            .max_subscribers(2)
-            .max_nodes(n + 2)
-            .history_size(0)
-            .subscriber_max_buffer_size(1)
-            .subscriber_max_borrowed_samples(1)
-            .enable_safe_overflow(true)
-            .open_or_create()?;
+        let mut state = Vec::with_capacity(STATE_SHARDS);
+        for shard in 0..STATE_SHARDS {
+            if !wanted(shard) {
+                state.push(None);
+                continue;
+            }
+            state.push(Some(
+                node.service_builder(&name(&state_service(shard))?)
+                    .publish_subscribe::<AgentState>()
+                    .max_publishers(per_shard)
+                    .max_subscribers(2)
+                    .max_nodes(per_shard + 2)
+                    .history_size(0)
+                    .subscriber_max_buffer_size(1)
+                    .subscriber_max_borrowed_samples(1)
+                    .enable_safe_overflow(true)
+                    .open_or_create()?,
+            ));
+        }
         let snapshot = node
             .service_builder(&name(service::SNAPSHOT)?)
             .publish_subscribe::<WorldSnapshot>()
@@ -286,8 +333,8 @@ impl Services {
 pub struct WorldPorts {
     /// Publishes snapshots.
     pub snapshot: Publisher<ipc::Service, WorldSnapshot, ()>,
-    /// Receives agents' states.
-    pub state: Subscriber<ipc::Service, AgentState, ()>,
+    /// Receives agents' states, one subscriber per `state` shard.
+    pub state: Vec<Subscriber<ipc::Service, AgentState, ()>>,
     /// Notifies agents of a new snapshot.
     pub tick: Notifier<ipc::Service>,
     /// Wakes the world when agents published.
@@ -303,7 +350,15 @@ impl WorldPorts {
                 .publisher_builder()
                 .max_loaned_samples(1)
                 .create()?,
-            state: services.state.subscriber_builder().create()?,
+            state: services
+                .state
+                .iter()
+                .enumerate()
+                .map(|(k, f)| match f {
+                    Some(f) => Ok(f.subscriber_builder().create()?),
+                    None => Err(Error::from(format!("state shard {k} is not open"))),
+                })
+                .collect::<Result<_, Error>>()?,
             tick: services
                 .tick
                 .notifier_builder()
@@ -343,14 +398,15 @@ pub struct AgentPorts {
 }
 
 impl AgentPorts {
-    /// Creates an agent's ports on `services`.
-    pub fn new(services: &Services) -> Result<Self, Error> {
+    /// Creates the ports of the agent for robot `robot_id` on `services` (which must hold its
+    /// `state` shard, e.g. from [`Services::open_for_robot`]).
+    pub fn new(services: &Services, robot_id: u32) -> Result<Self, Error> {
+        let shard = state_shard(robot_id);
+        let Some(state) = &services.state[shard] else {
+            return Err(format!("state shard {shard} of robot {robot_id} is not open").into());
+        };
         Ok(Self {
-            state: services
-                .state
-                .publisher_builder()
-                .max_loaned_samples(1)
-                .create()?,
+            state: state.publisher_builder().max_loaned_samples(1).create()?,
             snapshot: services.snapshot.subscriber_builder().create()?,
             tick: services.tick.listener_builder().create()?,
             ready: services
@@ -629,8 +685,10 @@ mod tests {
             let services = Services::open(&space, &node).unwrap();
             let world = WorldPorts::new(&services).unwrap();
             let agent_node = space.node("agent-0").unwrap();
-            let agent_services = Services::open(&space, &agent_node).unwrap();
-            let agent = AgentPorts::new(&agent_services).unwrap();
+            let agent_services = Services::open_for_robot(&space, &agent_node, 2).unwrap();
+            assert_eq!(agent_services.state.iter().flatten().count(), 1);
+            let agent = AgentPorts::new(&agent_services, 2).unwrap();
+            assert!(AgentPorts::new(&agent_services, 3).is_err());
             world
                 .publish(|s| {
                     s.tick = 7;
@@ -646,7 +704,10 @@ mod tests {
                 ..AgentState::default()
             };
             agent.send(&st).unwrap();
-            let got = world.state.receive().unwrap().expect("state");
+            let got = world.state[state_shard(2)]
+                .receive()
+                .unwrap()
+                .expect("state");
             assert_eq!(*got.payload(), st);
             assert!(!space.leftovers().is_empty());
         }

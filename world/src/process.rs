@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState};
 use ipc_transport::iceoryx2::identifiers::UniquePublisherId;
+use ipc_transport::iceoryx2::port::subscriber::Subscriber;
 use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
@@ -318,8 +319,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 ports.tick.notify()?;
                 last_publish = Instant::now();
             }
-            while let Some(s) = ports.state.receive()? {
-                drop(s);
+            for shard in &ports.state {
+                while let Some(s) = shard.receive()? {
+                    drop(s);
+                }
             }
             let _ = wait(JOIN_PERIOD)?;
         }
@@ -403,7 +406,21 @@ fn drain(
     owners: &mut [Option<UniquePublisherId>],
     running: bool,
 ) -> Result<(), Error> {
-    while let Some(sample) = ports.state.receive()? {
+    for shard in &ports.state {
+        drain_shard(shard, world, pids, owners, running)?;
+    }
+    Ok(())
+}
+
+/// [`drain`] of one `state` shard.
+fn drain_shard(
+    shard: &Subscriber<ipc::Service, AgentState, ()>,
+    world: &mut World,
+    pids: &PidWatch,
+    owners: &mut [Option<UniquePublisherId>],
+    running: bool,
+) -> Result<(), Error> {
+    while let Some(sample) = shard.receive()? {
         let msg: AgentState = *sample.payload();
         let origin = sample.origin();
         drop(sample);
