@@ -39,7 +39,8 @@ pub const NO_ROBOT: u32 = u32::MAX;
 
 /// Services of one run.
 pub mod service {
-    /// Agent → world: [`crate::AgentState`].
+    /// Agent → world: [`crate::AgentState`]. The prefix of the shards `state-0`, `state-1`, …
+    /// (how many: `ipc_transport::STATE_SHARDS`).
     pub const STATE: &str = "state";
     /// World → agents: [`crate::WorldSnapshot`].
     pub const SNAPSHOT: &str = "snapshot";
