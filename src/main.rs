@@ -236,6 +236,14 @@ struct TrainArgs {
     /// Continue from OUT/checkpoint.safetensors and OUT/state.json.
     #[arg(long)]
     resume: bool,
+    /// Start from these weights instead of random ones (fine-tuning; the file's config must
+    /// match the model's shape). Not with --resume.
+    #[arg(long, conflicts_with = "resume")]
+    init: Option<PathBuf>,
+    /// Give the model the two look-ahead priors of the `lookahead` policy (chaining distance,
+    /// lateness behind the soonest other robot) besides the distance prior.
+    #[arg(long)]
+    lookahead_prior: bool,
     /// No progress lines.
     #[arg(long)]
     quiet: bool,
@@ -497,6 +505,18 @@ fn real_main() -> anyhow::Result<ExitCode> {
             }
         }
         Cmd::Train(a) => {
+            // The model's shape: the --init file's config, else the default one.
+            let mut model = match &a.init {
+                Some(w) => {
+                    let path = allocator::model::config_path(w);
+                    let text = std::fs::read_to_string(&path)
+                        .with_context(|| format!("--init: cannot read {}", path.display()))?;
+                    serde_json::from_str::<allocator::model::AttentionConfig>(&text)
+                        .with_context(|| format!("--init: {}", path.display()))?
+                }
+                None => allocator::model::AttentionConfig::default(),
+            };
+            model.lookahead_prior |= a.lookahead_prior;
             let report = dcmrta::train::run(&dcmrta::train::TrainOptions {
                 scenarios: a.scenarios,
                 out: a.out,
@@ -505,8 +525,10 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 threads: a.threads,
                 checkpoint_every: a.checkpoint_every,
                 resume: a.resume,
+                init: a.init,
                 quiet: a.quiet,
                 train: allocator::train::reinforce::TrainConfig {
+                    model,
                     seed: a.seed,
                     steps: a.steps,
                     batch: a.batch,

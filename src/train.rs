@@ -66,6 +66,9 @@ pub struct TrainOptions {
     pub checkpoint_every: usize,
     /// Continue from `out/checkpoint.safetensors` and `out/state.json`.
     pub resume: bool,
+    /// Start a new run from these weights (fine-tuning) instead of random ones.
+    #[serde(default)]
+    pub init: Option<PathBuf>,
     /// No progress lines.
     pub quiet: bool,
     /// The trainer's parameters.
@@ -440,6 +443,9 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
             .with_context(|| format!("--resume: {}", state_path.display()))?;
         Trainer::resume(opts.train.clone(), &ckpt, state)
             .map_err(|e| anyhow::anyhow!("--resume: {}: {e}", ckpt.display()))?
+    } else if let Some(init) = &opts.init {
+        Trainer::warm_start(opts.train.clone(), init)
+            .map_err(|e| anyhow::anyhow!("--init: {}: {e}", init.display()))?
     } else {
         Trainer::new(opts.train.clone()).map_err(|e| anyhow::anyhow!("{e}"))?
     };

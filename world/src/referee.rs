@@ -46,6 +46,9 @@ pub struct RobotSlot {
     pub busy_s: f32,
     /// Registered process id (0: none, e.g. in-process robots).
     pub pid: u32,
+    /// The process id it had when it failed (0: none): that process's last messages, still
+    /// queued when its death was noticed, are dropped as stale, not counted as violations.
+    pub dead_pid: u32,
     /// Where it entered the world.
     pub spawn: Vec2,
 }
@@ -160,6 +163,7 @@ impl World {
                 claim: None,
                 busy_s: 0.0,
                 pid: 0,
+                dead_pid: 0,
                 spawn: p,
             })
             .collect::<Vec<_>>();
@@ -261,6 +265,10 @@ impl World {
             self.metrics.violation(Violation::UnknownRobot);
             return Receipt::Rejected(Violation::UnknownRobot);
         };
+        if slot.status == BodyStatus::Failed && msg.pid != 0 && msg.pid == slot.dead_pid {
+            // Sent by the robot's process just before it died.
+            return Receipt::Stale;
+        }
         if !slot.status.is_active() {
             self.metrics.violation(Violation::UnknownRobot);
             return Receipt::Rejected(Violation::UnknownRobot);
@@ -305,6 +313,7 @@ impl World {
         slot.velocity = Vec2::ZERO;
         slot.command = Vec2::ZERO;
         slot.claim = None;
+        slot.dead_pid = slot.pid;
         slot.pid = 0;
         let task = std::mem::replace(&mut slot.task, NO_TASK);
         self.answers[id as usize] = None;
@@ -547,4 +556,56 @@ fn spawn_points(scenario: &Scenario, reachable: &[Cell]) -> Vec<Vec2> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::GridMap;
+    use crate::scenario::{Generator, Scenario, ScenarioFile};
+
+    fn world_of_two() -> World {
+        let mut f = ScenarioFile {
+            name: "unit".into(),
+            ..ScenarioFile::default()
+        };
+        f.robots.count = 2;
+        f.tasks.count = 4;
+        f.tasks.window = 2;
+        f.tasks.generator = Generator::Uniform;
+        let map = GridMap::from_rows(&["......", "......", "......"], 1.0).unwrap();
+        let s = Scenario::from_parts(f, map).unwrap();
+        let mut w = World::new(&s).unwrap();
+        w.join(0, 4000).unwrap();
+        w.join(1, 4001).unwrap();
+        w
+    }
+
+    fn answer(id: u32, pid: u32, tick: u64) -> AgentState {
+        AgentState {
+            robot_id: id,
+            pid,
+            tick,
+            status: BodyStatus::Idle as u8,
+            ..AgentState::default()
+        }
+    }
+
+    #[test]
+    fn a_dead_process_last_word_is_stale_but_a_stranger_is_a_violation() {
+        let mut w = world_of_two();
+        w.fail(1);
+        let tick = w.tick();
+        // Queued by robot 1's process just before it died: dropped quietly.
+        assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Stale);
+        assert_eq!(w.metrics().violations_total(), 0);
+        // The same failed robot spoken for by another process: counted.
+        assert_eq!(
+            w.receive(&answer(1, 4999, tick)),
+            Receipt::Rejected(Violation::UnknownRobot)
+        );
+        assert_eq!(w.metrics().violations_total(), 1);
+        // The live robot is unaffected.
+        assert_eq!(w.receive(&answer(0, 4000, tick)), Receipt::Accepted);
+    }
 }

@@ -21,6 +21,12 @@ pub struct AttentionConfig {
     pub tanh_clip: f32,
     /// Every distance feature is divided by this; metres, > 0 (about the map's size).
     pub distance_scale_m: f32,
+    /// Two more learned priors in the decoder besides the distance prior: the chaining
+    /// distance (task destination → nearest other origin) and the decider's lateness behind
+    /// the soonest other robot, the two look-aheads of the `lookahead` policy. Configs written
+    /// before this field existed load as `false`.
+    #[serde(default)]
+    pub lookahead_prior: bool,
 }
 
 impl AttentionConfig {
@@ -76,6 +82,7 @@ impl Default for AttentionConfig {
             ff_hidden: 64,
             tanh_clip: 10.0,
             distance_scale_m: 32.0,
+            lookahead_prior: false,
         }
     }
 }

@@ -6,6 +6,9 @@
 //! fresh model is the uniform-ish random policy; the fixed gain `G` = [`PRIOR_GAIN`] makes one
 //! optimiser step move it by a useful amount). It lets training find the greedy nearest-task
 //! behaviour in a few dozen steps and spend the rest of its budget on what attention adds.
+//! With [`AttentionConfig::lookahead_prior`] two more scalar priors join it, on the chaining
+//! distance and on the decider's lateness behind the soonest other robot (the `lookahead`
+//! policy's terms), so training can start from that stronger hand-made rule.
 
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
@@ -23,6 +26,8 @@ pub(crate) struct PointerDecoder {
     context: Linear,
     key: Linear,
     distance_prior: Tensor,
+    /// With [`AttentionConfig::lookahead_prior`]: the chaining and lateness priors.
+    lookahead_prior: Option<(Tensor, Tensor)>,
     clip: f64,
     d: usize,
 }
@@ -35,19 +40,30 @@ impl PointerDecoder {
             context: linear(2 * d, d, vb.pp("context"))?,
             key: linear_no_bias(d, d, vb.pp("key"))?,
             distance_prior: vb.get_with_hints(1, "distance_prior", candle_nn::Init::Const(0.0))?,
+            lookahead_prior: if cfg.lookahead_prior {
+                Some((
+                    vb.get_with_hints(1, "chain_prior", candle_nn::Init::Const(0.0))?,
+                    vb.get_with_hints(1, "late_prior", candle_nn::Init::Const(0.0))?,
+                ))
+            } else {
+                None
+            },
             clip: cfg.tanh_clip as f64,
             d,
         })
     }
 
-    /// `x [N, T, d]`, `valid [N, T]` (1 real, 0 padding), `me [N, ME]`, `pickup [N, T]`,
-    /// `choice_mask [N, T]` → logits `[N, T]`.
+    /// `x [N, T, d]`, `valid [N, T]` (1 real, 0 padding), `me [N, ME]`, the prior inputs
+    /// `pickup`, `chain`, `late` (each `[N, T]`), `choice_mask [N, T]` → logits `[N, T]`.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn forward(
         &self,
         x: &Tensor,
         valid: &Tensor,
         me: &Tensor,
         pickup: &Tensor,
+        chain: &Tensor,
+        late: &Tensor,
         choice_mask: &Tensor,
     ) -> Result<Tensor> {
         let count = valid.sum_keepdim(1)?.clamp(1.0, f64::INFINITY)?;
@@ -62,7 +78,11 @@ impl PointerDecoder {
         let k = self.key.forward(x)?;
         let u = (k.matmul(&q.unsqueeze(2)?)?.squeeze(2)? / (self.d as f64).sqrt())?;
         let logits = (u.tanh()? * self.clip)?;
-        let prior = pickup.broadcast_mul(&(&self.distance_prior * PRIOR_GAIN)?)?;
+        let mut prior = pickup.broadcast_mul(&(&self.distance_prior * PRIOR_GAIN)?)?;
+        if let Some((chain_prior, late_prior)) = &self.lookahead_prior {
+            prior = (prior + chain.broadcast_mul(&(chain_prior * PRIOR_GAIN)?)?)?;
+            prior = (prior + late.broadcast_mul(&(late_prior * PRIOR_GAIN)?)?)?;
+        }
         (logits - prior)? + choice_mask
     }
 }

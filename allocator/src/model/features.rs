@@ -176,6 +176,12 @@ pub struct Batch {
     pub task_task: Tensor,
     /// `[N, T]`: the scaled pickup distance `k` (for the decoder's distance prior).
     pub pickup: Tensor,
+    /// `[N, T]`: the scaled chaining distance, from the task's destination to the nearest
+    /// origin of another task of the observation (0 when it is the only task).
+    pub chain: Tensor,
+    /// `[N, T]`: how much farther the decider is from the task than the soonest other robot
+    /// (`k` − the least task→robot distance, at least 0; 0 without other robots); scaled.
+    pub late: Tensor,
     /// Number of tasks of each observation (the rest of its row is padding).
     pub n_tasks: Vec<usize>,
 }
@@ -199,6 +205,8 @@ pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
     let mut tr = vec![0f32; n * t * r1];
     let mut tt = vec![0f32; n * t * t];
     let mut pickup = vec![0f32; n * t];
+    let mut chain = vec![0f32; n * t];
+    let mut late = vec![0f32; n * t];
     for (b, e) in items.iter().enumerate() {
         let nt = e.n_tasks();
         let nr = e.n_robots;
@@ -213,7 +221,22 @@ pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
             if e.available[i] {
                 choice[b * t + i] = 0.0;
             }
-            pickup[b * t + i] = e.tasks[i * TASK_FEATURES];
+            let k = e.tasks[i * TASK_FEATURES];
+            pickup[b * t + i] = k;
+            let next = (0..nt)
+                .filter(|&j| j != i)
+                .map(|j| e.task_task[i * nt + j])
+                .fold(f32::INFINITY, f32::min);
+            chain[b * t + i] = if next.is_finite() { next } else { 0.0 };
+            let soonest = e.task_robot[i * nr..(i + 1) * nr]
+                .iter()
+                .copied()
+                .fold(f32::INFINITY, f32::min);
+            late[b * t + i] = if soonest.is_finite() {
+                (k - soonest).max(0.0)
+            } else {
+                0.0
+            };
             let row = (b * t + i) * r1;
             tr[row + 1..row + 1 + nr].copy_from_slice(&e.task_robot[i * nr..(i + 1) * nr]);
             let row = (b * t + i) * t;
@@ -235,6 +258,8 @@ pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
         task_robot: Tensor::from_vec(tr, (n, t, r1), device)?,
         task_task: Tensor::from_vec(tt, (n, t, t), device)?,
         pickup: Tensor::from_vec(pickup, (n, t), device)?,
+        chain: Tensor::from_vec(chain, (n, t), device)?,
+        late: Tensor::from_vec(late, (n, t), device)?,
         n_tasks: items.iter().map(|e| e.n_tasks()).collect(),
     })
 }

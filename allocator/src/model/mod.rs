@@ -168,8 +168,15 @@ impl AttentionModel {
         for layer in &self.layers {
             x = layer.forward(&x, &ctx)?;
         }
-        self.decoder
-            .forward(&x, &b.task_valid, &b.me, &b.pickup, &b.choice_mask)
+        self.decoder.forward(
+            &x,
+            &b.task_valid,
+            &b.me,
+            &b.pickup,
+            &b.chain,
+            &b.late,
+            &b.choice_mask,
+        )
     }
 
     /// Log-probabilities `[N, T]` of choosing each task (masked ones ≈ −10⁴).

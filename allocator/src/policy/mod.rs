@@ -8,15 +8,18 @@
 //! | `nearest` | the task whose origin is nearest by path distance (MPDM) |
 //! | `regret` | the task where the decider's lead over the closest other robot is largest (RBTS) |
 //! | `auction` | a sequential single-item auction among the idle robots the decider knows |
+//! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
 //! | `attention` | the learned attention network ([`crate::model`]), greedy decoding |
 
 pub mod attention;
 mod auction;
+pub mod lookahead;
 mod nearest;
 mod regret;
 
 pub use attention::{Attention, Decoding, default_weights};
 pub use auction::Auction;
+pub use lookahead::Lookahead;
 pub use nearest::Nearest;
 pub use regret::Regret;
 
@@ -44,7 +47,7 @@ pub trait Policy: Send {
 }
 
 /// Names accepted by [`by_name`].
-pub const POLICY_NAMES: &[&str] = &["nearest", "regret", "auction", "attention"];
+pub const POLICY_NAMES: &[&str] = &["nearest", "regret", "auction", "lookahead", "attention"];
 
 /// Why a policy could not be built.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -93,6 +96,7 @@ pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, Poli
         "nearest" => Ok(Box::new(Nearest)),
         "regret" => Ok(Box::new(Regret)),
         "auction" => Ok(Box::new(Auction)),
+        "lookahead" => Ok(Box::new(Lookahead)),
         "attention" => {
             let path = weights.map_or_else(default_weights, Path::to_path_buf);
             Ok(Box::new(Attention::load(&path)?))

@@ -199,6 +199,45 @@ impl Trainer {
         Self::from_varmap(cfg, varmap, state)
     }
 
+    /// A fresh trainer (state from `cfg.seed`) whose variables start from `weights` where the
+    /// file has them: fine-tuning. A model with [`AttentionConfig::lookahead_prior`] started
+    /// from weights without it gets its chaining and lateness priors at
+    /// (`CHAIN_WEIGHT`, `YIELD_WEIGHT`) × the loaded distance prior, i.e. the loaded policy plus
+    /// the `lookahead` rule's terms in its own proportions.
+    pub fn warm_start(cfg: TrainConfig, weights: &std::path::Path) -> candle_core::Result<Self> {
+        let trainer = Self::new(cfg)?;
+        let loaded = candle_core::safetensors::load(weights, &candle_core::Device::Cpu)?;
+        let data = trainer.varmap.data().lock().expect("varmap lock");
+        for (name, var) in data.iter() {
+            if let Some(t) = loaded.get(name) {
+                var.set(t)?;
+            }
+        }
+        let beta = loaded
+            .get("decoder.distance_prior")
+            .map(|t| t.to_vec1::<f32>())
+            .transpose()?
+            .and_then(|v| v.first().copied())
+            .unwrap_or(0.0);
+        let starts = [
+            (
+                "decoder.chain_prior",
+                crate::policy::lookahead::CHAIN_WEIGHT,
+            ),
+            ("decoder.late_prior", crate::policy::lookahead::YIELD_WEIGHT),
+        ];
+        for (name, weight) in starts {
+            if let (Some(var), false) = (data.get(name), loaded.contains_key(name)) {
+                var.set(&candle_core::Tensor::new(
+                    &[beta * weight],
+                    &candle_core::Device::Cpu,
+                )?)?;
+            }
+        }
+        drop(data);
+        Ok(trainer)
+    }
+
     fn from_varmap(
         cfg: TrainConfig,
         varmap: VarMap,
