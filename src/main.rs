@@ -262,7 +262,7 @@ struct EvalArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "nearest,regret,auction,attention"
+        default_value = "nearest,regret,auction,lookahead,attention"
     )]
     policies: Vec<String>,
     /// Seeds: a range `A..=B` or a comma-separated list.

@@ -168,7 +168,8 @@ pub struct TasksSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicySection {
-    /// Task-allocation policy of every robot: `nearest`, `regret`, `auction` or `attention`.
+    /// Task-allocation policy of every robot: `nearest`, `regret`, `auction`, `lookahead` or
+    /// `attention`.
     pub name: String,
     /// Weights of the `attention` policy: a `.safetensors` file with its `.json` config beside
     /// it; relative paths are relative to the scenario file. Empty (the default): the weights

@@ -50,7 +50,26 @@ fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
 
 #[test]
 fn every_variable_gets_a_finite_gradient() {
-    let cfg = small_cfg();
+    every_variable_gets_a_finite_gradient_with(small_cfg());
+}
+
+#[test]
+fn the_look_ahead_priors_get_a_finite_gradient_too() {
+    let cfg = AttentionConfig {
+        lookahead_prior: true,
+        ..small_cfg()
+    };
+    let (varmap, _) = AttentionModel::init(&cfg, 11).unwrap();
+    let names: Vec<String> = varmap.data().lock().unwrap().keys().cloned().collect();
+    assert!(
+        names.iter().any(|n| n == "decoder.chain_prior"),
+        "{names:?}"
+    );
+    assert!(names.iter().any(|n| n == "decoder.late_prior"), "{names:?}");
+    every_variable_gets_a_finite_gradient_with(cfg);
+}
+
+fn every_variable_gets_a_finite_gradient_with(cfg: AttentionConfig) {
     let (varmap, model) = AttentionModel::init(&cfg, 11).unwrap();
     let cases: Vec<_> = [(6, 5), (3, 0), (9, 12)]
         .iter()
