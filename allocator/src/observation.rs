@@ -57,3 +57,27 @@ impl Observation<'_> {
         self.tasks.iter().filter(|t| t.is_available())
     }
 }
+
+#[cfg(test)]
+impl<'a> Observation<'a> {
+    /// A test observation: idle robot `id` at `position`, max speed 1 m/s, at `time_s`.
+    pub(crate) fn for_test(
+        id: u32,
+        position: [f32; 2],
+        time_s: f64,
+        tasks: &'a [TaskView],
+        others: &'a [RobotView],
+    ) -> Self {
+        Observation {
+            me: RobotView {
+                id,
+                position,
+                busy_s: 0.0,
+            },
+            max_speed: 1.0,
+            time_s,
+            tasks,
+            others,
+        }
+    }
+}

@@ -35,17 +35,7 @@ fn case(n_tasks: usize, n_robots: usize, seed: u64) -> (Vec<TaskView>, Vec<Robot
 }
 
 fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
-    Observation {
-        me: RobotView {
-            id: 1,
-            position: [5.0, 5.0],
-            busy_s: 0.0,
-        },
-        max_speed: 1.0,
-        time_s: 0.0,
-        tasks,
-        others,
-    }
+    Observation::for_test(1, [5.0, 5.0], 0.0, tasks, others)
 }
 
 #[test]

@@ -45,17 +45,7 @@ fn random_case(seed: u64) -> (Vec<TaskView>, Vec<RobotView>) {
 }
 
 fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
-    Observation {
-        me: RobotView {
-            id: 7,
-            position: [1.0, 2.0],
-            busy_s: 0.0,
-        },
-        max_speed: 1.0,
-        time_s: 3.0,
-        tasks,
-        others,
-    }
+    Observation::for_test(7, [1.0, 2.0], 3.0, tasks, others)
 }
 
 #[test]

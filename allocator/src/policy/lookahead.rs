@@ -82,17 +82,7 @@ mod tests {
     }
 
     fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
-        Observation {
-            me: RobotView {
-                id: 0,
-                position: [0.0, 0.0],
-                busy_s: 0.0,
-            },
-            max_speed: 1.0,
-            time_s: 0.0,
-            tasks,
-            others,
-        }
+        Observation::for_test(0, [0.0, 0.0], 0.0, tasks, others)
     }
 
     #[test]
