@@ -144,7 +144,7 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
                             AgentState {
                                 robot_id: opts.id,
                                 tick: snap.tick,
-                                status: me.map_or(BodyStatus::Failed, |s| s) as u8,
+                                status: me.unwrap_or(BodyStatus::Failed) as u8,
                                 ..AgentState::default()
                             }
                         } else {

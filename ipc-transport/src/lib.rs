@@ -5,9 +5,9 @@
 //!   prefix (`dcmrta_<run-id>_`, since POSIX shm objects always live flat in `/dev/shm`), so
 //!   runs and tests never collide and "nothing left behind" is a listing of two places.
 //! - [`Services`]: the services of `ipc_schema::service` (`state` in [`STATE_SHARDS`] shards),
-//!   opened with QoS sized for
-//!   `MAX_ROBOTS` plus a margin (iceoryx2's defaults of 2–16 fail at a few robots), automatic
-//!   dead-node scans off (they make start and stop O(N²)), signal handling left to us.
+//!   opened with QoS sized for `MAX_ROBOTS` plus a margin (iceoryx2's defaults of 2–16 fail at
+//!   a few robots), automatic dead-node scans off (they make start and stop O(N²)), signal
+//!   handling left to us.
 //! - [`PidFd`]: a process handle the world puts in its WaitSet, so an agent's death wakes it
 //!   at once.
 //!
