@@ -716,6 +716,46 @@ mod tests {
     }
 
     #[test]
+    fn states_of_every_shard_reach_the_world() {
+        quiet_logs();
+        let space = RunSpace::new(&format!("s{}", std::process::id())).unwrap();
+        {
+            let node = space.node("world").unwrap();
+            let services = Services::open(&space, &node).unwrap();
+            let world = WorldPorts::new(&services).unwrap();
+            assert_eq!(world.state.len(), STATE_SHARDS);
+            // Robots 2 and 18 share a shard, robot 3 has another.
+            assert_eq!(state_shard(2), state_shard(18));
+            assert_ne!(state_shard(2), state_shard(3));
+            let mut agents = Vec::new();
+            for id in [2u32, 18, 3] {
+                let agent_node = space.node(&format!("agent-{id}")).unwrap();
+                let agent_services = Services::open_for_robot(&space, &agent_node, id).unwrap();
+                let ports = AgentPorts::new(&agent_services, id).unwrap();
+                ports
+                    .send(&AgentState {
+                        robot_id: id,
+                        tick: 5,
+                        ..AgentState::default()
+                    })
+                    .unwrap();
+                agents.push((agent_node, agent_services, ports));
+            }
+            let mut got = Vec::new();
+            for (k, shard) in world.state.iter().enumerate() {
+                while let Some(sample) = shard.receive().unwrap() {
+                    assert_eq!(state_shard(sample.robot_id), k, "robot on its own shard");
+                    got.push(sample.robot_id);
+                }
+            }
+            got.sort_unstable();
+            assert_eq!(got, vec![2, 3, 18]);
+        }
+        space.remove_all().unwrap();
+        assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
+    }
+
+    #[test]
     fn pidfd_sees_a_child_exit() {
         let mut child = std::process::Command::new("true").spawn().unwrap();
         let fd = PidFd::open(child.id()).unwrap();
