@@ -51,6 +51,11 @@ pub struct Observation<'a> {
     pub others: &'a [RobotView],
 }
 
+/// Straight-line distance between two points; metres.
+pub fn distance(a: [f32; 2], b: [f32; 2]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
 impl Observation<'_> {
     /// The tasks a policy may choose.
     pub fn available(&self) -> impl Iterator<Item = &TaskView> {

@@ -14,7 +14,6 @@ use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState};
 use ipc_transport::iceoryx2::identifiers::UniquePublisherId;
-use ipc_transport::iceoryx2::port::subscriber::Subscriber;
 use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
@@ -407,45 +406,33 @@ fn drain(
     running: bool,
 ) -> Result<(), Error> {
     for shard in &ports.state {
-        drain_shard(shard, world, pids, owners, running)?;
-    }
-    Ok(())
-}
-
-/// [`drain`] of one `state` shard.
-fn drain_shard(
-    shard: &Subscriber<ipc::Service, AgentState, ()>,
-    world: &mut World,
-    pids: &PidWatch,
-    owners: &mut [Option<UniquePublisherId>],
-    running: bool,
-) -> Result<(), Error> {
-    while let Some(sample) = shard.receive()? {
-        let msg: AgentState = *sample.payload();
-        let origin = sample.origin();
-        drop(sample);
-        let id = msg.robot_id;
-        let slot = world.robots().get(id as usize).map(|r| r.status);
-        let waiting = matches!(slot, Some(BodyStatus::Waiting | BodyStatus::Failed));
-        // Only a hello admits a robot: a dead agent's last state can still sit in the queue, and
-        // its zombie pid would pass the pidfd check, so it must not re-admit the failed robot.
-        let hello = msg.status == BodyStatus::Waiting as u8;
-        if waiting && hello && msg.schema_version == ipc_schema::SCHEMA_VERSION {
-            if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
-                owners[id as usize] = Some(origin);
-            } else {
-                pids.unwatch(id);
+        while let Some(sample) = shard.receive()? {
+            let msg: AgentState = *sample.payload();
+            let origin = sample.origin();
+            drop(sample);
+            let id = msg.robot_id;
+            let slot = world.robots().get(id as usize).map(|r| r.status);
+            let waiting = matches!(slot, Some(BodyStatus::Waiting | BodyStatus::Failed));
+            // Only a hello admits a robot: a dead agent's last state can still sit in the queue, and
+            // its zombie pid would pass the pidfd check, so it must not re-admit the failed robot.
+            let hello = msg.status == BodyStatus::Waiting as u8;
+            if waiting && hello && msg.schema_version == ipc_schema::SCHEMA_VERSION {
+                if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
+                    owners[id as usize] = Some(origin);
+                } else {
+                    pids.unwatch(id);
+                }
+                continue;
             }
-            continue;
-        }
-        if let Some(owner) = owners.get(id as usize).copied().flatten()
-            && owner != origin
-        {
-            world.record_violation(Violation::ForeignSender);
-            continue;
-        }
-        if running {
-            let _: Receipt = world.receive(&msg);
+            if let Some(owner) = owners.get(id as usize).copied().flatten()
+                && owner != origin
+            {
+                world.record_violation(Violation::ForeignSender);
+                continue;
+            }
+            if running {
+                let _: Receipt = world.receive(&msg);
+            }
         }
     }
     Ok(())

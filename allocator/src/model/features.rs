@@ -16,7 +16,7 @@
 
 use candle_core::{Device, Result, Tensor};
 
-use crate::observation::Observation;
+use crate::observation::{Observation, distance};
 
 /// Features per task.
 pub const TASK_FEATURES: usize = 9;
@@ -70,10 +70,6 @@ fn scaled(d: f32, scale: f32) -> f32 {
     }
 }
 
-fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
-
 /// The features of `obs`, distances divided by `scale_m` (> 0).
 pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
     let me = obs.me.position;
@@ -125,13 +121,13 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             } else {
                 0.0
             };
-            task_robot.push(scaled(dist(r.position, t.origin) + busy * v, scale_m));
+            task_robot.push(scaled(distance(r.position, t.origin) + busy * v, scale_m));
         }
     }
     let mut task_task = Vec::with_capacity(nt * nt);
     for a in obs.tasks {
         for b in obs.tasks {
-            task_task.push(scaled(dist(a.destination, b.origin), scale_m));
+            task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
     Encoded {

@@ -16,7 +16,7 @@
 //! ([`Policy::lazy_distances`]).
 
 use super::{Policy, argmin_by_key};
-use crate::observation::Observation;
+use crate::observation::{Observation, distance};
 
 /// Weight of the chaining distance (dimensionless: metres per metre).
 pub const CHAIN_WEIGHT: f32 = 0.25;
@@ -26,10 +26,6 @@ pub const YIELD_WEIGHT: f32 = 2.0;
 /// Nearest with chaining and yielding look-aheads.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Lookahead;
-
-fn distance(a: [f32; 2], b: [f32; 2]) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
 
 impl Policy for Lookahead {
     fn name(&self) -> &'static str {

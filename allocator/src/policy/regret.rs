@@ -7,7 +7,7 @@
 //! before it is free (`busy_s · max_speed`). With no other robot, regret reduces to nearest.
 
 use super::{Policy, argmin_by_key};
-use crate::observation::Observation;
+use crate::observation::{Observation, distance};
 
 /// Regret-based task selection.
 #[derive(Clone, Copy, Debug, Default)]
@@ -27,12 +27,7 @@ impl Policy for Regret {
             let closest_other = obs
                 .others
                 .iter()
-                .map(|r| {
-                    let d = ((r.position[0] - t.origin[0]).powi(2)
-                        + (r.position[1] - t.origin[1]).powi(2))
-                    .sqrt();
-                    d + r.busy_s.max(0.0) * obs.max_speed
-                })
+                .map(|r| distance(r.position, t.origin) + r.busy_s.max(0.0) * obs.max_speed)
                 .fold(f32::INFINITY, f32::min);
             if closest_other.is_finite() {
                 // maximise (other − own)  ⇔  minimise (own − other)
