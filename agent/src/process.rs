@@ -1,8 +1,8 @@
 //! The `agent` OS process: one robot. It hosts a [`Brain`] over iceoryx2.
 //!
 //! It opens the run's services (retrying while the world starts), says hello (a state with
-//! status `Waiting` and its pid) until the world admits it, then sleeps in a WaitSet on the
-//! `tick` event: on each new snapshot it runs the brain once and publishes its state. It leaves
+//! status `Waiting` and its pid) until the world admits it, then sleeps on the run's
+//! [`TickBell`] (a futex): on each new snapshot it runs the brain once and publishes its state. It leaves
 //! cleanly when the world says the episode is finished, on SIGINT/SIGTERM, or when the world has
 //! been silent for [`AgentOptions::world_timeout`] (the world died).
 
@@ -10,8 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
-use ipc_transport::iceoryx2::prelude::*;
-use ipc_transport::{AgentPorts, Error, PidFd, RunSpace, Services};
+use ipc_transport::{AgentPorts, Error, PidFd, RunSpace, Services, TickBell};
 use world::scenario::Scenario;
 
 use crate::brain::{Brain, BrainConfig, NavContext};
@@ -71,11 +70,16 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let space = RunSpace::new(&opts.run_id)?;
     let node = space.node(&format!("agent-{}", opts.id))?;
     let opened = Instant::now();
-    let services = loop {
-        match Services::open_for_robot(&space, &node, opts.id) {
+    // The world creates the bell before the services, so both are there once the services are.
+    let open = || -> Result<(Services, AgentPorts), Error> {
+        let services = Services::open_for_robot(&space, &node, opts.id)?;
+        let ports = AgentPorts::new(&services, opts.id)?;
+        Ok((services, ports))
+    };
+    let (services, mut ports) = loop {
+        match open() {
             Ok(s) => break s,
-            Err(e) if opened.elapsed() < opts.world_timeout => {
-                let _ = e;
+            Err(_) if opened.elapsed() < opts.world_timeout => {
                 std::thread::sleep(Duration::from_millis(20));
             }
             Err(e) => {
@@ -83,12 +87,6 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             }
         }
     };
-    let ports = AgentPorts::new(&services, opts.id)?;
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()?;
-    let tick_guard = waitset.attach_notification(&ports.tick)?;
-
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
     let policy = allocator::build(&f.policy.name, f.policy.weights_path())?;
     let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
@@ -105,18 +103,33 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let mut last_hello = Instant::now() - HELLO_PERIOD;
     let mut last_seen = Instant::now();
     let mut world: Option<PidFd> = None;
+    let mut last_world_check = Instant::now();
     let exit = loop {
         if ipc_transport::stop_requested() {
             break AgentExit::Signalled;
         }
-        if world.as_ref().is_some_and(PidFd::has_exited) {
-            break AgentExit::WorldGone;
+        // The world's pidfd is polled off the tick path, a few times a second.
+        if last_world_check.elapsed() >= HELLO_PERIOD {
+            if world.as_ref().is_some_and(PidFd::has_exited) {
+                break AgentExit::WorldGone;
+            }
+            last_world_check = Instant::now();
         }
+        // Read the ring count before looking for a snapshot: a ring in between makes the
+        // wait below return at once, so no tick is ever slept through.
+        let seen = ports.bell.rings();
         if let Some(sample) = ports.snapshot.receive()? {
             last_seen = Instant::now();
             let snap = sample.payload();
             if world.as_ref().map(|w| w.pid) != Some(snap.world_pid) {
                 world = PidFd::open(snap.world_pid).ok();
+            }
+            if ports.bell.world_pid() != snap.world_pid
+                && let Ok(b) = TickBell::open(&space)
+                && b.world_pid() == snap.world_pid
+            {
+                // A bell left by an earlier world of this run id: take the live world's.
+                ports.bell = b;
             }
             if snap.schema_version != SCHEMA_VERSION {
                 return Err(format!(
@@ -176,15 +189,7 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
         if last_seen.elapsed() >= silence {
             break AgentExit::WorldGone;
         }
-        waitset.wait_and_process_once_with_timeout(
-            |id| {
-                if id.has_event_from(&tick_guard) {
-                    let _ = ports.tick.try_wait(|_| {});
-                }
-                CallbackProgression::Continue
-            },
-            HELLO_PERIOD,
-        )?;
+        ports.bell.wait(seen, HELLO_PERIOD);
     };
     match exit {
         AgentExit::WorldGone => tracing::warn!(
@@ -195,8 +200,6 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
             tracing::info!(reason = ?exit, answered_up_to_tick = last_answered.map_or(-1, |t| t as i64), "leaving")
         }
     }
-    drop(tick_guard);
-    drop(waitset);
     drop(ports);
     drop(services);
     drop(node);

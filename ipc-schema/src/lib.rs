@@ -44,8 +44,6 @@ pub mod service {
     pub const STATE: &str = "state";
     /// World → agents: [`crate::WorldSnapshot`].
     pub const SNAPSHOT: &str = "snapshot";
-    /// World → agents event: a new snapshot is ready.
-    pub const TICK: &str = "tick";
     /// Agents → world event: a new state is published.
     pub const READY: &str = "ready";
 

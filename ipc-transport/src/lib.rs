@@ -8,6 +8,8 @@
 //!   opened with QoS sized for `MAX_ROBOTS` plus a margin (iceoryx2's defaults of 2–16 fail at
 //!   a few robots), automatic dead-node scans off (they make start and stop O(N²)), signal
 //!   handling left to us.
+//! - [`TickBell`]: the futex word in a shared page that wakes every agent for a new snapshot
+//!   with one system call (iceoryx2 events have no broadcast).
 //! - [`PidFd`]: a process handle the world puts in its WaitSet, so an agent's death wakes it
 //!   at once.
 //!
@@ -29,16 +31,17 @@ use ipc_schema::{AgentState, MAX_ROBOTS, WorldSnapshot, service};
 
 pub use iceoryx2;
 
+mod bell;
+pub use bell::{Ring, TickBell};
+
 /// Ports beyond `MAX_ROBOTS` that every service admits (tools, tests, a second world attempt).
 pub const PORT_MARGIN: usize = 16;
 
-/// Event id of the `tick` service: a new snapshot is out.
-pub const EVENT_TICK: EventId = EventId::new(0);
 /// Event id of the `ready` service: a new state is out.
 pub const EVENT_READY: EventId = EventId::new(0);
-/// Largest event id of the `tick` and `ready` services. Each uses id 0 only; a small maximum
-/// matters because a listener's wait scans one counter per possible id (iceoryx2's default is
-/// 255, which made that scan the largest user-space cost of an idle agent's tick).
+/// Largest event id of the `ready` service. It uses id 0 only; a small maximum matters because
+/// a listener's wait scans one counter per possible id (iceoryx2's default is 255, which made
+/// that scan the largest user-space cost of an idle agent's tick when ticks were events too).
 const EVENT_ID_MAX: usize = 1;
 
 /// Boxed error of the transport layer (iceoryx2's errors are many distinct types).
@@ -236,17 +239,16 @@ fn state_service(shard: usize) -> String {
 }
 
 /// The run's services, opened (or created) with QoS sized for `MAX_ROBOTS`: the `state`
-/// shards, `snapshot`, `tick` and `ready`.
+/// shards, `snapshot` and `ready`. (The world → agents wake-up is the [`TickBell`].)
 pub struct Services {
     /// Agents → world, one service per shard; `None` for the shards not opened
     /// ([`Services::open_for_robot`] opens only its robot's).
     pub state: Vec<Option<PubSubFactory<ipc::Service, AgentState, ()>>>,
     /// World → agents.
     pub snapshot: PubSubFactory<ipc::Service, WorldSnapshot, ()>,
-    /// World → agents: tick event.
-    pub tick: EventFactory<ipc::Service>,
     /// Agents → world: ready event.
     pub ready: EventFactory<ipc::Service>,
+    space: RunSpace,
 }
 
 impl Services {
@@ -304,14 +306,6 @@ impl Services {
             .subscriber_max_borrowed_samples(1)
             .enable_safe_overflow(true)
             .open_or_create()?;
-        let tick = node
-            .service_builder(&name(service::TICK)?)
-            .event()
-            .event_id_max_value(EVENT_ID_MAX)
-            .max_notifiers(2)
-            .max_listeners(n)
-            .max_nodes(n + 2)
-            .open_or_create()?;
         let ready = node
             .service_builder(&name(service::READY)?)
             .event()
@@ -323,28 +317,30 @@ impl Services {
         Ok(Self {
             state,
             snapshot,
-            tick,
             ready,
+            space: space.clone(),
         })
     }
 }
 
 /// The world's ports.
 pub struct WorldPorts {
+    /// Wakes the agents for a new snapshot; counts their answers.
+    pub bell: TickBell,
     /// Publishes snapshots.
     pub snapshot: Publisher<ipc::Service, WorldSnapshot, ()>,
     /// Receives agents' states, one subscriber per `state` shard.
     pub state: Vec<Subscriber<ipc::Service, AgentState, ()>>,
-    /// Notifies agents of a new snapshot.
-    pub tick: Notifier<ipc::Service>,
-    /// Wakes the world when agents published.
+    /// Wakes the world when the answers it waits for may all be in ([`TickBell::want`]).
     pub ready: Listener<ipc::Service>,
 }
 
 impl WorldPorts {
-    /// Creates the world's ports on `services`.
-    pub fn new(services: &Services) -> Result<Self, Error> {
+    /// Creates the world's ports on `services`, with the run's `bell` (create the bell before
+    /// the services, so an agent that finds the services finds the bell).
+    pub fn new(services: &Services, bell: TickBell) -> Result<Self, Error> {
         Ok(Self {
+            bell,
             snapshot: services
                 .snapshot
                 .publisher_builder()
@@ -359,11 +355,6 @@ impl WorldPorts {
                     None => Err(Error::from(format!("state shard {k} is not open"))),
                 })
                 .collect::<Result<_, Error>>()?,
-            tick: services
-                .tick
-                .notifier_builder()
-                .default_event_id(EVENT_TICK)
-                .create()?,
             ready: services.ready.listener_builder().create()?,
         })
     }
@@ -383,6 +374,11 @@ impl WorldPorts {
         };
         Ok(sample.send()?)
     }
+
+    /// Rings the bell after a [`WorldPorts::publish`]: every waiting agent wakes.
+    pub fn ring(&self) -> Result<(), Error> {
+        self.bell.ring().map(|_| ())
+    }
 }
 
 /// An agent's ports.
@@ -391,15 +387,15 @@ pub struct AgentPorts {
     pub state: Publisher<ipc::Service, AgentState, ()>,
     /// Receives snapshots.
     pub snapshot: Subscriber<ipc::Service, WorldSnapshot, ()>,
-    /// Wakes the agent on a new snapshot.
-    pub tick: Listener<ipc::Service>,
-    /// Tells the world a state is out.
+    /// Tells the world its missing answers may all be in (only the answer that completes them).
     pub ready: Notifier<ipc::Service>,
+    /// The run's bell: wait on it for snapshots, count answers on it.
+    pub bell: TickBell,
 }
 
 impl AgentPorts {
     /// Creates the ports of the agent for robot `robot_id` on `services` (which must hold its
-    /// `state` shard, e.g. from [`Services::open_for_robot`]).
+    /// `state` shard, e.g. from [`Services::open_for_robot`]) and opens the run's bell.
     pub fn new(services: &Services, robot_id: u32) -> Result<Self, Error> {
         let shard = state_shard(robot_id);
         let Some(state) = &services.state[shard] else {
@@ -408,20 +404,23 @@ impl AgentPorts {
         Ok(Self {
             state: state.publisher_builder().max_loaned_samples(1).create()?,
             snapshot: services.snapshot.subscriber_builder().create()?,
-            tick: services.tick.listener_builder().create()?,
             ready: services
                 .ready
                 .notifier_builder()
                 .default_event_id(EVENT_READY)
                 .create()?,
+            bell: TickBell::open(&services.space)?,
         })
     }
 
-    /// Publishes `state` and notifies the world.
+    /// Publishes `state`, counts it on the bell, and notifies the world when it completes the
+    /// answers the world waits for.
     pub fn send(&self, state: &AgentState) -> Result<(), Error> {
         self.state.send_copy(*state)?;
-        // A missed-deadline error still delivers; there is no deadline on `ready`.
-        self.ready.notify()?;
+        if self.bell.answered() {
+            // A missed-deadline error still delivers; there is no deadline on `ready`.
+            self.ready.notify()?;
+        }
         Ok(())
     }
 }
@@ -682,8 +681,9 @@ mod tests {
         let space = RunSpace::new(&format!("t{}", std::process::id())).unwrap();
         {
             let node = space.node("world").unwrap();
+            let bell = TickBell::create(&space).unwrap();
             let services = Services::open(&space, &node).unwrap();
-            let world = WorldPorts::new(&services).unwrap();
+            let world = WorldPorts::new(&services, bell).unwrap();
             let agent_node = space.node("agent-0").unwrap();
             let agent_services = Services::open_for_robot(&space, &agent_node, 2).unwrap();
             assert_eq!(agent_services.state.iter().flatten().count(), 1);
@@ -721,8 +721,9 @@ mod tests {
         let space = RunSpace::new(&format!("s{}", std::process::id())).unwrap();
         {
             let node = space.node("world").unwrap();
+            let bell = TickBell::create(&space).unwrap();
             let services = Services::open(&space, &node).unwrap();
-            let world = WorldPorts::new(&services).unwrap();
+            let world = WorldPorts::new(&services, bell).unwrap();
             assert_eq!(world.state.len(), STATE_SHARDS);
             // Robots 2 and 18 share a shard, robot 3 has another.
             assert_eq!(state_shard(2), state_shard(18));

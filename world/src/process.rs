@@ -1,13 +1,15 @@
 //! The `world` OS process: hosts the [`World`] referee over iceoryx2.
 //!
 //! Phases: **join** (publish `Starting` snapshots, admit every agent that says hello, watch its
-//! process with a pidfd) → **ticks** (publish snapshot k, notify `tick`, collect answers until all
-//! live agents answered or the deadline passed, step) → **finish** (publish `Finished`, wait for
-//! the agents to leave, write the result files, remove the run's shared memory).
+//! process with a pidfd) → **ticks** (publish snapshot k, ring the [`TickBell`], collect
+//! answers until all live agents answered or the deadline passed, step) → **finish** (publish
+//! `Finished`, wait for the agents to leave, write the result files, remove the run's shared
+//! memory).
 //!
-//! The world sleeps in one WaitSet on two attachments: the `ready` listener (an agent published)
-//! and a [`PidWatch`] epoll fd (an agent process died), with the tick deadline as timeout. It
-//! never busy-polls, and a dead agent is noticed the moment it dies.
+//! The world sleeps in one WaitSet on two attachments: the `ready` listener (the answers it
+//! misses may all be in: only the agent whose answer reaches the bell's mark notifies) and a
+//! [`PidWatch`] epoll fd (an agent process died), with the tick deadline as timeout. It never
+//! busy-polls, and a dead agent is noticed the moment it dies.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -16,7 +18,7 @@ use ipc_schema::{AgentState, BodyStatus, EpisodeState};
 use ipc_transport::iceoryx2::identifiers::UniquePublisherId;
 use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
-use ipc_transport::{Error, PidWatch, RunSpace, Services, WorldPorts};
+use ipc_transport::{Error, PidWatch, RunSpace, Services, TickBell, WorldPorts};
 
 use crate::metrics::Violation;
 use crate::progress::EpisodeProgress;
@@ -45,7 +47,7 @@ pub struct WorldReport {
     pub summary: Summary,
     /// Shared-memory files of the run still present after the world's cleanup.
     pub leftovers: Vec<PathBuf>,
-    /// Ticks at which a notify reached fewer listeners than live agents.
+    /// Ticks at which the snapshot reached fewer subscribers than live agents.
     pub notify_mismatches: u64,
 }
 
@@ -53,12 +55,6 @@ pub struct WorldReport {
 const LEAVE_TIMEOUT: Duration = Duration::from_secs(10);
 /// In lockstep, no `ready` notification for this long makes the world look for answers anyway.
 const QUIET_SPELL: Duration = Duration::from_millis(2);
-/// In lockstep, after a wake-up that found some but not all answers, the world sleeps this
-/// long before waiting again. The `ready` notifications of that spell coalesce into one
-/// wake-up (iceoryx2 sends a wake-up datagram only to an idle listener), so the world no longer
-/// preempts an agent for every answer: at 100 agents this halved the world's CPU per tick and
-/// raised lockstep ticks/s by about half (docs/performance.md).
-const READY_COALESCE: Duration = Duration::from_micros(50);
 /// Period of `Starting` snapshots while agents join.
 const JOIN_PERIOD: Duration = Duration::from_millis(50);
 /// Period of the [`EpisodeProgress`] lines ([`WorldOptions::progress_lines`]).
@@ -85,8 +81,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let n = f.robots.count;
 
     let node = space.node("world")?;
+    // The bell before the services: an agent that finds the services finds the bell.
+    let bell = TickBell::create(&space)?;
     let services = Services::open(&space, &node)?;
-    let ports = WorldPorts::new(&services)?;
+    let ports = WorldPorts::new(&services, bell)?;
     let pids = PidWatch::new()?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -150,9 +148,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
                 ports.publish(|s| world.write_snapshot(EpisodeState::Starting, s))?;
-                ports.tick.notify()?;
+                ports.ring()?;
                 last_publish = Instant::now();
             }
+            let mark = ports.bell.answers();
             drain(&ports, &mut world, &pids, &mut owners, false)?;
             for id in pids.exited() {
                 tracing::info!(robot = id, "agent process died while joining");
@@ -161,7 +160,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 owners[id as usize] = None;
                 janitor.dead_node();
             }
-            let _ = wait(JOIN_PERIOD)?;
+            // The next hello wakes the world.
+            if !ports.bell.want(mark.wrapping_add(1)) {
+                let _ = wait(JOIN_PERIOD)?;
+            }
         }
         tracing::info!(
             agents = world.active_count(),
@@ -182,10 +184,12 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         loop {
             let tick_start = Instant::now();
             let delivered = ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
-            let reached = ports.tick.notify()?;
-            // Running out of fds is silent in iceoryx2: robots just stop getting ticks. Both
-            // counts must cover every live robot.
-            if reached < world.active_count() || delivered < world.active_count() {
+            // Every answer to this snapshot is counted after this mark.
+            let mut mark = ports.bell.answers();
+            ports.ring()?;
+            // Running out of fds is silent in iceoryx2: robots just stop getting snapshots.
+            // The snapshot must reach every live robot.
+            if delivered < world.active_count() {
                 notify_mismatches += 1;
             }
             // Lockstep: a deadline per tick. Realtime: the absolute schedule, so time spent
@@ -194,11 +198,12 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 Mode::Lockstep => tick_start + deadline_len,
                 Mode::Realtime => started + period.mul_f64((world.tick() + 1) as f64),
             };
-            // Draining the state subscriber scans every publisher connection per sample, so it
-            // is done once per tick where possible: in lockstep when the ready notifications
-            // say every missing answer may be in, in realtime at the deadline.
-            let mut ready_hint: u64 = 0;
-            let mut quiet = false;
+            let lockstep = f.sim.mode == Mode::Lockstep;
+            // Draining the state shards scans every publisher connection per sample, so it is
+            // done once per tick where possible: in lockstep when the bell's answer count says
+            // every missing answer may be in (the agent whose answer reaches the mark sends the
+            // one `ready` of the tick), in realtime at the deadline.
+            let mut drain_now = false;
             loop {
                 for id in pids.exited() {
                     tracing::info!(
@@ -217,30 +222,32 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 }
                 let now = Instant::now();
                 let due = now >= deadline;
-                let lockstep = f.sim.mode == Mode::Lockstep;
-                // Notifications can be dropped when a listener's socket is full (1000 agents
-                // answering at once), so a quiet spell also triggers a drain.
-                if due || quiet || (lockstep && ready_hint >= world.missing_answers() as u64) {
+                if due || drain_now {
+                    // Read before the drain: every answer counted before it is drained.
+                    mark = ports.bell.answers();
                     drain(&ports, &mut world, &pids, &mut owners, true)?;
-                    ready_hint = 0;
                     if due || world.missing_answers() == 0 {
                         break;
                     }
                 }
-                if lockstep && ready_hint > 0 {
-                    // Answers are coming in but some are missing: give the core to the agents
-                    // for a moment instead of waking (and preempting one) for every `ready`.
-                    std::thread::sleep(READY_COALESCE);
+                if lockstep
+                    && ports
+                        .bell
+                        .want(mark.wrapping_add(world.missing_answers() as u32))
+                {
+                    // The missing answers may all be in already: no `ready` will come.
+                    drain_now = true;
+                    continue;
                 }
                 let mut timeout = deadline.saturating_duration_since(now);
                 if lockstep {
                     timeout = timeout.min(QUIET_SPELL);
                 }
                 let (go_on, ready, woke) = wait(timeout)?;
-                ready_hint += ready;
-                // Only a real quiet spell (nothing at all for `QUIET_SPELL`) forces a drain;
-                // an empty wake-up does not.
-                quiet = lockstep && !woke;
+                // A `ready`, or a real quiet spell (nothing at all for `QUIET_SPELL`: a lost
+                // event, an agent that answered twice), makes the world drain; a wake-up for a
+                // death or a trailing datagram does not.
+                drain_now = lockstep && (ready > 0 || !woke);
                 if !go_on {
                     interrupted = true;
                     break;
@@ -315,7 +322,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
                 ports.publish(|s| world.write_snapshot(EpisodeState::Finished, s))?;
-                ports.tick.notify()?;
+                ports.ring()?;
                 last_publish = Instant::now();
             }
             for shard in &ports.state {
