@@ -108,18 +108,20 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
         if ipc_transport::stop_requested() {
             break AgentExit::Signalled;
         }
-        // The world's pidfd is polled off the tick path, a few times a second.
-        if last_world_check.elapsed() >= HELLO_PERIOD {
+        // One clock read per pass (a tick's wake-up). The world's pidfd is polled off the tick
+        // path, a few times a second.
+        let now = Instant::now();
+        if now.duration_since(last_world_check) >= HELLO_PERIOD {
             if world.as_ref().is_some_and(PidFd::has_exited) {
                 break AgentExit::WorldGone;
             }
-            last_world_check = Instant::now();
+            last_world_check = now;
         }
         // Read the ring count before looking for a snapshot: a ring in between makes the
         // wait below return at once, so no tick is ever slept through.
         let seen = ports.bell.rings();
         if let Some(sample) = ports.snapshot.receive()? {
-            last_seen = Instant::now();
+            last_seen = now;
             let snap = sample.payload();
             if world.as_ref().map(|w| w.pid) != Some(snap.world_pid) {
                 world = PidFd::open(snap.world_pid).ok();
@@ -171,22 +173,22 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
                 }
                 _ => {
                     drop(sample);
-                    if last_hello.elapsed() >= HELLO_PERIOD {
+                    if now.duration_since(last_hello) >= HELLO_PERIOD {
                         ports.send(&hello)?;
-                        last_hello = Instant::now();
+                        last_hello = now;
                     }
                 }
             }
-        } else if last_answered.is_none() && last_hello.elapsed() >= HELLO_PERIOD {
+        } else if last_answered.is_none() && now.duration_since(last_hello) >= HELLO_PERIOD {
             ports.send(&hello)?;
-            last_hello = Instant::now();
+            last_hello = now;
         }
         let silence = if world.is_some() {
             HUNG_WORLD
         } else {
             opts.world_timeout
         };
-        if last_seen.elapsed() >= silence {
+        if now.duration_since(last_seen) >= silence {
             break AgentExit::WorldGone;
         }
         ports.bell.wait(seen, HELLO_PERIOD);
