@@ -385,3 +385,97 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
         );
     }
 }
+
+#[test]
+fn a_scribbled_tick_bell_slows_a_lockstep_episode_but_never_hangs_it() {
+    let dir = scratch("scribble");
+    let scn = dir.join("scenario.toml");
+    std::fs::write(
+        &scn,
+        format!(
+            "name = \"scribble\"\nseed = 5\n[map]\npath = \"{}\"\n[robots]\ncount = 6\n\
+             [tasks]\ncount = 80\nwindow = 6\n[sim]\nmode = \"lockstep\"\nmax_time_s = 3000.0\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    let run_id = format!("sb{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let world = spawn_world(scn_s, &run_id, &out);
+    let agents: Vec<Child> = (0..6).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
+
+    // A hostile process with the bell mapped writes garbage into the counters agents may
+    // write (`answers`, the world's `want` mark) every 0.2 ms until the world is done.
+    let space = RunSpace::new(&run_id).unwrap();
+    let bell = ipc_transport::TickBell::path(&space);
+    let start = Instant::now();
+    while std::fs::metadata(&bell).map_or(0, |m| m.len()) < 4096 {
+        assert!(start.elapsed() < WATCHDOG, "watchdog: no bell");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mut world = world;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&bell)
+        .unwrap();
+    // SAFETY: a shared mapping of the bell's one page, written only through atomics below.
+    let page = unsafe {
+        libc::mmap(
+            std::ptr::null_mut(),
+            4096,
+            libc::PROT_READ | libc::PROT_WRITE,
+            libc::MAP_SHARED,
+            std::os::fd::AsRawFd::as_raw_fd(&file),
+            0,
+        )
+    };
+    assert_ne!(page, libc::MAP_FAILED);
+    assert!(
+        world.try_wait().unwrap().is_none(),
+        "the episode must still run while the bell is scribbled on"
+    );
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let addr = page as usize;
+    let scribbles = std::thread::scope(|s| {
+        let scribbler = s.spawn(|| {
+            let page = addr as *mut u8;
+            // SAFETY: offsets 128 and 192 of the live page are the aligned `answers` and `want`
+            // words (ipc-transport's layout assertions).
+            let (answers, want) = unsafe {
+                (
+                    &*(page.add(128) as *const std::sync::atomic::AtomicU32),
+                    &*(page.add(192) as *const std::sync::atomic::AtomicU32),
+                )
+            };
+            let mut x = 0x9e37_79b9_u32;
+            let mut n = 0u64;
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                answers.store(x, std::sync::atomic::Ordering::SeqCst);
+                want.store(x.rotate_left(7), std::sync::atomic::Ordering::SeqCst);
+                n += 1;
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            n
+        });
+        wait_watched(world, "world");
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        scribbler.join().unwrap()
+    });
+    // SAFETY: unmapping the mapping made above; nothing refers to it any more.
+    unsafe { libc::munmap(page, 4096) };
+    for a in agents {
+        wait_watched(a, "agent");
+    }
+    assert!(scribbles > 100, "only {scribbles} scribbles");
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["tasks_lost"], 0);
+    assert_eq!(s["tasks_delivered"], s["tasks_total"]);
+    drop(file);
+    assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
+}

@@ -378,8 +378,14 @@ mod tests {
         assert!(e.contains("not a tick bell"), "{e}");
         // The world replaces whatever was there.
         let world = TickBell::create(&space).unwrap();
-        assert!(TickBell::open(&space).is_ok());
-        drop(world);
+        let old = TickBell::open(&space).unwrap();
+        world.ring().unwrap();
+        // A second world (after a crash) makes a fresh bell; an agent still holding the old one
+        // keeps a valid mapping of the unlinked page, and a fresh open finds the new bell.
+        let world2 = TickBell::create(&space).unwrap();
+        assert_eq!(old.rings(), 1, "the old page stays mapped and readable");
+        assert_eq!(TickBell::open(&space).unwrap().rings(), 0, "a fresh bell");
+        drop((old, world, world2));
         space.remove_all().unwrap();
         assert!(space.leftovers().is_empty());
     }
