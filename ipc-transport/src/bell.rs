@@ -24,7 +24,9 @@
 //! agent still mapping it can never fault). Agents map it writable (they count their answers);
 //! a misbehaving agent that scribbles on it can cause early or late wake-ups, never a hang:
 //! the world's waits all have a timeout, and it drains every answer that is in whatever the
-//! counters say. The page records the pid of
+//! counters say. (A process that truncates the file makes every process that maps it fault:
+//! the same holds for iceoryx2's own shared-memory files; the run's files are only as safe as
+//! the user account that owns them.) The page records the pid of
 //! the world that created it, which agents compare with the snapshot's `world_pid` to notice a
 //! bell of an earlier world.
 
@@ -44,19 +46,20 @@ const VERSION: u32 = 1;
 /// Size of the mapping (one page).
 const PAGE: usize = 4096;
 
-/// The shared page. The counter sits on its own cache line.
+/// The shared page. Each counter sits on its own cache line. Every field is atomic (the padding
+/// too): other processes write this memory.
 #[repr(C, align(64))]
 struct Page {
     magic: AtomicU32,
     version: AtomicU32,
     world_pid: AtomicU32,
-    _header: [u32; 13],
+    _header: [AtomicU32; 13],
     /// Bumped once per published snapshot; the futex word.
     rings: AtomicU32,
-    _rings_line: [u32; 15],
+    _rings_line: [AtomicU32; 15],
     /// Bumped by agents, once per published state.
     answers: AtomicU32,
-    _answers_line: [u32; 15],
+    _answers_line: [AtomicU32; 15],
     /// The world's wake-up mark: the `answers` value whose bump sends `ready`.
     want: AtomicU32,
 }
@@ -96,11 +99,23 @@ impl TickBell {
     }
 
     /// Creates the bell of `space` for the world: a new zeroed page (replacing any bell an
-    /// earlier world left), stamped with this process's pid.
+    /// earlier, dead world left), stamped with this process's pid. Fails while the world that
+    /// made the existing bell is still alive: a second world must not take over its agents.
     pub fn create(space: &RunSpace) -> Result<Self, Error> {
         let path = Self::path(space);
         std::fs::create_dir_all(space.root())
             .map_err(|e| format!("cannot create {}: {e}", space.root().display()))?;
+        if let Ok(old) = Self::open(space) {
+            let pid = old.world_pid();
+            if pid != std::process::id() && crate::PidFd::open(pid).is_ok_and(|p| !p.has_exited()) {
+                return Err(format!(
+                    "run {} already has a live world (pid {pid}); stop it, or remove a stale \
+                     run with `dcmrta clean --run-id {}`",
+                    space.run_id, space.run_id
+                )
+                .into());
+            }
+        }
         let _ = std::fs::remove_file(&path);
         let file = OpenOptions::new()
             .read(true)
@@ -255,6 +270,15 @@ impl TickBell {
         reached(p.answers.load(Ordering::SeqCst), mark)
     }
 
+    /// Asks for no `ready` at all (world, realtime: it drains at the deadline).
+    pub fn want_nothing(&self) {
+        let p = self.page();
+        p.want.store(
+            p.answers.load(Ordering::SeqCst).wrapping_add(1 << 31),
+            Ordering::SeqCst,
+        );
+    }
+
     /// Counts one published answer (agent; call it after the publish). Returns true when this
     /// answer reaches the world's mark: the caller then sends the `ready` event.
     pub fn answered(&self) -> bool {
@@ -386,6 +410,19 @@ mod tests {
         assert_eq!(old.rings(), 1, "the old page stays mapped and readable");
         assert_eq!(TickBell::open(&space).unwrap().rings(), 0, "a fresh bell");
         drop((old, world, world2));
+        // A bell whose world is alive (another process) is not taken over.
+        let mut other = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let world = TickBell::create(&space).unwrap();
+        world.page().world_pid.store(other.id(), Ordering::Relaxed);
+        let e = TickBell::create(&space).unwrap_err().to_string();
+        assert!(e.contains("already has a live world"), "{e}");
+        other.kill().unwrap();
+        other.wait().unwrap();
+        assert!(TickBell::create(&space).is_ok(), "its world is gone now");
+        drop(world);
         space.remove_all().unwrap();
         assert!(space.leftovers().is_empty());
     }

@@ -172,6 +172,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         );
 
         // --- ticks ---
+        if f.sim.mode == Mode::Realtime {
+            // Realtime drains at the deadline: no answer needs to send `ready`.
+            ports.bell.want_nothing();
+        }
         let started = Instant::now();
         let period = Duration::from_secs_f64(f.sim.dt_s as f64 / f.sim.realtime_factor);
         let mut tick_ms = Vec::new();
@@ -183,9 +187,10 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let mut interrupted = false;
         loop {
             let tick_start = Instant::now();
-            let delivered = ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
-            // Every answer to this snapshot is counted after this mark.
+            // Read before the publish: every answer to this snapshot is counted after it (what
+            // else is counted after it, a late answer or a hello, can only wake the world early).
             let mut mark = ports.bell.answers();
+            let delivered = ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
             ports.ring()?;
             // Running out of fds is silent in iceoryx2: robots just stop getting snapshots.
             // The snapshot must reach every live robot.
