@@ -65,10 +65,16 @@ fn every_policy_returns_an_available_task_or_none_and_is_deterministic() {
                         "{name} seed {seed}: chose unavailable task {id}"
                     );
                 }
-                None => assert!(
-                    o.available().next().is_none(),
-                    "{name} seed {seed}: stayed idle with tasks available"
-                ),
+                None => {
+                    let policy = by_name(name).unwrap();
+                    assert!(
+                        o.available().next().is_none()
+                            || policy.may_defer()
+                                && o.available()
+                                    .all(|t| crate::policy::defer::someone_sooner(&o, t)),
+                        "{name} seed {seed}: stayed idle with tasks available"
+                    )
+                }
             }
             assert_eq!(by_name(name).unwrap().name(), *name);
         }
@@ -137,11 +143,19 @@ fn every_policy_handles_many_robots_and_a_large_window() {
         .collect();
     let o = obs(&tasks, &others);
     for name in POLICY_NAMES {
-        let id = by_name(name).unwrap().choose(&o).unwrap();
-        assert!(
-            tasks.iter().any(|t| t.id == id && t.is_available()),
-            "{name}"
-        );
+        let mut policy = by_name(name).unwrap();
+        match policy.choose(&o) {
+            Some(id) => assert!(
+                tasks.iter().any(|t| t.id == id && t.is_available()),
+                "{name}"
+            ),
+            None => assert!(
+                policy.may_defer()
+                    && o.available()
+                        .all(|t| crate::policy::defer::someone_sooner(&o, t)),
+                "{name} stayed idle with tasks available"
+            ),
+        }
     }
 }
 

@@ -16,7 +16,7 @@
 //! ([`Policy::lazy_distances`]).
 
 use super::{Policy, argmin_by_key};
-use crate::observation::{Observation, distance};
+use crate::observation::{Observation, TaskView, distance};
 
 /// Weight of the chaining distance (dimensionless: metres per metre).
 pub const CHAIN_WEIGHT: f32 = 0.25;
@@ -37,28 +37,37 @@ impl Policy for Lookahead {
     }
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
-        let v = obs.max_speed;
-        argmin_by_key(obs, |t| {
-            let chain = obs
-                .tasks
-                .iter()
-                .filter(|u| u.id != t.id)
-                .map(|u| distance(t.destination, u.origin))
-                .fold(f32::INFINITY, f32::min);
-            let soonest_other_m = obs
-                .others
-                .iter()
-                .map(|r| r.busy_s.max(0.0) * v + distance(r.position, t.origin))
-                .fold(f32::INFINITY, f32::min);
-            let chain = if chain.is_finite() { chain } else { 0.0 };
-            let late = if soonest_other_m.is_finite() {
-                (t.pickup_distance_m - soonest_other_m).max(0.0)
-            } else {
-                0.0
-            };
-            t.pickup_distance_m + CHAIN_WEIGHT * chain + YIELD_WEIGHT * late
-        })
+        argmin_by_key(obs, |t| cost(obs, t, YIELD_WEIGHT))
     }
+}
+
+/// Metres (at max speed) until the soonest robot of `obs.others` could be at `origin`: its
+/// `busy_s` plus the straight line from its position (+inf with no other robot).
+pub(crate) fn soonest_other_m(obs: &Observation, origin: [f32; 2]) -> f32 {
+    let v = obs.max_speed;
+    obs.others
+        .iter()
+        .map(|r| r.busy_s.max(0.0) * v + distance(r.position, origin))
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// The look-ahead cost of task `t`: pickup distance + [`CHAIN_WEIGHT`] × chaining distance +
+/// `yield_weight` × lateness behind the soonest other robot (see the module doc).
+pub(crate) fn cost(obs: &Observation, t: &TaskView, yield_weight: f32) -> f32 {
+    let chain = obs
+        .tasks
+        .iter()
+        .filter(|u| u.id != t.id)
+        .map(|u| distance(t.destination, u.origin))
+        .fold(f32::INFINITY, f32::min);
+    let soonest = soonest_other_m(obs, t.origin);
+    let chain = if chain.is_finite() { chain } else { 0.0 };
+    let late = if soonest.is_finite() {
+        (t.pickup_distance_m - soonest).max(0.0)
+    } else {
+        0.0
+    };
+    t.pickup_distance_m + CHAIN_WEIGHT * chain + yield_weight * late
 }
 
 #[cfg(test)]

@@ -10,15 +10,18 @@
 //! | `auction` | a sequential single-item auction among the idle robots the decider knows |
 //! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
 //! | `attention` | the learned attention network ([`crate::model`]), greedy decoding |
+//! | `defer` | an experiment: `lookahead` that claims nothing while another robot is sooner for every task |
 
 pub mod attention;
 mod auction;
+pub mod defer;
 pub mod lookahead;
 mod nearest;
 mod regret;
 
 pub use attention::{Attention, Decoding, default_weights};
 pub use auction::Auction;
+pub use defer::Defer;
 pub use lookahead::Lookahead;
 pub use nearest::Nearest;
 pub use regret::Regret;
@@ -44,10 +47,24 @@ pub trait Policy: Send {
     fn lazy_distances(&self) -> bool {
         false
     }
+
+    /// True when the policy may return `None` while tasks are available (it defers them to
+    /// robots that would reach them sooner, `defer`). Default: false (`None` only when nothing
+    /// is available).
+    fn may_defer(&self) -> bool {
+        false
+    }
 }
 
 /// Names accepted by [`by_name`].
-pub const POLICY_NAMES: &[&str] = &["nearest", "regret", "auction", "lookahead", "attention"];
+pub const POLICY_NAMES: &[&str] = &[
+    "nearest",
+    "regret",
+    "auction",
+    "lookahead",
+    "attention",
+    "defer",
+];
 
 /// Why a policy could not be built.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -97,6 +114,7 @@ pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, Poli
         "regret" => Ok(Box::new(Regret)),
         "auction" => Ok(Box::new(Auction)),
         "lookahead" => Ok(Box::new(Lookahead)),
+        "defer" => Ok(Box::new(Defer)),
         "attention" => {
             let path = weights.map_or_else(default_weights, Path::to_path_buf);
             Ok(Box::new(Attention::load(&path)?))
