@@ -19,7 +19,7 @@ fn sim(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn every_policy_completes_the_quick_episode() {
-    for policy in ["auction", "attention"] {
+    for policy in ["auction", "attention", "defer"] {
         let out = scratch(&format!("policy-{policy}"));
         let o = sim(&[
             "sim",
