@@ -2,9 +2,9 @@
 //!
 //! It opens the run's services (retrying while the world starts), says hello (a state with
 //! status `Waiting` and its pid) until the world admits it, then sleeps on the run's
-//! [`TickBell`] (a futex): on each new snapshot it runs the brain once and publishes its state. It leaves
-//! cleanly when the world says the episode is finished, on SIGINT/SIGTERM, or when the world has
-//! been silent for [`AgentOptions::world_timeout`] (the world died).
+//! [`TickBell`] (a futex): on each new snapshot it runs the brain once and publishes its state.
+//! It leaves cleanly when the world says the episode is finished, on SIGINT/SIGTERM, or when the
+//! world has been silent for [`AgentOptions::world_timeout`] (the world died).
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
