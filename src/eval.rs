@@ -70,8 +70,10 @@ pub struct RunRow {
     pub tasks: usize,
     /// Makespan; seconds (the simulated time at the end when not completed).
     pub makespan_s: f64,
-    /// Total travel delay; seconds.
+    /// Total travel delay (pickup − claim); seconds.
     pub ttd_s: f64,
+    /// Total pickup delay (pickup − release); seconds. NaN in rows written before it existed.
+    pub pickup_delay_s: f64,
     /// Tasks per minute.
     pub throughput_per_min: f64,
     /// Robot–robot collisions.
@@ -88,12 +90,12 @@ pub struct RunRow {
     pub git_rev: String,
 }
 
-const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev";
+const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev,pickup_delay_s";
 
 impl RunRow {
     fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{}",
+            "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{},{:.3}",
             self.scenario,
             self.map,
             self.agents,
@@ -110,14 +112,16 @@ impl RunRow {
             self.min_separation_m,
             self.decision_us_mean,
             self.wall_s,
-            self.git_rev
+            self.git_rev,
+            self.pickup_delay_s
         )
     }
 
-    /// Parses a row written by [`RunRow::csv`].
+    /// Parses a row written by [`RunRow::csv`] (or by a build before `pickup_delay_s`, whose
+    /// 17 columns lack it: it is NaN then).
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 17 {
+        if f.len() != 17 && f.len() != 18 {
             return None;
         }
         Some(Self {
@@ -131,6 +135,10 @@ impl RunRow {
             tasks: f[7].parse().ok()?,
             makespan_s: f[8].parse().ok()?,
             ttd_s: f[9].parse().ok()?,
+            pickup_delay_s: match f.get(17) {
+                Some(v) => v.parse().ok()?,
+                None => f64::NAN,
+            },
             throughput_per_min: f[10].parse().ok()?,
             collisions_agent_agent: f[11].parse().ok()?,
             collisions_agent_obstacle: f[12].parse().ok()?,
@@ -188,6 +196,10 @@ pub struct SummaryRow {
     pub ttd_vs_nearest_pct: f64,
     /// Seeds where this policy's TTD is below nearest's (of the seeds both ran).
     pub ttd_wins: usize,
+    /// Mean total pickup delay (pickup − release) and CI half-width; seconds.
+    pub pickup_delay_s: (f64, f64),
+    /// Change of mean pickup delay vs nearest; percent.
+    pub pickup_delay_vs_nearest_pct: f64,
     /// Mean brain time per robot tick; microseconds.
     pub decision_us_mean: f64,
 }
@@ -214,7 +226,8 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
         let collisions = mean_ci95(&col(&|r| {
             (r.collisions_agent_agent + r.collisions_agent_obstacle) as f64
         }));
-        let (mut dm, mut dt, mut wins) = (f64::NAN, f64::NAN, 0);
+        let pickup_delay = mean_ci95(&col(&|r| r.pickup_delay_s));
+        let (mut dm, mut dt, mut dp, mut wins) = (f64::NAN, f64::NAN, f64::NAN, 0);
         if let Some(n) = nearest {
             // Same seeds only.
             let paired: Vec<(&RunRow, &RunRow)> = g
@@ -227,8 +240,11 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
                 let near_m = paired.iter().map(|p| p.1.makespan_s).sum::<f64>() / k;
                 let mine_t = paired.iter().map(|p| p.0.ttd_s).sum::<f64>() / k;
                 let near_t = paired.iter().map(|p| p.1.ttd_s).sum::<f64>() / k;
+                let mine_p = paired.iter().map(|p| p.0.pickup_delay_s).sum::<f64>() / k;
+                let near_p = paired.iter().map(|p| p.1.pickup_delay_s).sum::<f64>() / k;
                 dm = 100.0 * (mine_m / near_m - 1.0);
                 dt = 100.0 * (mine_t / near_t - 1.0);
+                dp = 100.0 * (mine_p / near_p - 1.0);
                 wins = paired.iter().filter(|p| p.0.ttd_s < p.1.ttd_s).count();
             }
         }
@@ -244,6 +260,8 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
             makespan_vs_nearest_pct: dm,
             ttd_vs_nearest_pct: dt,
             ttd_wins: wins,
+            pickup_delay_s: pickup_delay,
+            pickup_delay_vs_nearest_pct: dp,
             decision_us_mean: g.iter().map(|r| r.decision_us_mean).sum::<f64>() / g.len() as f64,
         });
     }
@@ -253,7 +271,7 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
 /// The summary as a Markdown table.
 pub fn summary_markdown(s: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "| scenario | robots | policy | runs (completed) | makespan s (95 % CI) | Δ makespan vs nearest | TTD s (95 % CI) | Δ TTD vs nearest | TTD wins | collisions (95 % CI) | brain µs/tick |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| scenario | robots | policy | runs (completed) | makespan s (95 % CI) | Δ makespan vs nearest | TTD s (95 % CI) | Δ TTD vs nearest | TTD wins | Δ pickup delay vs nearest | collisions (95 % CI) | brain µs/tick |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in s {
         let pct = |x: f64| {
@@ -265,7 +283,7 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
         };
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} ({}) | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {:.1} ± {:.1} | {:.0} |",
+            "| {} | {} | {} | {} ({}) | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {} | {:.1} ± {:.1} | {:.0} |",
             r.scenario,
             r.agents,
             r.policy,
@@ -279,6 +297,7 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
             pct(r.ttd_vs_nearest_pct),
             r.ttd_wins,
             r.runs,
+            pct(r.pickup_delay_vs_nearest_pct),
             r.collisions.0,
             r.collisions.1,
             r.decision_us_mean
@@ -289,12 +308,12 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
 
 fn summary_csv(s: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "scenario,agents,policy,runs,completed,makespan_mean_s,makespan_ci95_s,ttd_mean_s,ttd_ci95_s,collisions_mean,collisions_ci95,makespan_vs_nearest_pct,ttd_vs_nearest_pct,ttd_wins,decision_us_mean\n",
+        "scenario,agents,policy,runs,completed,makespan_mean_s,makespan_ci95_s,ttd_mean_s,ttd_ci95_s,collisions_mean,collisions_ci95,makespan_vs_nearest_pct,ttd_vs_nearest_pct,ttd_wins,decision_us_mean,pickup_delay_mean_s,pickup_delay_ci95_s,pickup_delay_vs_nearest_pct\n",
     );
     for r in s {
         let _ = writeln!(
             t,
-            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{:.2}",
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{:.2},{:.3},{:.3},{:.3}",
             r.scenario,
             r.agents,
             r.policy,
@@ -309,7 +328,10 @@ fn summary_csv(s: &[SummaryRow]) -> String {
             r.makespan_vs_nearest_pct,
             r.ttd_vs_nearest_pct,
             r.ttd_wins,
-            r.decision_us_mean
+            r.decision_us_mean,
+            r.pickup_delay_s.0,
+            r.pickup_delay_s.1,
+            r.pickup_delay_vs_nearest_pct
         );
     }
     t
@@ -361,6 +383,7 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         tasks: s.tasks_total,
         makespan_s: s.makespan_s.unwrap_or(s.sim_time_s),
         ttd_s: s.ttd_s,
+        pickup_delay_s: s.pickup_delay_s,
         throughput_per_min: s.throughput_per_min,
         collisions_agent_agent: s.collisions_agent_agent,
         collisions_agent_obstacle: s.collisions_agent_obstacle,
@@ -562,6 +585,7 @@ mod tests {
             tasks: 5,
             makespan_s: 100.0,
             ttd_s: ttd,
+            pickup_delay_s: ttd + 20.0,
             throughput_per_min: 3.0,
             collisions_agent_agent: 1,
             collisions_agent_obstacle: 0,
@@ -572,7 +596,11 @@ mod tests {
         };
         let r = row("nearest", 1, 50.0);
         let back = RunRow::parse(&r.csv()).unwrap();
-        assert_eq!(back.ttd_s, 50.0);
+        assert_eq!((back.ttd_s, back.pickup_delay_s), (50.0, 70.0));
+        // A row of a build before pickup_delay_s: 17 columns, the delay unknown.
+        let old = r.csv().rsplit_once(',').unwrap().0.to_string();
+        let back = RunRow::parse(&old).unwrap();
+        assert!(back.pickup_delay_s.is_nan() && back.ttd_s == 50.0);
         let rows = vec![
             row("nearest", 1, 50.0),
             row("nearest", 2, 70.0),

@@ -100,6 +100,7 @@ fn sim_writes_every_result_file_with_seed_and_scenario() {
         "tasks_lost",
         "makespan_s",
         "ttd_s",
+        "pickup_delay_s",
         "throughput_per_min",
         "collisions_agent_agent",
         "collisions_agent_obstacle",
@@ -122,6 +123,25 @@ fn sim_writes_every_result_file_with_seed_and_scenario() {
         tasks.lines().count(),
         1 + s["tasks_total"].as_u64().unwrap() as usize
     );
+    // TTD sums pickup − claim, the pickup delay pickup − release, over the tasks picked up.
+    let (mut ttd, mut delay) = (0.0, 0.0);
+    for row in tasks.lines().skip(1) {
+        let c: Vec<&str> = row.split(',').collect();
+        let t = |k: usize| c[k].parse::<f64>().ok();
+        if let (Some(release), Some(claim), Some(pickup)) = (t(5), t(6), t(7)) {
+            ttd += pickup - claim;
+            delay += pickup - release;
+        }
+    }
+    let (s_ttd, s_delay) = (
+        s["ttd_s"].as_f64().unwrap(),
+        s["pickup_delay_s"].as_f64().unwrap(),
+    );
+    assert!(
+        (s_ttd - ttd).abs() < 0.1 && (s_delay - delay).abs() < 0.1,
+        "{s_ttd} {ttd} {s_delay} {delay}"
+    );
+    assert!(s_delay > s_ttd, "tasks wait before they are claimed");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("delivered") && stdout.contains("makespan"),

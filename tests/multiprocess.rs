@@ -38,6 +38,7 @@ fn lockstep_run_matches_sim_exactly() {
         "ticks",
         "makespan_s",
         "ttd_s",
+        "pickup_delay_s",
         "collisions_agent_agent",
         "tasks_delivered",
     ] {

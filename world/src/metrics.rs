@@ -114,6 +114,10 @@ pub struct TaskFigures {
     pub makespan_s: Option<f64>,
     /// Total travel delay: sum over picked-up tasks of (pickup − claim); seconds.
     pub ttd_s: f64,
+    /// Total pickup delay: sum over picked-up tasks of (pickup − release); seconds. Unlike TTD
+    /// it includes the time a task waited unclaimed, so a policy cannot lower it by deferring
+    /// its claims.
+    pub pickup_delay_s: f64,
     /// Delivered tasks per minute of simulated time.
     pub throughput_per_min: f64,
     /// Delivered tasks.
@@ -128,12 +132,16 @@ impl TaskFigures {
     /// Figures of `book` at simulated time `now_s`.
     pub fn of(book: &TaskBook, now_s: f64) -> Self {
         let mut ttd = 0.0;
+        let mut pickup_delay = 0.0;
         let mut last_delivery: f64 = 0.0;
         let mut undelivered = 0;
         let mut lost = 0;
         for r in book.records() {
             if let (Some(c), Some(p)) = (r.claim_s, r.pickup_s) {
                 ttd += p - c;
+            }
+            if let (Some(rel), Some(p)) = (r.release_s, r.pickup_s) {
+                pickup_delay += p - rel;
             }
             match r.phase {
                 TaskPhase::Delivered => {
@@ -152,6 +160,7 @@ impl TaskFigures {
         Self {
             makespan_s: book.all_delivered().then_some(last_delivery),
             ttd_s: ttd,
+            pickup_delay_s: pickup_delay,
             throughput_per_min: if span > 0.0 {
                 delivered as f64 / (span / 60.0)
             } else {

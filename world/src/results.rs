@@ -74,6 +74,10 @@ pub struct Summary {
     pub makespan_s: Option<f64>,
     /// Total travel delay: sum over tasks of pickup − claim; seconds.
     pub ttd_s: f64,
+    /// Total pickup delay: sum over tasks of pickup − release (TTD plus the time tasks waited
+    /// unclaimed); seconds. Absent (0) in summaries written before it existed.
+    #[serde(default)]
+    pub pickup_delay_s: f64,
     /// Delivered tasks per minute of simulated time.
     pub throughput_per_min: f64,
     /// Robot–robot collisions (contact episodes).
@@ -136,6 +140,7 @@ impl Summary {
             tasks_reopened: m.tasks_reopened,
             makespan_s: t.makespan_s,
             ttd_s: t.ttd_s,
+            pickup_delay_s: t.pickup_delay_s,
             throughput_per_min: t.throughput_per_min,
             collisions_agent_agent: m.collisions_agent_agent,
             collisions_agent_obstacle: m.collisions_agent_obstacle,
@@ -185,8 +190,8 @@ impl Summary {
         );
         let _ = writeln!(
             s,
-            "  makespan  {makespan}   TTD {:.1} s   throughput {:.2} tasks/min",
-            self.ttd_s, self.throughput_per_min
+            "  makespan  {makespan}   TTD {:.1} s   pickup delay {:.1} s   throughput {:.2} tasks/min",
+            self.ttd_s, self.pickup_delay_s, self.throughput_per_min
         );
         let _ = writeln!(
             s,
