@@ -123,16 +123,20 @@ fn sim_writes_every_result_file_with_seed_and_scenario() {
         tasks.lines().count(),
         1 + s["tasks_total"].as_u64().unwrap() as usize
     );
-    // TTD sums pickup − claim, the pickup delay pickup − release, over the tasks picked up.
-    let (mut ttd, mut delay) = (0.0, 0.0);
+    // TTD sums pickup − claim, the pickup delay pickup − the order's release (0 for the
+    // generated tasks of quick.toml), over the tasks picked up; each task enters the window
+    // (tasks.csv's release_s) at or after its order's release.
+    let (mut ttd, mut delay, mut in_window) = (0.0, 0.0, 0.0);
     for row in tasks.lines().skip(1) {
         let c: Vec<&str> = row.split(',').collect();
         let t = |k: usize| c[k].parse::<f64>().ok();
-        if let (Some(release), Some(claim), Some(pickup)) = (t(5), t(6), t(7)) {
+        if let (Some(entry), Some(claim), Some(pickup)) = (t(5), t(6), t(7)) {
             ttd += pickup - claim;
-            delay += pickup - release;
+            delay += pickup;
+            in_window += pickup - entry;
         }
     }
+    assert!(delay >= in_window - 1e-6);
     let (s_ttd, s_delay) = (
         s["ttd_s"].as_f64().unwrap(),
         s["pickup_delay_s"].as_f64().unwrap(),

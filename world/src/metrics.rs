@@ -114,9 +114,12 @@ pub struct TaskFigures {
     pub makespan_s: Option<f64>,
     /// Total travel delay: sum over picked-up tasks of (pickup − claim); seconds.
     pub ttd_s: f64,
-    /// Total pickup delay: sum over picked-up tasks of (pickup − release); seconds. Unlike TTD
-    /// it includes the time a task waited unclaimed, so a policy cannot lower it by deferring
-    /// its claims.
+    /// Total pickup delay: sum over picked-up tasks of (pickup − the order's release time,
+    /// `TaskSpec::release_s`: 0 for generated tasks, the listed time for a task file); seconds.
+    /// Unlike TTD it includes the time a task waited unclaimed, in the window and before it,
+    /// so a policy cannot lower it by deferring its claims. (Measured from a task's entry into
+    /// the window it could: the window admits a task when another is booked, so deferring
+    /// claims also defers entries.)
     pub pickup_delay_s: f64,
     /// Delivered tasks per minute of simulated time.
     pub throughput_per_min: f64,
@@ -140,8 +143,8 @@ impl TaskFigures {
             if let (Some(c), Some(p)) = (r.claim_s, r.pickup_s) {
                 ttd += p - c;
             }
-            if let (Some(rel), Some(p)) = (r.release_s, r.pickup_s) {
-                pickup_delay += p - rel;
+            if let Some(p) = r.pickup_s {
+                pickup_delay += p - r.spec.release_s;
             }
             match r.phase {
                 TaskPhase::Delivered => {

@@ -74,8 +74,9 @@ pub struct Summary {
     pub makespan_s: Option<f64>,
     /// Total travel delay: sum over tasks of pickup − claim; seconds.
     pub ttd_s: f64,
-    /// Total pickup delay: sum over tasks of pickup − release (TTD plus the time tasks waited
-    /// unclaimed); seconds. Absent (0) in summaries written before it existed.
+    /// Total pickup delay: sum over tasks of pickup − the order's release time (TTD plus the
+    /// time tasks waited unclaimed, in the window and before); seconds. Absent (0) in summaries
+    /// written before it existed.
     #[serde(default)]
     pub pickup_delay_s: f64,
     /// Delivered tasks per minute of simulated time.
