@@ -1,8 +1,8 @@
 //! `dcmrta eval`: a grid of in-process simulations — scenarios (layouts) × robot counts ×
 //! policies × seeds — with one CSV row per run (`runs.csv`) and a summary per (scenario, robot
-//! count, policy): mean and 95 % confidence interval of makespan, TTD and collisions, and the
-//! change of the means versus `nearest` on the same scenario, robot count and seeds
-//! (`summary.csv`, `summary.md`).
+//! count, policy): mean and 95 % confidence interval of makespan, TTD, pickup delay and
+//! collisions, and the change of the means versus `nearest` on the same scenario, robot count
+//! and seeds (`summary.csv`, `summary.md`).
 //!
 //! Every run is `dcmrta::sim::simulate`, i.e. the same referee and brains as `dcmrta sim` and
 //! `dcmrta run`. Runs are spread over `threads` worker threads; each run is single-threaded.
@@ -72,7 +72,8 @@ pub struct RunRow {
     pub makespan_s: f64,
     /// Total travel delay (pickup − claim); seconds.
     pub ttd_s: f64,
-    /// Total pickup delay (pickup − release); seconds. NaN in rows written before it existed.
+    /// Total pickup delay (pickup − the order's release); seconds. NaN in rows written before it
+    /// existed.
     pub pickup_delay_s: f64,
     /// Tasks per minute.
     pub throughput_per_min: f64,
@@ -196,7 +197,7 @@ pub struct SummaryRow {
     pub ttd_vs_nearest_pct: f64,
     /// Seeds where this policy's TTD is below nearest's (of the seeds both ran).
     pub ttd_wins: usize,
-    /// Mean total pickup delay (pickup − release) and CI half-width; seconds.
+    /// Mean total pickup delay (pickup − the order's release) and CI half-width; seconds.
     pub pickup_delay_s: (f64, f64),
     /// Change of mean pickup delay vs nearest; percent.
     pub pickup_delay_vs_nearest_pct: f64,
