@@ -61,6 +61,16 @@ impl Observation<'_> {
     pub fn available(&self) -> impl Iterator<Item = &TaskView> {
         self.tasks.iter().filter(|t| t.is_available())
     }
+
+    /// Metres (at max speed) until the soonest of the other robots could be at `origin`: the
+    /// straight line from its position plus its remaining busy time at max speed (+inf with no
+    /// other robot). The estimate `regret`, `lookahead` and `defer` share.
+    pub fn soonest_other_m(&self, origin: [f32; 2]) -> f32 {
+        self.others
+            .iter()
+            .map(|r| distance(r.position, origin) + r.busy_s.max(0.0) * self.max_speed)
+            .fold(f32::INFINITY, f32::min)
+    }
 }
 
 #[cfg(test)]

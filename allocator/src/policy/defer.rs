@@ -17,7 +17,7 @@
 //! The two constants were picked on training seeds 101–110 of the four 10-robot layouts
 //! (yielding 0/1/2/4 × margin 0/0.5/1/2 m), never on the evaluation seeds.
 
-use super::lookahead::{cost, soonest_other_m};
+use super::lookahead::cost;
 use super::{Policy, argmin_by_key};
 use crate::observation::{Observation, TaskView, distance};
 
@@ -34,7 +34,7 @@ pub struct Defer;
 /// True when some robot of `obs.others` would reach `t`'s origin more than
 /// [`DEFER_MARGIN_M`] sooner than the decider.
 pub fn someone_sooner(obs: &Observation, t: &TaskView) -> bool {
-    distance(obs.me.position, t.origin) - soonest_other_m(obs, t.origin) > DEFER_MARGIN_M
+    distance(obs.me.position, t.origin) - obs.soonest_other_m(t.origin) > DEFER_MARGIN_M
 }
 
 impl Policy for Defer {

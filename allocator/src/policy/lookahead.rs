@@ -41,16 +41,6 @@ impl Policy for Lookahead {
     }
 }
 
-/// Metres (at max speed) until the soonest robot of `obs.others` could be at `origin`: its
-/// `busy_s` plus the straight line from its position (+inf with no other robot).
-pub(crate) fn soonest_other_m(obs: &Observation, origin: [f32; 2]) -> f32 {
-    let v = obs.max_speed;
-    obs.others
-        .iter()
-        .map(|r| r.busy_s.max(0.0) * v + distance(r.position, origin))
-        .fold(f32::INFINITY, f32::min)
-}
-
 /// The look-ahead cost of task `t`: pickup distance + [`CHAIN_WEIGHT`] × chaining distance +
 /// `yield_weight` × lateness behind the soonest other robot (see the module doc).
 pub(crate) fn cost(obs: &Observation, t: &TaskView, yield_weight: f32) -> f32 {
@@ -60,7 +50,7 @@ pub(crate) fn cost(obs: &Observation, t: &TaskView, yield_weight: f32) -> f32 {
         .filter(|u| u.id != t.id)
         .map(|u| distance(t.destination, u.origin))
         .fold(f32::INFINITY, f32::min);
-    let soonest = soonest_other_m(obs, t.origin);
+    let soonest = obs.soonest_other_m(t.origin);
     let chain = if chain.is_finite() { chain } else { 0.0 };
     let late = if soonest.is_finite() {
         (t.pickup_distance_m - soonest).max(0.0)

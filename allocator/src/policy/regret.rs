@@ -7,7 +7,7 @@
 //! before it is free (`busy_s · max_speed`). With no other robot, regret reduces to nearest.
 
 use super::{Policy, argmin_by_key};
-use crate::observation::{Observation, distance};
+use crate::observation::Observation;
 
 /// Regret-based task selection.
 #[derive(Clone, Copy, Debug, Default)]
@@ -24,11 +24,7 @@ impl Policy for Regret {
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         argmin_by_key(obs, |t| {
-            let closest_other = obs
-                .others
-                .iter()
-                .map(|r| distance(r.position, t.origin) + r.busy_s.max(0.0) * obs.max_speed)
-                .fold(f32::INFINITY, f32::min);
+            let closest_other = obs.soonest_other_m(t.origin);
             if closest_other.is_finite() {
                 // maximise (other − own)  ⇔  minimise (own − other)
                 t.pickup_distance_m - closest_other
