@@ -244,6 +244,14 @@ struct TrainArgs {
     /// lateness behind the soonest other robot) besides the distance prior.
     #[arg(long)]
     lookahead_prior: bool,
+    /// Give the model a wait slot: it may claim nothing while every available task has a robot
+    /// that would reach it sooner, and decide again later.
+    #[arg(long)]
+    wait_action: bool,
+    /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
+    /// travel delay (0 would pay robots to wait for ever).
+    #[arg(long, default_value_t = 0.5)]
+    wait_cost: f64,
     /// No progress lines.
     #[arg(long)]
     quiet: bool,
@@ -517,6 +525,12 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 None => allocator::model::AttentionConfig::default(),
             };
             model.lookahead_prior |= a.lookahead_prior;
+            model.wait_action |= a.wait_action;
+            anyhow::ensure!(
+                a.wait_cost.is_finite() && a.wait_cost >= 0.0,
+                "--wait-cost: must be a finite number >= 0, got {}",
+                a.wait_cost
+            );
             let report = dcmrta::train::run(&dcmrta::train::TrainOptions {
                 scenarios: a.scenarios,
                 out: a.out,
@@ -534,6 +548,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     batch: a.batch,
                     lr: a.lr,
                     reward: a.reward,
+                    wait_cost: a.wait_cost,
                     validate_every: a.validate_every,
                     validate_instances: a.validate_instances,
                     ..Default::default()

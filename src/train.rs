@@ -341,6 +341,7 @@ impl Env for SimEnv {
                 .filter_map(|r| r.delivery_s)
                 .collect(),
             completed: t.makespan_s.is_some(),
+            wait_s: std::mem::take(&mut actor.wait_s),
         })
     }
 
@@ -369,7 +370,7 @@ pub(crate) fn single_threaded_candle() {
     }
 }
 
-const CURVE_HEADER: &str = "step,wall_s,cost_sample,cost_greedy,ttd_greedy_s,makespan_greedy_s,advantage,loss,grad_norm,decisions,distance_prior,val_ttd_s,val_nearest_ttd_s,val_makespan_s,val_nearest_makespan_s,val_delivered,val_nearest_delivered,val_score";
+const CURVE_HEADER: &str = "step,wall_s,cost_sample,cost_greedy,ttd_greedy_s,makespan_greedy_s,advantage,loss,grad_norm,decisions,distance_prior,val_ttd_s,val_nearest_ttd_s,val_makespan_s,val_nearest_makespan_s,val_delivered,val_nearest_delivered,val_score,wait_greedy_s,val_wait_s";
 
 fn curve_row(s: &StepStats, wall_s: f64, v: Option<&Validation>, reward: Reward) -> String {
     let mut row = format!(
@@ -401,6 +402,10 @@ fn curve_row(s: &StepStats, wall_s: f64, v: Option<&Validation>, reward: Reward)
             );
         }
         None => row.push_str(",,,,,,,"),
+    }
+    let _ = write!(row, ",{:.3},", s.wait_greedy_s);
+    if let Some(v) = v {
+        let _ = write!(row, "{:.3}", v.wait_s);
     }
     row
 }
@@ -543,11 +548,12 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
         let per_step = t0.elapsed().as_secs_f64();
         let validation = val.as_ref().map(|v| {
             format!(
-                "val TTD {:.1} vs nearest {:.1} ({:+.1} %), makespan {:+.1} %",
+                "val TTD {:.1} vs nearest {:.1} ({:+.1} %), makespan {:+.1} %, waited {:.1} s",
                 v.ttd_s,
                 v.nearest_ttd_s,
                 100.0 * (v.ttd_s / v.nearest_ttd_s - 1.0),
-                100.0 * (v.makespan_s / v.nearest_makespan_s - 1.0)
+                100.0 * (v.makespan_s / v.nearest_makespan_s - 1.0),
+                v.wait_s
             )
         });
         if let Some(text) = &validation

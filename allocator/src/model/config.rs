@@ -27,6 +27,13 @@ pub struct AttentionConfig {
     /// before this field existed load as `false`.
     #[serde(default)]
     pub lookahead_prior: bool,
+    /// A "wait" slot after the tasks: the decider may claim nothing this time and decide again
+    /// later, where every available task has another robot that would reach it sooner (the
+    /// condition of the `defer` rule, so the fleet cannot stall). Its logit is the log-sum-exp
+    /// of the task logits plus a learned gate (`decoder` module). Configs written before this
+    /// field existed load as `false`.
+    #[serde(default)]
+    pub wait_action: bool,
 }
 
 impl AttentionConfig {
@@ -83,6 +90,7 @@ impl Default for AttentionConfig {
             tanh_clip: 10.0,
             distance_scale_m: 32.0,
             lookahead_prior: false,
+            wait_action: false,
         }
     }
 }

@@ -9,6 +9,16 @@
 //! With [`AttentionConfig::lookahead_prior`] two more scalar priors join it, on the chaining
 //! distance and on the decider's lateness behind the soonest other robot (the `lookahead`
 //! policy's terms), so training can start from that stronger hand-made rule.
+//!
+//! With [`AttentionConfig::wait_action`] one more logit follows the tasks', the wait slot:
+//! `LSE(task logits) + g`, so that the probability of waiting is exactly `σ(g)` and the tasks
+//! share the rest in their own proportions. The gate is
+//! `g = G·κ·(D − w) + 10·b + q·u` with the reach `D = exp(ρ₀ + ρ₁ · ln(1 + n))`: wait while the
+//! busy distance `w` the decider would wait for ([`super::features`]) is below a reach that
+//! scales as a power of the number `n` of other robots, plus a learned bias and a learned
+//! direction `u` of the context query `q`. `κ` starts at [`WAIT_GAIN_START`] (a soft gate, so
+//! that sampled rollouts try both sides of the reach and training gets a signal), `ρ₀` and `ρ₁`
+//! at [`WAIT_REACH_START`], `b` and `u` at 0. The slot is masked where the decider may not wait.
 
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
@@ -19,6 +29,36 @@ use super::features::ME_FEATURES;
 /// Gain of the distance prior: logits per unit of scaled pickup distance `k` per unit of β.
 pub const PRIOR_GAIN: f64 = 100.0;
 
+/// Where the wait gate's reach `D = exp(ρ₀ + ρ₁ · ln(1 + n))` (scaled distance) starts:
+/// 10 m of busy distance with 10 robots, 2 m with 100, at the default 32 m scale — the best
+/// fixed waits of the hand-made rule on training seeds 101–110 of the paper's 10- and 100-robot
+/// scenarios (docs/allocation.md, "The wait slot").
+pub const WAIT_REACH_START: (f64, f64) = (0.446, -0.699);
+
+/// Where the wait gate's gain `κ` starts: 0.1 × [`PRIOR_GAIN`], i.e. 0.1 logit per metre of busy
+/// distance past the reach at the default 32 m scale.
+pub const WAIT_GAIN_START: f64 = 0.1;
+
+/// Logits per unit of the wait gate's bias variable.
+const WAIT_BIAS_GAIN: f64 = 10.0;
+
+/// The learned variables of the wait gate (module doc).
+#[derive(Clone, Debug)]
+struct WaitGate {
+    gain: Tensor,
+    reach: Tensor,
+    reach_slope: Tensor,
+    bias: Tensor,
+    query: Tensor,
+}
+
+/// The wait slot's inputs, each `[N]`: mask (0 or masked), `w`, `ln(1 + n)`.
+pub(crate) struct WaitInputs<'a> {
+    pub(crate) mask: &'a Tensor,
+    pub(crate) wait_for: &'a Tensor,
+    pub(crate) log_robots: &'a Tensor,
+}
+
 /// Context query, task keys, clipped compatibility.
 #[derive(Clone, Debug)]
 pub(crate) struct PointerDecoder {
@@ -28,6 +68,8 @@ pub(crate) struct PointerDecoder {
     distance_prior: Tensor,
     /// With [`AttentionConfig::lookahead_prior`]: the chaining and lateness priors.
     lookahead_prior: Option<(Tensor, Tensor)>,
+    /// With [`AttentionConfig::wait_action`]: the wait gate.
+    wait: Option<WaitGate>,
     clip: f64,
     d: usize,
 }
@@ -48,13 +90,26 @@ impl PointerDecoder {
             } else {
                 None
             },
+            wait: if cfg.wait_action {
+                let scalar = |name, x| vb.get_with_hints(1, name, candle_nn::Init::Const(x));
+                Some(WaitGate {
+                    gain: scalar("wait_gain", WAIT_GAIN_START)?,
+                    reach: scalar("wait_reach", WAIT_REACH_START.0)?,
+                    reach_slope: scalar("wait_reach_slope", WAIT_REACH_START.1)?,
+                    bias: vb.get_with_hints(1, "wait_bias", candle_nn::Init::Const(0.0))?,
+                    query: vb.get_with_hints(d, "wait_query", candle_nn::Init::Const(0.0))?,
+                })
+            } else {
+                None
+            },
             clip: cfg.tanh_clip as f64,
             d,
         })
     }
 
     /// `x [N, T, d]`, `valid [N, T]` (1 real, 0 padding), `me [N, ME]`, the prior inputs
-    /// `pickup`, `chain`, `late` (each `[N, T]`), `choice_mask [N, T]` → logits `[N, T]`.
+    /// `pickup`, `chain`, `late` (each `[N, T]`), `choice_mask [N, T]`, the wait slot's inputs →
+    /// logits `[N, T]`, or `[N, T + 1]` with the wait slot last.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn forward(
         &self,
@@ -65,6 +120,7 @@ impl PointerDecoder {
         chain: &Tensor,
         late: &Tensor,
         choice_mask: &Tensor,
+        wait: &WaitInputs,
     ) -> Result<Tensor> {
         let count = valid.sum_keepdim(1)?.clamp(1.0, f64::INFINITY)?;
         let pooled = x
@@ -83,6 +139,23 @@ impl PointerDecoder {
             prior = (prior + chain.broadcast_mul(&(chain_prior * PRIOR_GAIN)?)?)?;
             prior = (prior + late.broadcast_mul(&(late_prior * PRIOR_GAIN)?)?)?;
         }
-        (logits - prior)? + choice_mask
+        let logits = ((logits - prior)? + choice_mask)?;
+        let Some(gate) = &self.wait else {
+            return Ok(logits);
+        };
+        let reach = wait
+            .log_robots
+            .broadcast_mul(&gate.reach_slope)?
+            .broadcast_add(&gate.reach)?
+            .exp()?;
+        let slack = (reach - wait.wait_for)?;
+        let g = (slack
+            .broadcast_mul(&(&gate.gain * PRIOR_GAIN)?)?
+            .broadcast_add(&(&gate.bias * WAIT_BIAS_GAIN)?)?
+            + q.matmul(&gate.query.unsqueeze(1)?)?.squeeze(1)?)?;
+        let max = logits.max_keepdim(1)?.detach();
+        let lse = (logits.broadcast_sub(&max)?.exp()?.sum_keepdim(1)?.log()? + max)?;
+        let slot = (lse + (g + wait.mask)?.unsqueeze(1)?)?;
+        Tensor::cat(&[&logits, &slot], 1)
     }
 }

@@ -13,6 +13,11 @@
 //! still has to cover before it could reach the task's origin (`|p_r − o_t| + busy_r · v`, the
 //! regret baseline's estimate), and task→task, the distance from task i's destination to task
 //! j's origin (how well j chains after i).
+//!
+//! Two more numbers serve the decoder's wait slot ([`super::AttentionConfig::wait_action`]):
+//! whether the decider may wait at all (every available task has another robot that would reach
+//! it sooner, the `defer` rule's test), and how long it would wait (the longest, over the
+//! available tasks, of the least busy distance among the robots sooner than it).
 
 use candle_core::{Device, Result, Tensor};
 
@@ -48,6 +53,12 @@ pub struct Encoded {
     pub task_robot: Vec<f32>,
     /// `ids.len() × ids.len()`: scaled distance from task i's destination to task j's origin.
     pub task_task: Vec<f32>,
+    /// True when every available task has another robot that would reach it sooner
+    /// ([`crate::policy::defer::someone_sooner`]): the decider may wait.
+    pub may_wait: bool,
+    /// Scaled busy distance the decider would wait for: over the available tasks, the largest
+    /// of the least `busy_s · v` among the robots sooner than it (0 when it may not wait).
+    pub wait_for: f32,
 }
 
 impl Encoded {
@@ -130,6 +141,7 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
+    let (may_wait, wait_for) = wait_features(obs, v);
     Encoded {
         ids: obs.tasks.iter().map(|t| t.id).collect(),
         tasks,
@@ -144,7 +156,39 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
         ],
         task_robot,
         task_task,
+        may_wait,
+        wait_for: scaled(wait_for, scale_m),
     }
+}
+
+/// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`).
+fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
+    let busy = |r: &crate::observation::RobotView| {
+        if r.busy_s.is_finite() {
+            r.busy_s.max(0.0) * v
+        } else {
+            0.0
+        }
+    };
+    let mut any = false;
+    let mut wait_for = 0.0f32;
+    for t in obs.available() {
+        any = true;
+        if !crate::policy::defer::someone_sooner(obs, t) {
+            return (false, 0.0);
+        }
+        let mine = distance(obs.me.position, t.origin);
+        let least = obs
+            .others
+            .iter()
+            .filter(|r| distance(r.position, t.origin) + busy(r) < mine)
+            .map(busy)
+            .fold(f32::INFINITY, f32::min);
+        if least.is_finite() {
+            wait_for = wait_for.max(least);
+        }
+    }
+    (any, if any { wait_for } else { 0.0 })
 }
 
 /// A padded batch of observations as tensors; `N` observations, `T` = most tasks of any,
@@ -178,6 +222,10 @@ pub struct Batch {
     /// `[N, T]`: how much farther the decider is from the task than the soonest other robot
     /// (`k` − the least task→robot distance, at least 0; 0 without other robots); scaled.
     pub late: Tensor,
+    /// `[N]`: 0 where the decider may wait, [`MASKED`] otherwise (additive mask of the wait slot).
+    pub wait_mask: Tensor,
+    /// `[N]`: [`Encoded::wait_for`].
+    pub wait_for: Tensor,
     /// Number of tasks of each observation (the rest of its row is padding).
     pub n_tasks: Vec<usize>,
 }
@@ -256,6 +304,19 @@ pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
         pickup: Tensor::from_vec(pickup, (n, t), device)?,
         chain: Tensor::from_vec(chain, (n, t), device)?,
         late: Tensor::from_vec(late, (n, t), device)?,
+        wait_mask: Tensor::from_vec(
+            items
+                .iter()
+                .map(|e| if e.may_wait { 0.0 } else { MASKED })
+                .collect::<Vec<f32>>(),
+            n,
+            device,
+        )?,
+        wait_for: Tensor::from_vec(
+            items.iter().map(|e| e.wait_for).collect::<Vec<f32>>(),
+            n,
+            device,
+        )?,
         n_tasks: items.iter().map(|e| e.n_tasks()).collect(),
     })
 }

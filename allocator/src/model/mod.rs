@@ -13,6 +13,7 @@
 //!            └───────────────────────────────────────────────────────────┘
 //!                         ▼
 //!  PointerDecoder: q = W[mean(tasks); me], logit_t = C·tanh(q·K h_t/√d) − β·k_t, masked
+//!                  (+ wait slot: LSE(logits) + gate, where the decider may wait)
 //! ```
 //!
 //! The layers are private structs with `new(cfg, vb)` and `forward`; only [`AttentionModel`]
@@ -51,6 +52,9 @@ pub struct AttentionModel {
     layers: Vec<EncoderLayer>,
     decoder: PointerDecoder,
 }
+
+/// The index of the wait slot in a decision (see [`AttentionModel::choices`]).
+pub const WAIT: usize = usize::MAX;
 
 /// The config file that belongs to a weights file: `NAME.json` beside `NAME.safetensors`.
 pub fn config_path(weights: &Path) -> PathBuf {
@@ -147,7 +151,9 @@ impl AttentionModel {
         &self.cfg
     }
 
-    /// Masked logits `[N, T]`: unavailable and padded tasks at [`features::MASKED`].
+    /// Masked logits `[N, T]`: unavailable and padded tasks at [`features::MASKED`]; with
+    /// [`AttentionConfig::wait_action`] `[N, T + 1]`, the wait slot last (masked where the
+    /// decider may not wait).
     pub fn forward(&self, b: &Batch) -> Result<Tensor> {
         let (n, _, _) = b.tasks.dims3()?;
         let d = self.cfg.d_model;
@@ -168,6 +174,7 @@ impl AttentionModel {
         for layer in &self.layers {
             x = layer.forward(&x, &ctx)?;
         }
+        let log_robots = b.me.narrow(1, 2, 1)?.squeeze(1)?;
         self.decoder.forward(
             &x,
             &b.task_valid,
@@ -176,10 +183,37 @@ impl AttentionModel {
             &b.chain,
             &b.late,
             &b.choice_mask,
+            &decoder::WaitInputs {
+                mask: &b.wait_mask,
+                wait_for: &b.wait_for,
+                log_robots: &log_robots,
+            },
         )
     }
 
-    /// Log-probabilities `[N, T]` of choosing each task (masked ones ≈ −10⁴).
+    /// The choices open to the decider of `e`, with their logits from `row` (its row of a
+    /// batch's logits): `(index into e.ids, logit)` of every available task with a finite logit,
+    /// then `(`[`WAIT`]`, logit)` when the model has a wait slot and the decider may wait.
+    pub fn choices(&self, e: &Encoded, row: &[f32]) -> Vec<(usize, f32)> {
+        let mut out: Vec<(usize, f32)> = (0..e.n_tasks())
+            .filter(|&i| e.available[i] && row.get(i).is_some_and(|l| l.is_finite()))
+            .map(|i| (i, row[i]))
+            .collect();
+        if self.has_wait() && e.may_wait && !out.is_empty() {
+            if let Some(&l) = row.last().filter(|l| l.is_finite()) {
+                out.push((WAIT, l));
+            }
+        }
+        out
+    }
+
+    /// True when the logits have a wait slot after the tasks (column `T` of a batch whose
+    /// widest observation has `T` tasks).
+    pub fn has_wait(&self) -> bool {
+        self.cfg.wait_action
+    }
+
+    /// Log-probabilities `[N, T]` (or `[N, T + 1]`) of each choice (masked ones ≈ −10⁴).
     pub fn log_probs(&self, b: &Batch) -> Result<Tensor> {
         candle_nn::ops::log_softmax(&self.forward(b)?, 1)
     }

@@ -202,3 +202,153 @@ fn large_window_and_many_robots() {
     assert_eq!(l.len(), 64);
     assert!(l.iter().all(|x| x.is_finite()));
 }
+
+/// The decider at (5, 5) is 20 m from both tasks; an idle robot stands beside each origin and
+/// a busy one is on its way, so every task has a sooner robot: the decider may wait.
+fn a_case_where_the_decider_may_wait() -> (Vec<TaskView>, Vec<RobotView>) {
+    let task = |id, x: f32| TaskView {
+        id,
+        origin: [x, 25.0],
+        destination: [x, 28.0],
+        pickup_distance_m: 21.0,
+        length_m: 3.0,
+        claimed: false,
+    };
+    let robot = |id, x: f32, busy_s| RobotView {
+        id,
+        position: [x, 24.0],
+        busy_s,
+    };
+    (
+        vec![task(1, 5.0), task(2, 9.0)],
+        vec![
+            robot(10, 5.0, 0.0),
+            robot(11, 9.0, 0.0),
+            robot(12, 20.0, 4.0),
+        ],
+    )
+}
+
+fn wait_cfg() -> AttentionConfig {
+    AttentionConfig {
+        lookahead_prior: true,
+        wait_action: true,
+        ..small_cfg()
+    }
+}
+
+#[test]
+fn wait_features_follow_the_defer_rule() {
+    let (t, r) = a_case_where_the_decider_may_wait();
+    let o = obs(&t, &r);
+    let e = encode(&o, 32.0);
+    assert!(e.may_wait);
+    // Both tasks have an idle robot 1 m away: the decider would wait for nobody busy.
+    assert_eq!(e.wait_for, 0.0);
+    // Only a busy robot between the tasks: the decider would wait for its 4 m of busy distance.
+    let r2 = [RobotView {
+        position: [7.0, 24.5],
+        ..r[2]
+    }];
+    let e2 = encode(&obs(&t, &r2), 32.0);
+    assert!(e2.may_wait);
+    assert!((e2.wait_for - 4.0 / 32.0).abs() < 1e-6, "{}", e2.wait_for);
+    // Against the rule itself on random cases.
+    for seed in 0..200 {
+        let (t, r) = case(6, 5, seed);
+        let o = obs(&t, &r);
+        let rule = o.available().next().is_some()
+            && o.available()
+                .all(|t| crate::policy::defer::someone_sooner(&o, t));
+        assert_eq!(encode(&o, 32.0).may_wait, rule, "seed {seed}");
+    }
+}
+
+#[test]
+fn the_wait_slot_takes_sigma_of_the_gate_and_the_tasks_keep_their_proportions() {
+    let cfg = wait_cfg();
+    let (_, model) = AttentionModel::init(&cfg, 3).unwrap();
+    let plain = AttentionConfig {
+        wait_action: false,
+        ..cfg.clone()
+    };
+    let (_, without) = AttentionModel::init(&plain, 3).unwrap();
+    let (t, r) = a_case_where_the_decider_may_wait();
+    // A third task 1 m from the decider: it may not wait.
+    let mut t2 = t.clone();
+    t2.push(TaskView {
+        id: 3,
+        origin: [5.0, 6.0],
+        pickup_distance_m: 1.0,
+        ..t[0]
+    });
+    let r2 = r.clone();
+    let e1 = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    assert!(e1.may_wait && !e2.may_wait);
+    let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
+    let with: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
+        .unwrap()
+        .to_vec2()
+        .unwrap();
+    let base: Vec<Vec<f32>> = candle_nn::ops::softmax(&without.forward(&b).unwrap(), 1)
+        .unwrap()
+        .to_vec2()
+        .unwrap();
+    let width = b.tasks.dim(1).unwrap();
+    assert_eq!(with[0].len(), width + 1);
+    // At the start the gate opens wide for a decider 20 m behind idle robots.
+    let p_wait = with[0][width];
+    assert!(p_wait > 0.5, "{p_wait}");
+    let p_tasks: f32 = with[0][..width].iter().sum();
+    assert!(p_tasks > 0.0);
+    for i in 0..width {
+        assert!(
+            (with[0][i] / p_tasks - base[0][i]).abs() < 1e-4,
+            "task {i}: {} vs {}",
+            with[0][i],
+            base[0][i]
+        );
+    }
+    // Where the decider may not wait the slot has no probability and the tasks are unchanged.
+    assert_eq!(with[1][width], 0.0);
+    for i in 0..width {
+        assert!((with[1][i] - base[1][i]).abs() < 1e-6);
+    }
+    // `choices` lists the wait slot only where it is open.
+    let l: Vec<Vec<f32>> = model.forward(&b).unwrap().to_vec2().unwrap();
+    assert_eq!(model.choices(&e1, &l[0]).last().unwrap().0, WAIT);
+    assert!(model.choices(&e2, &l[1]).iter().all(|c| c.0 != WAIT));
+}
+
+#[test]
+fn the_wait_gate_gets_a_finite_gradient_too() {
+    let cfg = wait_cfg();
+    let (varmap, model) = AttentionModel::init(&cfg, 5).unwrap();
+    let (t, mut r) = a_case_where_the_decider_may_wait();
+    r[0].busy_s = 0.3; // a busy robot to wait for, so the busy distance enters
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let b = batch(&[&e], &Device::Cpu).unwrap();
+    let logp = model.log_probs(&b).unwrap();
+    // Claiming task 0 rather than waiting: d/dg log(1 − σ(g)) = −σ(g), large with the gate open.
+    let loss = logp.get(0).unwrap().get(0).unwrap();
+    let grads = loss.backward().unwrap();
+    let data = varmap.data().lock().unwrap();
+    for name in [
+        "decoder.wait_gain",
+        "decoder.wait_reach",
+        "decoder.wait_reach_slope",
+        "decoder.wait_bias",
+        "decoder.wait_query",
+    ] {
+        let g: Vec<f32> = grads
+            .get(data[name].as_tensor())
+            .unwrap_or_else(|| panic!("{name}: no gradient"))
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        assert!(g.iter().all(|x| x.is_finite()), "{name}: {g:?}");
+        assert!(g.iter().any(|x| *x != 0.0), "{name}: gradient is all zero");
+    }
+}

@@ -2,9 +2,13 @@
 //! claims the best available one (greedy decoding). Weights and config are loaded from disk
 //! (memory-mapped safetensors); nothing is downloaded.
 //!
-//! Guards: no available task → `None` without running the network; one available task → that
-//! task; a network error (which would be a bug) falls back to the nearest available task, since
-//! a robot must never stop because of its policy.
+//! With a wait slot ([`crate::model::AttentionConfig::wait_action`]) the network may also
+//! choose to claim nothing this time, only where every available task has another robot that
+//! would reach it sooner ([`Policy::may_defer`]); the robot then decides again on its next step.
+//!
+//! Guards: no available task → `None` without running the network; one available task and no
+//! wait open → that task; a network error (which would be a bug) falls back to the nearest
+//! available task, since a robot must never stop because of its policy.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -12,7 +16,7 @@ use std::sync::Arc;
 use candle_core::Device;
 
 use super::{Policy, PolicyError, argmin_by_key};
-use crate::model::{AttentionModel, Encoded, batch, encode};
+use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
 use crate::observation::Observation;
 use crate::rng::{SplitMix64, sample_index};
 
@@ -57,44 +61,42 @@ impl Attention {
         &self.model
     }
 
-    /// Index (into `enc.ids`) of the chosen task, `None` when none is available.
+    /// Index (into `enc.ids`) of the chosen task, [`WAIT`] to wait, `None` when none is
+    /// available (or the network failed).
     pub fn pick(&mut self, enc: &Encoded) -> Option<usize> {
-        let available: Vec<usize> = (0..enc.n_tasks()).filter(|&i| enc.available[i]).collect();
-        match available.len() {
-            0 => return None,
-            1 if matches!(self.decoding, Decoding::Greedy) => return Some(available[0]),
-            _ => {}
+        let forced = enc.n_available() <= 1 && !(self.model.has_wait() && enc.may_wait);
+        if forced && matches!(self.decoding, Decoding::Greedy) {
+            return (0..enc.n_tasks()).find(|&i| enc.available[i]);
         }
         let logits = batch(&[enc], &Device::Cpu)
             .and_then(|b| self.model.forward(&b))
             .and_then(|l| l.squeeze(0)?.to_vec1::<f32>())
             .ok()?;
-        match &mut self.decoding {
-            Decoding::Greedy => available
+        decide(
+            &self.model.choices(enc, &logits),
+            &enc.ids,
+            &mut self.decoding,
+        )
+    }
+}
+
+/// One decision among `choices` (`(index, logit)`, from [`AttentionModel::choices`]): greedy
+/// takes the largest logit (ties: the lowest task id, a task before waiting); sampling draws
+/// from the softmax of the logits. `None` when there is no choice.
+pub fn decide(choices: &[(usize, f32)], ids: &[u32], decoding: &mut Decoding) -> Option<usize> {
+    let id = |i: usize| if i == WAIT { u32::MAX } else { ids[i] };
+    match decoding {
+        Decoding::Greedy => choices
+            .iter()
+            .min_by(|a, b| b.1.total_cmp(&a.1).then(id(a.0).cmp(&id(b.0))))
+            .map(|c| c.0),
+        Decoding::Sample(rng) => {
+            let max = choices
                 .iter()
-                .copied()
-                .filter(|&i| logits[i].is_finite())
-                .min_by(|&a, &b| {
-                    logits[b]
-                        .total_cmp(&logits[a])
-                        .then(enc.ids[a].cmp(&enc.ids[b]))
-                }),
-            Decoding::Sample(rng) => {
-                let max = available
-                    .iter()
-                    .map(|&i| logits[i])
-                    .fold(f32::NEG_INFINITY, f32::max);
-                let w: Vec<f64> = (0..logits.len())
-                    .map(|i| {
-                        if enc.available[i] {
-                            ((logits[i] - max) as f64).exp()
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
-                sample_index(rng, &w)
-            }
+                .map(|c| c.1)
+                .fold(f32::NEG_INFINITY, f32::max);
+            let w: Vec<f64> = choices.iter().map(|c| ((c.1 - max) as f64).exp()).collect();
+            sample_index(rng, &w).map(|j| choices[j].0)
         }
     }
 }
@@ -104,10 +106,15 @@ impl Policy for Attention {
         "attention"
     }
 
+    fn may_defer(&self) -> bool {
+        self.model.has_wait()
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
         let enc = encode(obs, self.model.config().distance_scale_m);
         match self.pick(&enc) {
+            Some(WAIT) => None,
             Some(i) => Some(enc.ids[i]),
             None => argmin_by_key(obs, |t| t.pickup_distance_m),
         }

@@ -9,7 +9,7 @@
 //! | `regret` | the task where the decider's lead over the closest other robot is largest (RBTS) |
 //! | `auction` | a sequential single-item auction among the idle robots the decider knows |
 //! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
-//! | `attention` | the learned attention network ([`crate::model`]), greedy decoding |
+//! | `attention` | the learned attention network ([`crate::model`]), greedy decoding; with a wait slot it may also claim nothing while another robot is sooner for every task |
 //! | `defer` | an experiment: `lookahead` that claims nothing while another robot is sooner for every task |
 
 pub mod attention;

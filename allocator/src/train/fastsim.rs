@@ -5,12 +5,15 @@
 //!
 //! Decisions mirror the runtime: every idle robot decides on the same observation; conflicts
 //! are settled by the claim rule (same claim time, so lowest ETA, then lowest id); losers
-//! decide again on the refreshed window at the same moment. A busy robot is reported to the
+//! decide again on the refreshed window at the same moment. A robot that chooses to wait (a
+//! network with a wait slot) decides again with them, and then at every later event until it
+//! claims; the time from its first wait to that claim goes to [`Outcome::wait_s`]. A busy robot is reported to the
 //! others at its straight-line interpolated position with its remaining busy time.
 //!
 //! What it leaves out (measured against the full simulator in `docs/allocation.md`): queueing
 //! and detours from ORCA avoidance, the one-tick delay of a lost claim, acceleration.
 
+use crate::model::WAIT;
 use crate::observation::{Observation, RobotView, TaskView};
 
 use super::{Actor, Outcome};
@@ -94,6 +97,7 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
     };
     refill(&mut open, &mut next_release);
     let mut out = Outcome::default();
+    let mut waiting_since: Vec<Option<f64>> = vec![None; robots.len()];
     let mut t = 0.0f64;
     let mut views: Vec<TaskView> = Vec::new();
     let mut others: Vec<RobotView> = Vec::new();
@@ -144,6 +148,10 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
             let mut winner: Vec<Option<(f32, usize, usize)>> = vec![None; open.len()];
             for (n, c) in choices.iter().enumerate() {
                 let Some(i) = *c else { continue };
+                if i == WAIT {
+                    waiting_since[deciding[n]].get_or_insert(t);
+                    continue;
+                }
                 let cand = (ks[n][i], deciding[n], n);
                 let better = match winner[i] {
                     None => true,
@@ -170,6 +178,9 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                     t_free: t + to_pickup + l,
                 };
                 out.ttd_s += to_pickup;
+                if let Some(since) = waiting_since[r].take() {
+                    out.wait_s += t - since;
+                }
                 out.deliveries_s.push(t + to_pickup + l);
                 won[n] = true;
                 booked.push(task);
@@ -251,6 +262,51 @@ mod tests {
         assert!(out.completed);
         // Both want task 0: robot 1 (0.5 away) wins; robot 0 then takes task 1 (5 away).
         assert!((out.ttd_s - 5.5).abs() < 1e-4, "{out:?}");
+    }
+
+    /// A network with a wait slot whose gate is wide open: it waits wherever it may.
+    fn always_waiting() -> Actor {
+        let cfg = crate::model::AttentionConfig {
+            d_model: 8,
+            heads: 2,
+            layers: 1,
+            ff_hidden: 8,
+            wait_action: true,
+            ..Default::default()
+        };
+        let (varmap, model) = crate::model::AttentionModel::init(&cfg, 1).unwrap();
+        let one = candle_core::Tensor::new(&[10f32], &candle_core::Device::Cpu).unwrap();
+        varmap.data().lock().unwrap()["decoder.wait_bias"]
+            .set(&one)
+            .unwrap();
+        Actor::greedy(std::sync::Arc::new(model))
+    }
+
+    #[test]
+    fn a_robot_that_waits_leaves_the_task_to_the_sooner_one_and_its_wait_is_counted() {
+        // Robot 1 stands by the tasks, robot 0 is 9 m away. Task 1 sends robot 1 far away.
+        let inst = Instance {
+            spawns: vec![[10.0, 0.0], [0.9, 0.0]],
+            tasks: vec![
+                ([1.0, 0.0], [1.0, 1.0]),
+                ([1.5, 0.0], [1.5, 30.0]),
+                ([2.0, 0.0], [2.0, 1.0]),
+            ],
+            window: 1,
+            max_speed: 1.0,
+        };
+        let out = play(&inst, &mut Euclid(&inst), &mut always_waiting());
+        assert!(out.completed, "{out:?}");
+        // t = 0: robot 1 takes task 0 (0.1 m); robot 0 waits, since robot 1 is sooner for
+        // task 0 and then for task 1. t = 1.1: robot 1, free at (1, 1), takes task 1 (30 m
+        // long); robot 0 is now the soonest for task 2 and must claim it: it waited 1.1 s.
+        let k1 = (0.5f64 * 0.5 + 1.0).sqrt();
+        assert!((out.wait_s - 1.1).abs() < 1e-4, "{out:?}");
+        assert!((out.ttd_s - (0.1 + k1 + 8.0)).abs() < 1e-3, "{out:?}");
+        // Nearest never waits: robot 0 takes task 1 at t = 0 (8.5 m).
+        let near = play(&inst, &mut Euclid(&inst), &mut Actor::nearest(32.0));
+        assert_eq!(near.wait_s, 0.0);
+        assert!(near.ttd_s > out.ttd_s, "{near:?} vs {out:?}");
     }
 
     #[test]

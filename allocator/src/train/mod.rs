@@ -16,17 +16,18 @@ use std::sync::{Arc, Mutex};
 
 use candle_core::Device;
 
-use crate::model::{AttentionModel, Encoded, batch, encode};
+use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
 use crate::observation::Observation;
 use crate::policy::Policy;
-use crate::rng::{SplitMix64, sample_index};
+use crate::policy::attention::{Decoding, decide};
+use crate::rng::SplitMix64;
 
 /// One sampled decision: what the robot saw and which task (index into `enc.ids`) it took.
 #[derive(Clone, Debug)]
 pub struct Step {
     /// The observation's features.
     pub enc: Encoded,
-    /// The chosen task's index.
+    /// The chosen task's index, or [`WAIT`].
     pub action: usize,
 }
 
@@ -51,6 +52,9 @@ pub struct Actor {
     pub steps: Vec<Step>,
     /// Decisions taken (all modes).
     pub decisions: usize,
+    /// Seconds robots waited by choice before claiming, summed (filled by the driver that
+    /// knows the clock: [`RecordingPolicy`]).
+    pub wait_s: f64,
 }
 
 impl Actor {
@@ -77,6 +81,7 @@ impl Actor {
             scale_m,
             steps: Vec::new(),
             decisions: 0,
+            wait_s: 0.0,
         }
     }
 
@@ -90,23 +95,28 @@ impl Actor {
         encode(obs, self.scale_m)
     }
 
-    /// One decision per observation: index into its `ids`, `None` when nothing is available.
-    /// All observations with a real choice go through the network in one batch.
+    /// One decision per observation: index into its `ids`, [`WAIT`] to claim nothing this
+    /// time (only a network with a wait slot, where the decider may wait), `None` when nothing
+    /// is available. All observations with a real choice go through the network in one batch.
     pub fn act(&mut self, encs: &[Encoded]) -> Vec<Option<usize>> {
+        let can_wait = match &self.brain {
+            Brain::Nearest => false,
+            Brain::Greedy(m) | Brain::Sample(m, _) => m.has_wait(),
+        };
         let mut out: Vec<Option<usize>> = encs
             .iter()
             .map(|e| {
                 let mut avail = (0..e.n_tasks()).filter(|&i| e.available[i]);
                 match (avail.next(), avail.next()) {
                     (None, _) => None,
-                    (Some(i), None) => Some(i),
-                    _ => Some(usize::MAX), // to be decided below
+                    (Some(i), None) if !(can_wait && e.may_wait) => Some(i),
+                    _ => Some(usize::MAX - 1), // to be decided below
                 }
             })
             .collect();
         self.decisions += out.iter().filter(|o| o.is_some()).count();
         let open: Vec<usize> = (0..encs.len())
-            .filter(|&i| out[i] == Some(usize::MAX))
+            .filter(|&i| out[i] == Some(usize::MAX - 1))
             .collect();
         if open.is_empty() {
             return out;
@@ -132,27 +142,16 @@ impl Actor {
         };
         for (row, &i) in open.iter().enumerate() {
             let e = &encs[i];
-            let l = &logits[row][..e.n_tasks()];
+            let choices = model.choices(e, &logits[row]);
             let choice = match &mut self.brain {
                 Brain::Nearest => unreachable!(),
-                Brain::Greedy(_) => (0..e.n_tasks())
-                    .filter(|&j| e.available[j] && l[j].is_finite())
-                    .min_by(|&a, &b| l[b].total_cmp(&l[a]).then(e.ids[a].cmp(&e.ids[b]))),
+                Brain::Greedy(_) => decide(&choices, &e.ids, &mut Decoding::Greedy),
                 Brain::Sample(_, rng) => {
-                    let max = (0..e.n_tasks())
-                        .filter(|&j| e.available[j])
-                        .map(|j| l[j])
-                        .fold(f32::NEG_INFINITY, f32::max);
-                    let w: Vec<f64> = (0..e.n_tasks())
-                        .map(|j| {
-                            if e.available[j] {
-                                ((l[j] - max) as f64).exp()
-                            } else {
-                                0.0
-                            }
-                        })
-                        .collect();
-                    let c = sample_index(rng, &w);
+                    let mut sampling = Decoding::Sample(rng.clone());
+                    let c = decide(&choices, &e.ids, &mut sampling);
+                    if let Decoding::Sample(r) = sampling {
+                        *rng = r;
+                    }
                     if let Some(a) = c {
                         self.steps.push(Step {
                             enc: e.clone(),
@@ -191,6 +190,8 @@ pub struct Outcome {
     pub deliveries_s: Vec<f64>,
     /// True when every task was delivered.
     pub completed: bool,
+    /// Seconds robots waited by choice (the wait slot) before their next claim, summed.
+    pub wait_s: f64,
 }
 
 /// Something that can play an episode of instance `instance` (a seed) with an actor.
@@ -206,12 +207,17 @@ pub trait Env: Send {
 /// order, so the sampled stream is reproducible.
 pub struct RecordingPolicy {
     actor: Arc<Mutex<Actor>>,
+    /// When this robot began to wait by choice, if it is waiting.
+    waiting_since: Option<f64>,
 }
 
 impl RecordingPolicy {
     /// A policy feeding `actor`.
     pub fn new(actor: Arc<Mutex<Actor>>) -> Self {
-        Self { actor }
+        Self {
+            actor,
+            waiting_since: None,
+        }
     }
 }
 
@@ -220,11 +226,22 @@ impl Policy for RecordingPolicy {
         "attention"
     }
 
+    fn may_defer(&self) -> bool {
+        true
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
         let mut actor = self.actor.lock().unwrap_or_else(|p| p.into_inner());
         let enc = actor.encode(obs);
         let i = actor.act(std::slice::from_ref(&enc))[0]?;
+        if i == WAIT {
+            self.waiting_since.get_or_insert(obs.time_s);
+            return None;
+        }
+        if let Some(since) = self.waiting_since.take() {
+            actor.wait_s += (obs.time_s - since).max(0.0);
+        }
         Some(enc.ids[i])
     }
 }

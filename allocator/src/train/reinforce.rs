@@ -23,7 +23,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
 use super::{Actor, Env, Outcome, Step};
-use crate::model::{AttentionConfig, AttentionModel, batch};
+use crate::model::{AttentionConfig, AttentionModel, WAIT, batch};
 use crate::rng::SplitMix64;
 
 /// What a training episode is scored by.
@@ -56,6 +56,9 @@ pub struct TrainConfig {
     pub reward: Reward,
     /// Decoupled reward: the horizon as a fraction of the greedy makespan; in (0, 1].
     pub decoupled_horizon: f64,
+    /// Coupled reward with a wait slot: seconds of cost per second a robot waits by choice
+    /// before claiming (TTD alone would pay a robot to wait for ever); >= 0.
+    pub wait_cost: f64,
     /// Validation every this many steps (0: never).
     pub validate_every: usize,
     /// Validation instances.
@@ -75,6 +78,7 @@ impl Default for TrainConfig {
             chunk: 256,
             reward: Reward::Coupled,
             decoupled_horizon: 0.5,
+            wait_cost: 0.5,
             validate_every: 10,
             validate_instances: 8,
             model: AttentionConfig::default(),
@@ -111,6 +115,8 @@ pub struct StepStats {
     pub decisions: usize,
     /// Learned distance prior β.
     pub distance_prior: f64,
+    /// Mean seconds the greedy rollouts' robots waited by choice.
+    pub wait_greedy_s: f64,
 }
 
 /// Validation figures: greedy policy vs `nearest` on fixed instances.
@@ -128,13 +134,19 @@ pub struct Validation {
     pub delivered: f64,
     /// Mean delivered-before-horizon of nearest.
     pub nearest_delivered: f64,
+    /// Mean seconds the policy's robots waited by choice (a model with a wait slot).
+    pub wait_s: f64,
+    /// The coupled reward's cost per second waited ([`TrainConfig::wait_cost`]).
+    pub wait_cost: f64,
 }
 
 impl Validation {
     /// The number training minimises, comparable across steps (lower is better).
     pub fn score(&self, reward: Reward) -> f64 {
         match reward {
-            Reward::Coupled => self.ttd_s / self.nearest_ttd_s.max(1e-9),
+            Reward::Coupled => {
+                (self.ttd_s + self.wait_cost * self.wait_s) / self.nearest_ttd_s.max(1e-9)
+            }
             Reward::Decoupled => -self.delivered / self.nearest_delivered.max(1e-9),
         }
     }
@@ -166,9 +178,9 @@ pub struct Trainer {
     pub state: TrainState,
 }
 
-fn cost(reward: Reward, o: &Outcome, horizon_s: f64) -> f64 {
+fn cost(reward: Reward, o: &Outcome, horizon_s: f64, wait_cost: f64) -> f64 {
     match reward {
-        Reward::Coupled => o.ttd_s,
+        Reward::Coupled => o.ttd_s + wait_cost * o.wait_s,
         Reward::Decoupled => -(o.deliveries_s.iter().filter(|&&d| d <= horizon_s).count() as f64),
     }
 }
@@ -314,15 +326,19 @@ impl Trainer {
         }
         let mine = run_parallel(envs, &instances, |_, _| Actor::greedy(Arc::clone(&model)))?;
         let n = instances.len().max(1) as f64;
-        let mut v = Validation::default();
+        let mut v = Validation {
+            wait_cost: self.cfg.wait_cost,
+            ..Validation::default()
+        };
         for ((o, _), near) in mine.iter().zip(nearest.iter()) {
             let h = self.cfg.decoupled_horizon * near.makespan_s;
             v.ttd_s += o.ttd_s / n;
             v.nearest_ttd_s += near.ttd_s / n;
             v.makespan_s += o.makespan_s / n;
             v.nearest_makespan_s += near.makespan_s / n;
-            v.delivered += -cost(Reward::Decoupled, o, h) / n;
-            v.nearest_delivered += -cost(Reward::Decoupled, near, h) / n;
+            v.wait_s += o.wait_s / n;
+            v.delivered += -cost(Reward::Decoupled, o, h, 0.0) / n;
+            v.nearest_delivered += -cost(Reward::Decoupled, near, h, 0.0) / n;
         }
         Ok(v)
     }
@@ -349,12 +365,13 @@ impl Trainer {
         let mut weighted: Vec<(Step, f64)> = Vec::new();
         for ((g, _), (s, actor)) in greedy.iter().zip(sampled) {
             let h = self.cfg.decoupled_horizon * g.makespan_s;
-            let b = cost(self.cfg.reward, g, h);
-            let c = cost(self.cfg.reward, &s, h);
+            let b = cost(self.cfg.reward, g, h, self.cfg.wait_cost);
+            let c = cost(self.cfg.reward, &s, h, self.cfg.wait_cost);
             let adv = (b - c) / (b.abs() + 1.0);
             stats.cost_greedy += b / n;
             stats.cost_sample += c / n;
             stats.ttd_greedy_s += g.ttd_s / n;
+            stats.wait_greedy_s += g.wait_s / n;
             stats.makespan_greedy_s += g.makespan_s / n;
             stats.advantage += adv / n;
             weighted.extend(actor.steps.into_iter().map(|st| (st, adv)));
@@ -395,7 +412,17 @@ impl Trainer {
             let encs: Vec<&_> = chunk.iter().map(|(s, _)| &s.enc).collect();
             let b = batch(&encs, &Device::Cpu)?;
             let logp = model.log_probs(&b)?;
-            let actions: Vec<u32> = chunk.iter().map(|(s, _)| s.action as u32).collect();
+            let wait_column = b.tasks.dim(1)?;
+            let actions: Vec<u32> = chunk
+                .iter()
+                .map(|(s, _)| {
+                    if s.action == WAIT {
+                        wait_column as u32
+                    } else {
+                        s.action as u32
+                    }
+                })
+                .collect();
             let actions = Tensor::from_vec(actions, (chunk.len(), 1), &Device::Cpu)?;
             let chosen = logp.gather(&actions, 1)?.squeeze(1)?;
             let w: Vec<f32> = chunk.iter().map(|(_, a)| (-a / total) as f32).collect();

@@ -130,3 +130,59 @@ fn checkpoint_and_resume_continue_the_same_run() {
     assert_eq!(loaded.config(), &a.cfg.model);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_wait_cost_steers_the_wait_gate() {
+    // The same run twice but for the price of waiting: free (the travel delay alone, which
+    // waiting lowers once the fleet acts like `nearest`) or 20 s per second waited. The gate's
+    // bias must end higher in the first.
+    let bias_after = |wait_cost: f64| {
+        let cfg = TrainConfig {
+            seed: 5,
+            steps: 20,
+            batch: 16,
+            lr: 3e-3,
+            wait_cost,
+            model: AttentionConfig {
+                d_model: 16,
+                heads: 2,
+                layers: 1,
+                ff_hidden: 32,
+                wait_action: true,
+                ..AttentionConfig::default()
+            },
+            ..TrainConfig::default()
+        };
+        let mut t = Trainer::new(cfg).unwrap();
+        {
+            // Start near `nearest`, where the robot waited for does take the task, with a
+            // gate of bias alone (κ = 0): waiting at even odds wherever it is open.
+            let data = t.varmap().data().lock().unwrap();
+            let set = |name: &str, x: f32| {
+                let x = Tensor::new(&[x], &Device::Cpu).unwrap();
+                data[name].set(&x).unwrap();
+            };
+            set("decoder.distance_prior", 0.3);
+            set("decoder.wait_gain", 0.0);
+        }
+        let mut envs = envs();
+        let mut waited = 0;
+        for _ in 0..t.cfg.steps {
+            let s = t.step(&mut envs).unwrap();
+            assert!(s.loss.is_finite() && s.grad_norm.is_finite(), "{s:?}");
+            waited += (s.wait_greedy_s > 0.0) as usize;
+        }
+        assert!(waited > 0, "the greedy policy never waited");
+        let data = t.varmap().data().lock().unwrap();
+        data["decoder.wait_bias"]
+            .as_tensor()
+            .to_vec1::<f32>()
+            .unwrap()[0]
+    };
+    let free = bias_after(0.0);
+    let costly = bias_after(20.0);
+    assert!(
+        free > 0.0 && free > costly,
+        "bias {free} (free) vs {costly} (costly)"
+    );
+}
