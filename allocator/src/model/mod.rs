@@ -199,10 +199,12 @@ impl AttentionModel {
             .filter(|&i| e.available[i] && row.get(i).is_some_and(|l| l.is_finite()))
             .map(|i| (i, row[i]))
             .collect();
-        if self.has_wait() && e.may_wait && !out.is_empty() {
-            if let Some(&l) = row.last().filter(|l| l.is_finite()) {
-                out.push((WAIT, l));
-            }
+        if self.has_wait()
+            && e.may_wait
+            && !out.is_empty()
+            && let Some(&l) = row.last().filter(|l| l.is_finite())
+        {
+            out.push((WAIT, l));
         }
         out
     }
