@@ -350,6 +350,7 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         agents: job.agents,
         seed: Some(job.seed),
         policy: Some(job.policy.clone()),
+        weights: opts.weights.clone(),
         ..Overrides::default()
     };
     let loaded = Scenario::load(&job.scenario, &overrides)
@@ -357,9 +358,6 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
     let mut file = loaded.file.clone();
     if let Some(t) = opts.tasks {
         file.tasks.count = t;
-    }
-    if let Some(w) = &opts.weights {
-        file.policy.weights = w.clone();
     }
     let mut scenario = Scenario::from_parts(file, loaded.map.clone())?;
     scenario.source = loaded.source;

@@ -365,6 +365,7 @@ impl Common {
             seed: self.seed,
             policy: self.policy.clone(),
             mode,
+            weights: None,
         }
     }
 

@@ -313,6 +313,9 @@ pub struct Overrides {
     pub policy: Option<String>,
     /// `--mode lockstep|realtime`.
     pub mode: Option<Mode>,
+    /// `--weights W`: attention weights, relative to the working directory (not to the
+    /// scenario file); replaces `policy.weights` before the policy is checked.
+    pub weights: Option<PathBuf>,
 }
 
 /// A checked scenario: every value in range, the map loaded.
@@ -442,6 +445,9 @@ impl Scenario {
             if !p.as_os_str().is_empty() && p.is_relative() {
                 *p = base.join(&*p);
             }
+        }
+        if let Some(w) = &overrides.weights {
+            file.policy.weights = w.clone();
         }
         check(&file, path)?;
         let map = GridMap::load(&file.map.path, file.map.cell_size_m)?;
@@ -696,11 +702,37 @@ mod tests {
             seed: Some(42),
             policy: Some("regret".into()),
             mode: Some(Mode::Realtime),
+            weights: None,
         };
         let s = Scenario::from_toml("[map]\npath = \"../maps/open_64.map\"\n", &path, &o).unwrap();
         assert_eq!(s.file.robots.count, 7);
         assert_eq!(s.file.seed, 42);
         assert_eq!(s.file.policy.name, "regret");
         assert_eq!(s.file.sim.mode, Mode::Realtime);
+    }
+
+    #[test]
+    fn a_weights_override_is_what_the_policy_check_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/x.toml");
+        let text = "[map]\npath = \"../maps/open_64.map\"\n\
+                    [policy]\nname = \"attention\"\nweights = \"missing.safetensors\"\n";
+        let e = Scenario::from_toml(text, &path, &Overrides::default()).unwrap_err();
+        assert!(e.to_string().contains("missing.json"), "{e}");
+        let shipped = Overrides {
+            weights: Some(allocator::policy::default_weights()),
+            ..Overrides::default()
+        };
+        let s = Scenario::from_toml(text, &path, &shipped).unwrap();
+        assert_eq!(s.file.policy.weights, allocator::policy::default_weights());
+        let other = Overrides {
+            weights: Some("/nonexistent/w.safetensors".into()),
+            ..Overrides::default()
+        };
+        let e = Scenario::from_toml(text, &path, &other).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains("/nonexistent/w.json") && e.contains("policy.weights"),
+            "{e}"
+        );
     }
 }
