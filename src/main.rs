@@ -249,8 +249,9 @@ struct TrainArgs {
     #[arg(long)]
     wait_action: bool,
     /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
-    /// travel delay (0 would pay robots to wait for ever).
-    #[arg(long, default_value_t = 0.5)]
+    /// travel delay (0 would pay robots to wait for ever; 0.5 already games TTD with 100 robots,
+    /// docs/allocation.md).
+    #[arg(long, default_value_t = 1.0)]
     wait_cost: f64,
     /// No progress lines.
     #[arg(long)]

@@ -78,7 +78,7 @@ impl Default for TrainConfig {
             chunk: 256,
             reward: Reward::Coupled,
             decoupled_horizon: 0.5,
-            wait_cost: 0.5,
+            wait_cost: 1.0,
             validate_every: 10,
             validate_instances: 8,
             model: AttentionConfig::default(),
