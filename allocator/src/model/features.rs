@@ -188,7 +188,7 @@ fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
             wait_for = wait_for.max(least);
         }
     }
-    (any, if any { wait_for } else { 0.0 })
+    (any, wait_for)
 }
 
 /// A padded batch of observations as tensors; `N` observations, `T` = most tasks of any,

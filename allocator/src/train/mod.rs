@@ -38,8 +38,9 @@ enum Brain {
     Nearest,
     /// The network, greedy.
     Greedy(Arc<AttentionModel>),
-    /// The network, sampled with our own RNG; decisions with a real choice are recorded.
-    Sample(Arc<AttentionModel>, SplitMix64),
+    /// The network, sampled with our own RNG (always [`Decoding::Sample`]); decisions with a
+    /// real choice are recorded.
+    Sample(Arc<AttentionModel>, Decoding),
 }
 
 /// Takes decisions for batches of observations.
@@ -72,7 +73,10 @@ impl Actor {
     /// The network, sampled from its distribution with an RNG seeded by `seed`.
     pub fn sampling(model: Arc<AttentionModel>, seed: u64) -> Self {
         let s = model.config().distance_scale_m;
-        Self::with(Brain::Sample(model, SplitMix64::new(seed)), s)
+        Self::with(
+            Brain::Sample(model, Decoding::Sample(SplitMix64::new(seed))),
+            s,
+        )
     }
 
     fn with(brain: Brain, scale_m: f32) -> Self {
@@ -99,6 +103,8 @@ impl Actor {
     /// time (only a network with a wait slot, where the decider may wait), `None` when nothing
     /// is available. All observations with a real choice go through the network in one batch.
     pub fn act(&mut self, encs: &[Encoded]) -> Vec<Option<usize>> {
+        /// Marks an observation that needs the network (never a task index, and not [`WAIT`]).
+        const UNDECIDED: usize = usize::MAX - 1;
         let can_wait = match &self.brain {
             Brain::Nearest => false,
             Brain::Greedy(m) | Brain::Sample(m, _) => m.has_wait(),
@@ -110,13 +116,13 @@ impl Actor {
                 match (avail.next(), avail.next()) {
                     (None, _) => None,
                     (Some(i), None) if !(can_wait && e.may_wait) => Some(i),
-                    _ => Some(usize::MAX - 1), // to be decided below
+                    _ => Some(UNDECIDED), // to be decided below
                 }
             })
             .collect();
         self.decisions += out.iter().filter(|o| o.is_some()).count();
         let open: Vec<usize> = (0..encs.len())
-            .filter(|&i| out[i] == Some(usize::MAX - 1))
+            .filter(|&i| out[i] == Some(UNDECIDED))
             .collect();
         if open.is_empty() {
             return out;
@@ -146,12 +152,8 @@ impl Actor {
             let choice = match &mut self.brain {
                 Brain::Nearest => unreachable!(),
                 Brain::Greedy(_) => decide(&choices, &e.ids, &mut Decoding::Greedy),
-                Brain::Sample(_, rng) => {
-                    let mut sampling = Decoding::Sample(rng.clone());
-                    let c = decide(&choices, &e.ids, &mut sampling);
-                    if let Decoding::Sample(r) = sampling {
-                        *rng = r;
-                    }
+                Brain::Sample(_, sampling) => {
+                    let c = decide(&choices, &e.ids, sampling);
                     if let Some(a) = c {
                         self.steps.push(Step {
                             enc: e.clone(),
