@@ -4,11 +4,12 @@
 //! [`export`] connect it to other tools (League of Robot Runners problems in, Kei18's
 //! mapf-visualizer plans out).
 //!
-//! `train` and `eval` write CSVs and draw them ([`plot`], also the `plot` command); long
+//! `train` and `eval` write CSVs (and `calibrate-wait` places the wait gate's reach with `eval`) and draw them ([`plot`], also the `plot` command); long
 //! commands show [`progress`] on stderr, and every process logs through [`logging`].
 //!
 //! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
 
+pub mod calibrate;
 pub mod clean;
 pub mod eval;
 pub mod export;

@@ -93,6 +93,8 @@ enum Cmd {
     Train(TrainArgs),
     /// Evaluate policies over a grid of scenarios x robot counts x policies x seeds in `sim`.
     Eval(EvalArgs),
+    /// Place the wait gate's reach for a large fleet in `sim`, on training seeds, after training.
+    CalibrateWait(CalibrateArgs),
     /// Turn another tool's problem into a scenario (see docs/interop.md).
     #[command(subcommand)]
     Import(ImportCmd),
@@ -285,6 +287,35 @@ struct EvalArgs {
     weights: Option<PathBuf>,
     /// Output folder (runs.csv, summary.csv, summary.md).
     #[arg(long, default_value = "results/eval")]
+    out: PathBuf,
+    /// Worker threads (one simulation each).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `dcmrta calibrate-wait`.
+#[derive(Args)]
+struct CalibrateArgs {
+    /// Scenario files, all with the fleet size to calibrate.
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+    /// Trained weights with a wait slot (.safetensors, config beside it).
+    #[arg(long)]
+    weights: PathBuf,
+    /// Candidate reaches for the scenarios' fleet size, comma-separated; metres of busy distance.
+    #[arg(long, value_delimiter = ',', required = true)]
+    reaches: Vec<f64>,
+    /// The fleet size whose reach stays as trained.
+    #[arg(long, default_value_t = 10)]
+    keep_robots: usize,
+    /// Seeds: a range `A..=B` or a comma-separated list (training seeds, not evaluation ones).
+    #[arg(long, default_value = "101..=110", value_parser = parse_seeds)]
+    seeds: SeedList,
+    /// Output folder (baselines, one folder and weights file per candidate, best.*).
+    #[arg(long, default_value = "results/calibrate-wait")]
     out: PathBuf,
     /// Worker threads (one simulation each).
     #[arg(long, default_value_t = 2)]
@@ -575,6 +606,40 @@ fn real_main() -> anyhow::Result<ExitCode> {
             print!("{}", dcmrta::eval::summary_markdown(&summary));
             println!("results in {}", out.display());
             Ok(ExitCode::SUCCESS)
+        }
+        Cmd::CalibrateWait(a) => {
+            let out = a.out.clone();
+            let report = dcmrta::calibrate::run(&dcmrta::calibrate::CalibrateOptions {
+                scenarios: a.scenarios,
+                weights: a.weights,
+                reaches_m: a.reaches,
+                keep_robots: a.keep_robots,
+                seeds: a.seeds.0,
+                out: a.out,
+                threads: a.threads,
+                quiet: a.quiet,
+            })?;
+            print!("{}", report.markdown());
+            match report.chosen {
+                Some(i) => {
+                    println!(
+                        "chosen: {:.2} m with {} robots ({:.2} m kept for {}); weights in {}",
+                        report.candidates[i].reach_m,
+                        report.robots,
+                        report.kept_reach_m,
+                        a.keep_robots,
+                        out.join("best.safetensors").display()
+                    );
+                    Ok(ExitCode::SUCCESS)
+                }
+                None => {
+                    eprintln!(
+                        "calibrate-wait: no candidate reach kept makespan below both nearest's and regret's on every scenario; nothing written to {}",
+                        out.join("best.safetensors").display()
+                    );
+                    Ok(ExitCode::FAILURE)
+                }
+            }
         }
         Cmd::Plot(a) => {
             for csv in &a.csv {

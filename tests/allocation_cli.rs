@@ -185,3 +185,91 @@ fn attention_agents_as_processes_match_the_simulator() {
     assert_eq!(a, b);
     assert_eq!(summary(&run)["outcome"], "completed");
 }
+
+#[test]
+fn calibrate_wait_tries_each_reach_and_keeps_the_rule_s_choice() {
+    let out = scratch("calibrate-wait");
+    // quick.toml has 10 robots: calibrate the reach for 10, keep the shipped one for 5.
+    let r = sim(&[
+        "calibrate-wait",
+        "scenarios/quick.toml",
+        "--weights",
+        "models/attention.safetensors",
+        "--reaches",
+        "0.5,40",
+        "--keep-robots",
+        "5",
+        "--seeds",
+        "1..=2",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let (_, shipped) = allocator::model::WaitReach::read(&repo("models/attention.safetensors"))
+        .expect("shipped weights have a wait slot");
+    for (file, reach) in [
+        ("reach-0.5m.safetensors", 0.5),
+        ("reach-40m.safetensors", 40.0),
+    ] {
+        let (cfg, law) = allocator::model::WaitReach::read(&out.join(file)).unwrap();
+        let scale = cfg.distance_scale_m as f64;
+        assert!(
+            (law.metres(10, scale) - reach).abs() < 1e-3 * reach,
+            "{file}: {law:?}"
+        );
+        // The reach for 5 robots is the trained one.
+        let kept = shipped.metres(5, scale);
+        assert!(
+            (law.metres(5, scale) - kept).abs() < 1e-3 * kept,
+            "{file}: {law:?}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("calibration.md")).unwrap();
+    assert_eq!(
+        md.lines().filter(|l| l.contains("| quick |")).count(),
+        2,
+        "{md}"
+    );
+    // Two baselines and two candidates, two seeds each.
+    for dir in ["baselines", "reach-0.5m", "reach-40m"] {
+        let runs = std::fs::read_to_string(out.join(dir).join("runs.csv")).unwrap();
+        let want = if dir == "baselines" { 1 + 2 * 2 } else { 1 + 2 };
+        assert_eq!(runs.lines().count(), want, "{dir}: {runs}");
+    }
+    // Either a candidate qualified (exit 0, best.* written, marked in the table) or none did
+    // (exit 1, said so, nothing written): the rule's verdict, whichever it is, is consistent.
+    let best = out.join("best.safetensors");
+    if r.status.success() {
+        assert!(best.exists() && out.join("best.json").exists());
+        assert!(md.contains("(chosen)"), "{md}");
+        assert!(String::from_utf8_lossy(&r.stdout).contains("chosen:"));
+    } else {
+        assert_eq!(r.status.code(), Some(1));
+        assert!(!best.exists());
+        assert!(!md.contains("(chosen)"), "{md}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains("no candidate reach"), "{err}");
+    }
+}
+
+#[test]
+fn calibrate_wait_refuses_a_model_without_a_wait_slot_by_flag() {
+    let out = scratch("calibrate-nowait");
+    let r = sim(&[
+        "calibrate-wait",
+        "scenarios/quick.toml",
+        "--weights",
+        "models/attention-nowait.safetensors",
+        "--reaches",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("--weights") && err.contains("wait_action"),
+        "{err}"
+    );
+}

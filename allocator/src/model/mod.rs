@@ -28,9 +28,11 @@ mod config;
 mod decoder;
 mod encoder;
 pub mod features;
+mod wait_reach;
 
 pub use config::AttentionConfig;
 pub use features::{Batch, Encoded, batch, encode};
+pub use wait_reach::WaitReach;
 
 use std::path::{Path, PathBuf};
 

@@ -1,0 +1,192 @@
+//! The wait gate's reach law as numbers: `D(n) = exp(ρ₀ + ρ₁ · ln(1 + n))` in units of the
+//! model's distance scale, with `n` the other robots the decider knows ([`super::decoder`]). A
+//! fleet of `robots` robots that all see each other has `1 + n = robots`.
+//!
+//! [`WaitReach::read`] and [`WaitReach::write`] take the two variables out of a weights file
+//! and put new ones into a copy of it (every other tensor and the config unchanged), so that a
+//! reach can be calibrated after training (`dcmrta calibrate-wait`).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+
+use super::{AttentionConfig, config_path};
+
+/// Names of the two variables in a weights file.
+const REACH: &str = "decoder.wait_reach";
+const REACH_SLOPE: &str = "decoder.wait_reach_slope";
+
+/// The reach law's two variables.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WaitReach {
+    /// `ρ₀`: log reach (in distance-scale units) of a lone robot.
+    pub rho0: f64,
+    /// `ρ₁`: how the log reach changes with the log fleet size.
+    pub rho1: f64,
+}
+
+impl WaitReach {
+    /// The reach for a fleet of `robots` (>= 1) at the model's distance scale `scale_m`; metres.
+    pub fn metres(&self, robots: usize, scale_m: f64) -> f64 {
+        scale_m * (self.rho0 + self.rho1 * (robots.max(1) as f64).ln()).exp()
+    }
+
+    /// The law through two points `(robots, reach in metres)`; the robot counts must differ
+    /// and the reaches be positive.
+    pub fn through(a: (usize, f64), b: (usize, f64), scale_m: f64) -> Result<Self, String> {
+        let (xa, xb) = ((a.0.max(1) as f64).ln(), (b.0.max(1) as f64).ln());
+        if a.0 == b.0 {
+            return Err(format!("two reaches for the same fleet size {}", a.0));
+        }
+        for (n, d) in [a, b] {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(format!("reach {d} m for {n} robots: must be > 0"));
+            }
+        }
+        let (ya, yb) = ((a.1 / scale_m).ln(), (b.1 / scale_m).ln());
+        let rho1 = (yb - ya) / (xb - xa);
+        Ok(Self {
+            rho0: ya - rho1 * xa,
+            rho1,
+        })
+    }
+
+    /// Reads the config and the reach of the model `weights` (which must have a wait slot).
+    pub fn read(weights: &Path) -> Result<(AttentionConfig, Self), String> {
+        let cfg = read_config(weights)?;
+        if !cfg.wait_action {
+            return Err(format!(
+                "{}: the model has no wait slot (wait_action is false)",
+                config_path(weights).display()
+            ));
+        }
+        let tensors = load(weights)?;
+        let scalar = |name: &str| -> Result<f64, String> {
+            let t = tensors
+                .get(name)
+                .ok_or_else(|| format!("{}: no variable {name}", weights.display()))?;
+            let v: Vec<f32> = t
+                .flatten_all()
+                .and_then(|t| t.to_vec1())
+                .map_err(|e| format!("{}: {name}: {e}", weights.display()))?;
+            match v.as_slice() {
+                [x] => Ok(*x as f64),
+                _ => Err(format!(
+                    "{}: {name} has {} values, expected 1",
+                    weights.display(),
+                    v.len()
+                )),
+            }
+        };
+        Ok((
+            cfg,
+            Self {
+                rho0: scalar(REACH)?,
+                rho1: scalar(REACH_SLOPE)?,
+            },
+        ))
+    }
+
+    /// Writes a copy of the model `from` (weights and config) to `to` with this reach.
+    pub fn write(&self, from: &Path, to: &Path) -> Result<(), String> {
+        let cfg = read_config(from)?;
+        let mut tensors = load(from)?;
+        for (name, value) in [(REACH, self.rho0), (REACH_SLOPE, self.rho1)] {
+            if !tensors.contains_key(name) {
+                return Err(format!("{}: no variable {name}", from.display()));
+            }
+            let t = Tensor::new(&[value as f32], &Device::Cpu).map_err(|e| e.to_string())?;
+            tensors.insert(name.to_string(), t);
+        }
+        if let Some(dir) = to.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        candle_core::safetensors::save(&tensors, to)
+            .map_err(|e| format!("{}: {e}", to.display()))?;
+        let json = serde_json::to_string_pretty(&cfg).map_err(|e| e.to_string())? + "\n";
+        let cfg_to = config_path(to);
+        std::fs::write(&cfg_to, json).map_err(|e| format!("{}: {e}", cfg_to.display()))
+    }
+}
+
+fn read_config(weights: &Path) -> Result<AttentionConfig, String> {
+    let path = config_path(weights);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let cfg: AttentionConfig =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    cfg.check()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(cfg)
+}
+
+fn load(weights: &Path) -> Result<HashMap<String, Tensor>, String> {
+    candle_core::safetensors::load(weights, &Device::Cpu)
+        .map_err(|e| format!("{}: {e}", weights.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::AttentionModel;
+
+    #[test]
+    fn the_law_passes_through_its_two_points() {
+        let r = WaitReach::through((10, 10.0), (100, 1.0), 32.0).unwrap();
+        assert!((r.metres(10, 32.0) - 10.0).abs() < 1e-9, "{r:?}");
+        assert!((r.metres(100, 32.0) - 1.0).abs() < 1e-9, "{r:?}");
+        // 10 m at 10 robots and 1 m at 100 is D = 100 m / robots: ρ₁ = −1.
+        assert!((r.rho1 + 1.0).abs() < 1e-12, "{r:?}");
+        assert!((r.metres(40, 32.0) - 2.5).abs() < 1e-9, "{r:?}");
+        assert!(WaitReach::through((10, 10.0), (10, 1.0), 32.0).is_err());
+        assert!(WaitReach::through((10, 10.0), (100, 0.0), 32.0).is_err());
+    }
+
+    #[test]
+    fn write_changes_the_reach_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("dcmrta-wait-reach-{}", std::process::id()));
+        let from = dir.join("from.safetensors");
+        let to = dir.join("to.safetensors");
+        let cfg = AttentionConfig {
+            wait_action: true,
+            ..AttentionConfig::default()
+        };
+        let (varmap, _) = AttentionModel::init(&cfg, 3).unwrap();
+        AttentionModel::save(&varmap, &cfg, &from).unwrap();
+        let (_, before) = WaitReach::read(&from).unwrap();
+        let want = WaitReach {
+            rho0: 1.25,
+            rho1: -0.5,
+        };
+        want.write(&from, &to).unwrap();
+        let (cfg_to, after) = WaitReach::read(&to).unwrap();
+        assert_eq!(cfg_to, cfg);
+        assert!((after.rho0 - 1.25).abs() < 1e-6 && (after.rho1 + 0.5).abs() < 1e-6);
+        assert_ne!(before, after);
+        let (a, b) = (load(&from).unwrap(), load(&to).unwrap());
+        assert_eq!(a.len(), b.len());
+        for (name, t) in &a {
+            if name == REACH || name == REACH_SLOPE {
+                continue;
+            }
+            let x: Vec<f32> = t.flatten_all().unwrap().to_vec1().unwrap();
+            let y: Vec<f32> = b[name].flatten_all().unwrap().to_vec1().unwrap();
+            assert_eq!(x, y, "{name} changed");
+        }
+        assert!(AttentionModel::load(&to).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_model_without_a_wait_slot_is_refused_by_name() {
+        let dir = std::env::temp_dir().join(format!("dcmrta-no-wait-{}", std::process::id()));
+        let path = dir.join("m.safetensors");
+        let cfg = AttentionConfig::default();
+        let (varmap, _) = AttentionModel::init(&cfg, 3).unwrap();
+        AttentionModel::save(&varmap, &cfg, &path).unwrap();
+        let err = WaitReach::read(&path).unwrap_err();
+        assert!(err.contains("wait_action"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
