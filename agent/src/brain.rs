@@ -40,7 +40,8 @@ pub const STUCK_TICKS: u64 = 24;
 pub const PROGRESS_EPS_M: f32 = 0.05;
 /// An idle robot yields to robots approaching within this gap (surface to surface); metres.
 pub const YIELD_GAP_M: f32 = 0.4;
-/// Robots slower than this do not make an idle robot yield; m/s.
+/// An idle robot yields to a robot faster than this that drives toward it; a busy robot slower
+/// than this beside it for [`STUCK_TICKS`] is blocked, and the idle robot steps away; m/s.
 pub const YIELD_MIN_SPEED: f32 = 0.05;
 /// Ticks of perturbed preferred velocity after getting stuck.
 pub const PERTURB_TICKS: u64 = 8;
@@ -154,6 +155,8 @@ pub struct Brain {
     best_tick: u64,
     perturb_until: u64,
     neighbors: Vec<Neighbor>,
+    /// Busy neighbours slow within the yield gap of this idle robot, and since which tick.
+    blocked: Vec<(u32, u64)>,
     views: Vec<TaskView>,
     others: Vec<RobotView>,
     claims_lost: u64,
@@ -185,6 +188,7 @@ impl Brain {
             best_tick: 0,
             perturb_until: 0,
             neighbors: Vec::new(),
+            blocked: Vec::new(),
             views: Vec::new(),
             others: Vec::new(),
             claims_lost: 0,
@@ -272,10 +276,13 @@ impl Brain {
             }
         });
         let pref = match goal {
-            Some(g) => self.preferred_velocity(snap.tick, pos, g),
+            Some(g) => {
+                self.blocked.clear();
+                self.preferred_velocity(snap.tick, pos, g)
+            }
             None => {
                 self.path = None;
-                self.make_way(pos)
+                self.make_way(snap, pos)
             }
         };
 
@@ -468,25 +475,52 @@ impl Brain {
         l
     }
 
-    /// An idle robot's preferred velocity: stand still, unless robots close by drive toward it
-    /// — then step away from them at half speed, so an idle robot never blocks a pickup or
-    /// delivery point it happens to stand on (a yield rule; plain ORCA would only move it half).
-    fn make_way(&self, pos: Vec2) -> Vec2 {
+    /// An idle robot's preferred velocity: stand still, unless a robot close by drives toward
+    /// it — then step away from it at half speed, so an idle robot never blocks a pickup or
+    /// delivery point it happens to stand on (a yield rule; plain ORCA would only move it
+    /// half). A busy robot that is blocked does not move, so that rule misses it: a busy
+    /// neighbour that stays slower than [`YIELD_MIN_SPEED`] within the gap for [`STUCK_TICKS`]
+    /// is taken as blocked by us (its goal is not in the snapshot), and we step away from it
+    /// too. Robots that merely pass by never trigger it, so trajectories without such a
+    /// standoff are unchanged.
+    fn make_way(&mut self, snap: &WorldSnapshot, pos: Vec2) -> Vec2 {
+        let bodies = snap.bodies();
+        let mut blocked = Vec::new();
         let mut away = Vec2::ZERO;
         for n in &self.neighbors {
             let offset = pos - n.position;
             let gap = offset.length() - n.radius - self.cfg.orca.radius;
-            if gap > YIELD_GAP_M || n.velocity.length_squared() < YIELD_MIN_SPEED.powi(2) {
+            if gap > YIELD_GAP_M {
                 continue;
             }
             let dir = offset.normalize_or(Vec2::X);
-            if n.velocity.dot(dir) > 0.0 {
-                // Stronger the closer it is; sideways too, so we leave its line of travel.
-                let side = n.velocity.perp().normalize_or_zero();
-                let side = if side.dot(dir) >= 0.0 { side } else { -side };
-                away += (dir + side) * (1.0 - gap.max(0.0) / YIELD_GAP_M);
+            let urgency = 1.0 - gap.max(0.0) / YIELD_GAP_M;
+            if n.velocity.length_squared() >= YIELD_MIN_SPEED.powi(2) {
+                if n.velocity.dot(dir) > 0.0 {
+                    // Stronger the closer it is; sideways too, so we leave its line of travel.
+                    let side = n.velocity.perp().normalize_or_zero();
+                    let side = if side.dot(dir) >= 0.0 { side } else { -side };
+                    away += (dir + side) * urgency;
+                }
+                continue;
+            }
+            let busy = bodies
+                .get(n.id as usize)
+                .and_then(|b| BodyStatus::from_u8(b.status))
+                .is_some_and(|s| matches!(s, BodyStatus::ToPickup | BodyStatus::ToDelivery));
+            if busy {
+                let since = self
+                    .blocked
+                    .iter()
+                    .find(|b| b.0 == n.id)
+                    .map_or(snap.tick, |b| b.1);
+                blocked.push((n.id, since));
+                if snap.tick.saturating_sub(since) >= STUCK_TICKS {
+                    away += dir * urgency;
+                }
             }
         }
+        self.blocked = blocked;
         if away == Vec2::ZERO {
             Vec2::ZERO
         } else {
@@ -536,4 +570,93 @@ fn splitmix(mut x: u64) -> u64 {
     x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     x ^ (x >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use world::scenario::{Overrides, Scenario};
+
+    /// Robot 0 idle at an open spot of the quick scenario's map, robot 1 standing still 0.05 m
+    /// (surface to surface) east of it with status `other`; both in one grid cell.
+    fn standoff(other: BodyStatus, tick: u64) -> Box<WorldSnapshot> {
+        let mut snap = WorldSnapshot::boxed();
+        snap.tick = tick;
+        snap.dt = 0.25;
+        snap.n_bodies = 2;
+        let at = |id: u32, status: BodyStatus, x: f32| Body {
+            id,
+            status: status as u8,
+            position: [x, 20.25],
+            radius: 0.125,
+            task_id: NO_TASK,
+            claim_task: NO_TASK,
+            ..Body::default()
+        };
+        snap.bodies[0] = at(0, BodyStatus::Idle, 20.25);
+        snap.bodies[1] = at(1, other, 20.25 + 0.3);
+        let g = &mut snap.grid;
+        g.origin = [0.0, 0.0];
+        g.cell_size = 100.0;
+        g.cols = 1;
+        g.rows = 1;
+        g.cell_start[0] = 0;
+        g.cell_start[1] = 2;
+        g.items[0] = 0;
+        g.items[1] = 1;
+        snap
+    }
+
+    fn idle_brain() -> Brain {
+        let s = Scenario::load(
+            Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../scenarios/quick.toml"
+            )),
+            &Overrides::default(),
+        )
+        .unwrap();
+        let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
+        let policy = allocator::build("nearest", None).unwrap();
+        Brain::new(BrainConfig::from_scenario(&s.file, 0), nav, policy)
+    }
+
+    #[test]
+    fn an_idle_robot_steps_away_from_a_busy_robot_it_blocks_but_not_at_once() {
+        let mut brain = idle_brain();
+        let open = standoff(BodyStatus::Idle, 0);
+        assert!(
+            open.bodies().iter().all(|b| brain
+                .nav
+                .grid
+                .cell_of(Vec2::from(b.position))
+                .is_some_and(|c| brain.nav.grid.is_free(c))),
+            "the test spot must be free space"
+        );
+        for tick in 0..STUCK_TICKS + 8 {
+            let v = Vec2::from(
+                brain
+                    .step(&standoff(BodyStatus::ToDelivery, tick))
+                    .cmd_velocity,
+            );
+            if tick < STUCK_TICKS {
+                // A busy robot that just slowed beside us: stay put.
+                assert!(v.length() < 1e-3, "tick {tick}: moved {v}");
+            } else {
+                // Blocked for STUCK_TICKS: step away, i.e. west, away from it.
+                assert!(v.x < -0.1, "tick {tick}: {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_idle_robot_does_not_step_away_from_an_idle_neighbour() {
+        let mut brain = idle_brain();
+        for tick in 0..STUCK_TICKS * 3 {
+            let v = Vec2::from(brain.step(&standoff(BodyStatus::Idle, tick)).cmd_velocity);
+            assert!(v.length() < 1e-3, "tick {tick}: moved {v}");
+        }
+    }
 }
