@@ -164,6 +164,14 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
     let kept = trained.metres(opts.keep_robots, scale);
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    // A best.* of an earlier run in this folder must not outlive a run that chooses nothing.
+    let best = opts.out.join("best.safetensors");
+    for stale in [best.clone(), allocator::model::config_path(&best)] {
+        if stale.exists() {
+            std::fs::remove_file(&stale)
+                .with_context(|| format!("cannot remove {}", stale.display()))?;
+        }
+    }
     let eval_opts = |policies: &[&str], weights: Option<PathBuf>, out: PathBuf| EvalOptions {
         scenarios: opts.scenarios.clone(),
         agents: Vec::new(),
@@ -226,7 +234,6 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
         serde_json::to_string_pretty(&(opts, &report))? + "\n",
     )?;
     if let Some(i) = chosen {
-        let best = opts.out.join("best.safetensors");
         copy_model(&report.candidates[i].weights, &best)?;
     }
     Ok(report)

@@ -189,6 +189,8 @@ fn attention_agents_as_processes_match_the_simulator() {
 #[test]
 fn calibrate_wait_tries_each_reach_and_keeps_the_rule_s_choice() {
     let out = scratch("calibrate-wait");
+    // A best.* left by an earlier run in the folder must not survive this one.
+    std::fs::write(out.join("best.safetensors"), b"stale").unwrap();
     // quick.toml has 10 robots: calibrate the reach for 10, keep the shipped one for 5.
     let r = sim(&[
         "calibrate-wait",
@@ -240,7 +242,7 @@ fn calibrate_wait_tries_each_reach_and_keeps_the_rule_s_choice() {
     // (exit 1, said so, nothing written): the rule's verdict, whichever it is, is consistent.
     let best = out.join("best.safetensors");
     if r.status.success() {
-        assert!(best.exists() && out.join("best.json").exists());
+        allocator::model::WaitReach::read(&best).expect("best.* is a chosen candidate");
         assert!(md.contains("(chosen)"), "{md}");
         assert!(String::from_utf8_lossy(&r.stdout).contains("chosen:"));
     } else {

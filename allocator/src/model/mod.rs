@@ -63,6 +63,18 @@ pub fn config_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
 }
 
+/// Reads and checks the config beside `weights`; errors name the config file.
+pub fn read_config(weights: &Path) -> std::result::Result<AttentionConfig, String> {
+    let path = config_path(weights);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let cfg: AttentionConfig =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    cfg.check()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(cfg)
+}
+
 impl AttentionModel {
     /// Builds the model's layers from `vb` (a `VarMap` for training, safetensors for inference).
     pub fn new(cfg: &AttentionConfig, vb: VarBuilder) -> Result<Self> {
@@ -123,13 +135,7 @@ impl AttentionModel {
 
     /// Loads `weights` (safetensors, memory-mapped, no autograd) and its config beside it.
     pub fn load(weights: &Path) -> std::result::Result<Self, String> {
-        let cfg_path = config_path(weights);
-        let text = std::fs::read_to_string(&cfg_path)
-            .map_err(|e| format!("{}: cannot read: {e}", cfg_path.display()))?;
-        let cfg: AttentionConfig =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
-        cfg.check()
-            .map_err(|e| format!("{}: {e}", cfg_path.display()))?;
+        let cfg = read_config(weights)?;
         // SAFETY: the file is mapped read-only; we never write it while mapped (a concurrent
         // writer would be a user error, as for any memory-mapped model file).
         let vb =

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use candle_core::{Device, Tensor};
 
-use super::{AttentionConfig, config_path};
+use super::{AttentionConfig, config_path, read_config};
 
 /// Names of the two variables in a weights file.
 const REACH: &str = "decoder.wait_reach";
@@ -108,17 +108,6 @@ impl WaitReach {
         let cfg_to = config_path(to);
         std::fs::write(&cfg_to, json).map_err(|e| format!("{}: {e}", cfg_to.display()))
     }
-}
-
-fn read_config(weights: &Path) -> Result<AttentionConfig, String> {
-    let path = config_path(weights);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let cfg: AttentionConfig =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    cfg.check()
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(cfg)
 }
 
 fn load(weights: &Path) -> Result<HashMap<String, Tensor>, String> {
