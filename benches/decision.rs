@@ -45,6 +45,7 @@ fn case(n_tasks: usize, n_robots: usize) -> (Vec<TaskView>, Vec<RobotView>) {
                 } else {
                     (i % 17) as f32 * 2.0
                 },
+                free_at: pos,
             }
         })
         .collect();
@@ -68,6 +69,7 @@ fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) 
             id: 0,
             position: [16.0, 16.0],
             busy_s: 0.0,
+            free_at: [16.0, 16.0],
         },
         max_speed: 1.0,
         time_s: 10.0,

@@ -250,6 +250,11 @@ struct TrainArgs {
     /// that would reach it sooner, and decide again later.
     #[arg(long)]
     wait_action: bool,
+    /// Estimate how soon another robot could reach a task from where it will be free (its
+    /// task's destination) instead of from where it is: the task→robot attention bias, the
+    /// yielding prior and the wait slot's test.
+    #[arg(long)]
+    reach_from_free_at: bool,
     /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
     /// travel delay (0 would pay robots to wait for ever; 0.5 already games TTD with 100 robots,
     /// docs/allocation.md).
@@ -559,6 +564,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             };
             model.lookahead_prior |= a.lookahead_prior;
             model.wait_action |= a.wait_action;
+            model.reach_from_free_at |= a.reach_from_free_at;
             anyhow::ensure!(
                 a.wait_cost.is_finite() && a.wait_cost >= 0.0,
                 "--wait-cost: must be a finite number >= 0, got {}",

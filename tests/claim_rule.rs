@@ -89,3 +89,58 @@ fn agents_and_world_agree_on_every_booking() {
         assert!(lost > 0, "{policy}: no robot ever lost a claim");
     }
 }
+
+/// Every body in a snapshot says where the robot will be free: the destination of the task it
+/// works on (booked, else claimed), from the world's book; its own position without one.
+#[test]
+fn bodies_say_where_the_robot_will_be_free() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
+    let overrides = Overrides {
+        agents: Some(8),
+        policy: Some("nearest".into()),
+        ..Overrides::default()
+    };
+    let scenario = Scenario::load(&path, &overrides).unwrap();
+    let f = &scenario.file;
+    let mut world = World::new(&scenario).unwrap();
+    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
+    let mut brains: Vec<Brain> = (0..f.robots.count as u32)
+        .map(|id| {
+            world.join(id, 0).unwrap();
+            Brain::new(
+                BrainConfig::from_scenario(f, id),
+                Arc::clone(&nav),
+                allocator::by_name("nearest").unwrap(),
+            )
+        })
+        .collect();
+    let mut snap = WorldSnapshot::boxed();
+    let (mut busy, mut idle) = (0, 0);
+    while world.outcome() == Outcome::Running {
+        world.write_snapshot(EpisodeState::Running, &mut snap);
+        for b in snap.bodies() {
+            let job = if b.task_id != NO_TASK {
+                b.task_id
+            } else {
+                b.claim_task
+            };
+            match world.book().get(job) {
+                Some(rec) => {
+                    busy += 1;
+                    assert_eq!(b.free_at, <[f32; 2]>::from(rec.spec.destination));
+                }
+                None => {
+                    idle += 1;
+                    assert_eq!(b.free_at, b.position);
+                }
+            }
+        }
+        for b in &mut brains {
+            let s = b.step(&snap);
+            world.receive(&s);
+        }
+        world.step();
+    }
+    assert_eq!(world.outcome(), Outcome::Completed);
+    assert!(busy > 0 && idle > 0, "busy {busy}, idle {idle}");
+}

@@ -411,15 +411,12 @@ impl Brain {
                     id: b.id,
                     position: b.position,
                     busy_s: b.busy_s,
+                    free_at: b.free_at,
                 });
             }
         }
         let ctx = Context {
-            me: RobotView {
-                id: self.cfg.id,
-                position: pos.into(),
-                busy_s: 0.0,
-            },
+            me: RobotView::idle(self.cfg.id, pos.into()),
             max_speed: self.cfg.max_speed,
             time_s: snap.time_s,
             others: &self.others,

@@ -34,6 +34,45 @@ pub struct RobotView {
     pub position: [f32; 2],
     /// Time until the robot is free again; seconds, 0 for an idle robot.
     pub busy_s: f32,
+    /// Where the robot will be free again: its task's destination, its position when idle;
+    /// metres, world frame.
+    pub free_at: [f32; 2],
+}
+
+impl RobotView {
+    /// An idle robot at `position`.
+    pub fn idle(id: u32, position: [f32; 2]) -> Self {
+        RobotView {
+            id,
+            position,
+            busy_s: 0.0,
+            free_at: position,
+        }
+    }
+}
+
+/// How a decider estimates when another robot could be at a task's origin (metres at max
+/// speed). Both count the robot's remaining busy time; they differ in where its empty drive to
+/// the origin starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Reach {
+    /// From where the robot is now: `busy_s · v + |position − origin|` (the estimate of the
+    /// paper's regret baseline, and of `regret`, `lookahead` and `defer` here).
+    #[default]
+    FromPosition,
+    /// From where it will be free: `busy_s · v + |free_at − origin|`. For a busy robot this
+    /// is where its empty drive really starts, its task's destination.
+    FromFreeAt,
+}
+
+impl Reach {
+    /// Where robot `r`'s empty drive starts by this estimate.
+    pub fn start(self, r: &RobotView) -> [f32; 2] {
+        match self {
+            Reach::FromPosition => r.position,
+            Reach::FromFreeAt => r.free_at,
+        }
+    }
 }
 
 /// The whole input of one decision.
@@ -66,9 +105,20 @@ impl Observation<'_> {
     /// straight line from its position plus its remaining busy time at max speed (+inf with no
     /// other robot). The estimate `regret`, `lookahead` and `defer` share.
     pub fn soonest_other_m(&self, origin: [f32; 2]) -> f32 {
+        self.soonest_m(origin, Reach::FromPosition)
+    }
+
+    /// Metres (at max speed) until robot `r` could be at `origin`, by the estimate `reach`.
+    /// A negative or NaN busy time counts as 0, an infinite one keeps it out of reach.
+    pub fn reach_m(&self, r: &RobotView, origin: [f32; 2], reach: Reach) -> f32 {
+        distance(reach.start(r), origin) + r.busy_s.max(0.0) * self.max_speed
+    }
+
+    /// The least [`Observation::reach_m`] over the other robots (+inf with none).
+    pub fn soonest_m(&self, origin: [f32; 2], reach: Reach) -> f32 {
         self.others
             .iter()
-            .map(|r| distance(r.position, origin) + r.busy_s.max(0.0) * self.max_speed)
+            .map(|r| self.reach_m(r, origin, reach))
             .fold(f32::INFINITY, f32::min)
     }
 }
@@ -84,15 +134,53 @@ impl<'a> Observation<'a> {
         others: &'a [RobotView],
     ) -> Self {
         Observation {
-            me: RobotView {
-                id,
-                position,
-                busy_s: 0.0,
-            },
+            me: RobotView::idle(id, position),
             max_speed: 1.0,
             time_s,
             tasks,
             others,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_free_at_reach_starts_the_empty_drive_where_the_robot_will_be_free() {
+        // Busy for 10 s more, 1 m from the origin now, but delivering 13 m away from it.
+        let busy = RobotView {
+            id: 3,
+            position: [1.0, 0.0],
+            busy_s: 10.0,
+            free_at: [13.0, 0.0],
+        };
+        let others = [busy];
+        let o = Observation::for_test(0, [5.0, 5.0], 0.0, &[], &others);
+        let origin = [0.0, 0.0];
+        assert_eq!(o.reach_m(&busy, origin, Reach::FromPosition), 11.0);
+        assert_eq!(o.reach_m(&busy, origin, Reach::FromFreeAt), 23.0);
+        assert_eq!(o.soonest_other_m(origin), 11.0);
+        assert_eq!(o.soonest_m(origin, Reach::FromFreeAt), 23.0);
+        // An idle robot is free where it stands: both estimates agree.
+        let idle = RobotView::idle(4, [2.0, 0.0]);
+        for reach in [Reach::FromPosition, Reach::FromFreeAt] {
+            assert_eq!(o.reach_m(&idle, origin, reach), 2.0);
+        }
+        // A NaN busy time counts as 0, an infinite one keeps the robot out of reach.
+        let nan = RobotView {
+            busy_s: f32::NAN,
+            ..busy
+        };
+        assert_eq!(o.reach_m(&nan, origin, Reach::FromFreeAt), 13.0);
+        let inf = RobotView {
+            busy_s: f32::INFINITY,
+            ..busy
+        };
+        assert_eq!(o.reach_m(&inf, origin, Reach::FromFreeAt), f32::INFINITY);
+        // Nobody else: nobody is sooner.
+        let alone = Observation::for_test(0, [5.0, 5.0], 0.0, &[], &[]);
+        assert_eq!(alone.soonest_m(origin, Reach::FromFreeAt), f32::INFINITY);
     }
 }

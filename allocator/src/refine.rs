@@ -100,6 +100,7 @@ mod tests {
                         id: 100 + id,
                         position: [rnd() * 30.0, rnd() * 30.0],
                         busy_s: rnd() * 10.0,
+                        free_at: [rnd() * 30.0, rnd() * 30.0],
                     })
                     .collect();
                 let ctx = Context {
@@ -107,6 +108,7 @@ mod tests {
                         id: 1,
                         position: [0.0, 0.0],
                         busy_s: 0.0,
+                        free_at: [0.0, 0.0],
                     },
                     max_speed: 1.0,
                     time_s: 0.0,

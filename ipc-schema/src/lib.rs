@@ -20,7 +20,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the message layout; bumped on every change of any payload.
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
 pub const MAX_ROBOTS: usize = 1024;
@@ -118,7 +118,7 @@ impl EpisodeState {
 /// One agent's output for one tick (service [`service::STATE`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::AgentState::v2")]
+#[type_name("dcmrta::AgentState::v3")]
 pub struct AgentState {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -168,7 +168,7 @@ impl Default for AgentState {
 /// One robot's body as the world sees it.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::Body::v2")]
+#[type_name("dcmrta::Body::v3")]
 pub struct Body {
     /// Robot id; equals the index in [`WorldSnapshot::bodies`].
     pub id: u32,
@@ -192,6 +192,9 @@ pub struct Body {
     pub claim_tick: u64,
     /// The robot's relayed estimate of its time until free; seconds.
     pub busy_s: f32,
+    /// Where the robot will be free: its booked task's destination, or its position when it
+    /// has none (filled in by the world from its task book, not relayed); metres, world frame.
+    pub free_at: [f32; 2],
     /// Reserved, zero.
     pub reserved2: u32,
 }
@@ -210,6 +213,7 @@ impl Default for Body {
             claim_eta_s: 0.0,
             claim_tick: 0,
             busy_s: 0.0,
+            free_at: [0.0; 2],
             reserved2: 0,
         }
     }
@@ -218,7 +222,7 @@ impl Default for Body {
 /// One open (released, unbooked) task.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::TaskEntry::v2")]
+#[type_name("dcmrta::TaskEntry::v3")]
 pub struct TaskEntry {
     /// Task id, unique in the episode.
     pub id: u32,
@@ -251,7 +255,7 @@ impl Default for TaskEntry {
 /// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::GridIndex::v2")]
+#[type_name("dcmrta::GridIndex::v3")]
 pub struct GridIndex {
     /// Lower corner of cell (0, 0); metres, world frame.
     pub origin: [f32; 2],
@@ -272,7 +276,7 @@ pub struct GridIndex {
 /// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::WorldSnapshot::v2")]
+#[type_name("dcmrta::WorldSnapshot::v3")]
 pub struct WorldSnapshot {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -371,9 +375,9 @@ mod tests {
 
     #[test]
     fn layouts_are_pinned_for_the_schema_version() {
-        assert_eq!(SCHEMA_VERSION, 2);
+        assert_eq!(SCHEMA_VERSION, 3);
         assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (56, 8));
-        assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
+        assert_eq!((size_of::<Body>(), align_of::<Body>()), (64, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
         assert_eq!(
             size_of::<GridIndex>(),
@@ -382,7 +386,7 @@ mod tests {
         assert_eq!(align_of::<WorldSnapshot>(), 8);
         assert_eq!(
             size_of::<WorldSnapshot>(),
-            40 + 56 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+            40 + 64 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
         );
     }
 
@@ -390,8 +394,8 @@ mod tests {
     fn type_names_are_explicit_and_versioned() {
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v2");
-            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v2");
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v3");
+            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v3");
         }
     }
 

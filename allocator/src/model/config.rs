@@ -34,11 +34,26 @@ pub struct AttentionConfig {
     /// field existed load as `false`.
     #[serde(default)]
     pub wait_action: bool,
+    /// Estimate how soon another robot could reach a task from where it will be free (its
+    /// task's destination) instead of from where it is ([`crate::observation::Reach`]); this
+    /// feeds the task→robot attention bias, the yielding prior and the wait slot's test.
+    /// Configs written before this field existed load as `false`.
+    #[serde(default)]
+    pub reach_from_free_at: bool,
 }
 
 impl AttentionConfig {
     /// The current config format.
     pub const VERSION: u32 = 1;
+
+    /// The reach estimate the features use.
+    pub fn reach(&self) -> crate::observation::Reach {
+        if self.reach_from_free_at {
+            crate::observation::Reach::FromFreeAt
+        } else {
+            crate::observation::Reach::FromPosition
+        }
+    }
 
     /// Checks every field; the message names the field.
     pub fn check(&self) -> Result<(), String> {
@@ -90,6 +105,7 @@ impl Default for AttentionConfig {
             tanh_clip: 10.0,
             distance_scale_m: 32.0,
             lookahead_prior: false,
+            reach_from_free_at: false,
             wait_action: false,
         }
     }

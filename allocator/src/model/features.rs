@@ -10,9 +10,11 @@
 //! | `k`, `l`, origin − me (x, y), destination − me (x, y), claimed, unreachable, available | position − me (x, y), busy distance `busy_s · v`, idle | position (x, y), ln(1 + robots), idle share of the others |
 //!
 //! Two pairwise terms enter the attention as geometric biases: task→robot, the distance a robot
-//! still has to cover before it could reach the task's origin (`|p_r − o_t| + busy_r · v`, the
-//! regret baseline's estimate), and task→task, the distance from task i's destination to task
-//! j's origin (how well j chains after i).
+//! still has to cover before it could reach the task's origin (`|s_r − o_t| + busy_r · v`), and
+//! task→task, the distance from task i's destination to task j's origin (how well j chains
+//! after i). The drive's start `s_r` is the robot's position (the regret baseline's estimate,
+//! [`Reach::FromPosition`]) or, for models with `reach_from_free_at`, where it will be free,
+//! its task's destination ([`Reach::FromFreeAt`]).
 //!
 //! Two more numbers serve the decoder's wait slot ([`super::AttentionConfig::wait_action`]):
 //! whether the decider may wait at all (every available task has another robot that would reach
@@ -21,7 +23,7 @@
 
 use candle_core::{Device, Result, Tensor};
 
-use crate::observation::{Observation, distance};
+use crate::observation::{Observation, Reach, distance};
 
 /// Features per task.
 pub const TASK_FEATURES: usize = 9;
@@ -81,8 +83,9 @@ fn scaled(d: f32, scale: f32) -> f32 {
     }
 }
 
-/// The features of `obs`, distances divided by `scale_m` (> 0).
-pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
+/// The features of `obs`, distances divided by `scale_m` (> 0); how soon another robot could
+/// reach a task (the task→robot term and the wait test) is estimated by `reach`.
+pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
     let me = obs.me.position;
     let v = if obs.max_speed.is_finite() && obs.max_speed > 0.0 {
         obs.max_speed
@@ -132,7 +135,10 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             } else {
                 0.0
             };
-            task_robot.push(scaled(distance(r.position, t.origin) + busy * v, scale_m));
+            task_robot.push(scaled(
+                distance(reach.start(r), t.origin) + busy * v,
+                scale_m,
+            ));
         }
     }
     let mut task_task = Vec::with_capacity(nt * nt);
@@ -141,7 +147,7 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
-    let (may_wait, wait_for) = wait_features(obs, v);
+    let (may_wait, wait_for) = wait_features(obs, v, reach);
     Encoded {
         ids: obs.tasks.iter().map(|t| t.id).collect(),
         tasks,
@@ -162,7 +168,7 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
 }
 
 /// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`).
-fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
+fn wait_features(obs: &Observation, v: f32, reach: Reach) -> (bool, f32) {
     let busy = |r: &crate::observation::RobotView| {
         if r.busy_s.is_finite() {
             r.busy_s.max(0.0) * v
@@ -174,14 +180,14 @@ fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
     let mut wait_for = 0.0f32;
     for t in obs.available() {
         any = true;
-        if !crate::policy::defer::someone_sooner(obs, t) {
+        if !crate::policy::defer::someone_sooner_by(obs, t, reach) {
             return (false, 0.0);
         }
         let mine = distance(obs.me.position, t.origin);
         let least = obs
             .others
             .iter()
-            .filter(|r| distance(r.position, t.origin) + busy(r) < mine)
+            .filter(|r| distance(reach.start(r), t.origin) + busy(r) < mine)
             .map(busy)
             .fold(f32::INFINITY, f32::min);
         if least.is_finite() {

@@ -1,5 +1,5 @@
 use super::*;
-use crate::observation::{Observation, RobotView, TaskView};
+use crate::observation::{Observation, Reach, RobotView, TaskView, distance};
 
 fn small_cfg() -> AttentionConfig {
     AttentionConfig {
@@ -29,6 +29,7 @@ fn case(n_tasks: usize, n_robots: usize, seed: u64) -> (Vec<TaskView>, Vec<Robot
             id: 100 + i as u32,
             position: [f(30.0), f(30.0)],
             busy_s: if i % 2 == 0 { 0.0 } else { f(20.0) },
+            free_at: [f(30.0), f(30.0)],
         })
         .collect();
     (tasks, robots)
@@ -68,7 +69,7 @@ fn every_variable_gets_a_finite_gradient_with(cfg: AttentionConfig) {
         .collect();
     let encs: Vec<Encoded> = cases
         .iter()
-        .map(|(t, r)| encode(&obs(t, r), cfg.distance_scale_m))
+        .map(|(t, r)| encode(&obs(t, r), cfg.distance_scale_m, Reach::FromPosition))
         .collect();
     let refs: Vec<&Encoded> = encs.iter().collect();
     let b = batch(&refs, &Device::Cpu).unwrap();
@@ -104,8 +105,8 @@ fn masked_and_padded_tasks_get_no_probability() {
     let (_, model) = AttentionModel::init(&cfg, 1).unwrap();
     let (t1, r1) = case(5, 3, 1);
     let (t2, r2) = case(8, 0, 2);
-    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m, Reach::FromPosition);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
     let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
     let p: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
         .unwrap()
@@ -126,8 +127,8 @@ fn batching_does_not_change_a_decision() {
     let (_, model) = AttentionModel::init(&cfg, 2).unwrap();
     let (t1, r1) = case(4, 2, 5);
     let (t2, r2) = case(10, 7, 6);
-    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m, Reach::FromPosition);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
     let alone: Vec<f32> = model
         .forward(&batch(&[&e1], &Device::Cpu).unwrap())
         .unwrap()
@@ -154,7 +155,7 @@ fn same_seed_same_weights_and_save_load_round_trip() {
     let (_, b) = AttentionModel::init(&cfg, 42).unwrap();
     let (_, c) = AttentionModel::init(&cfg, 43).unwrap();
     let (t, r) = case(7, 4, 9);
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
     let bt = batch(&[&e], &Device::Cpu).unwrap();
     let out = |m: &AttentionModel| -> Vec<f32> {
         m.forward(&bt)
@@ -191,7 +192,7 @@ fn large_window_and_many_robots() {
     let cfg = AttentionConfig::default();
     let (_, model) = AttentionModel::init(&cfg, 4).unwrap();
     let (t, r) = case(64, 1000, 3);
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
     let l: Vec<f32> = model
         .forward(&batch(&[&e], &Device::Cpu).unwrap())
         .unwrap()
@@ -218,6 +219,7 @@ fn a_case_where_the_decider_may_wait() -> (Vec<TaskView>, Vec<RobotView>) {
         id,
         position: [x, 24.0],
         busy_s,
+        free_at: [x, 24.0],
     };
     (
         vec![task(1, 5.0), task(2, 9.0)],
@@ -241,7 +243,7 @@ fn wait_cfg() -> AttentionConfig {
 fn wait_features_follow_the_defer_rule() {
     let (t, r) = a_case_where_the_decider_may_wait();
     let o = obs(&t, &r);
-    let e = encode(&o, 32.0);
+    let e = encode(&o, 32.0, Reach::FromPosition);
     assert!(e.may_wait);
     // Both tasks have an idle robot 1 m away: the decider would wait for nobody busy.
     assert_eq!(e.wait_for, 0.0);
@@ -250,7 +252,7 @@ fn wait_features_follow_the_defer_rule() {
         position: [7.0, 24.5],
         ..r[2]
     }];
-    let e2 = encode(&obs(&t, &r2), 32.0);
+    let e2 = encode(&obs(&t, &r2), 32.0, Reach::FromPosition);
     assert!(e2.may_wait);
     assert!((e2.wait_for - 4.0 / 32.0).abs() < 1e-6, "{}", e2.wait_for);
     // Against the rule itself on random cases.
@@ -260,7 +262,47 @@ fn wait_features_follow_the_defer_rule() {
         let rule = o.available().next().is_some()
             && o.available()
                 .all(|t| crate::policy::defer::someone_sooner(&o, t));
-        assert_eq!(encode(&o, 32.0).may_wait, rule, "seed {seed}");
+        assert_eq!(
+            encode(&o, 32.0, Reach::FromPosition).may_wait,
+            rule,
+            "seed {seed}"
+        );
+    }
+}
+
+#[test]
+fn the_free_at_reach_judges_a_busy_robot_from_where_it_will_be_free() {
+    let (t, mut r) = a_case_where_the_decider_may_wait();
+    assert_eq!(r[1].position, [9.0, 24.0]);
+    // Every robot is now busy, the two beside the origins too, and all deliver far away: from
+    // where they stand they are sooner, from where they will be free they are not.
+    for robot in &mut r {
+        robot.busy_s = 4.0;
+        robot.free_at = [60.0, 60.0];
+    }
+    let o = obs(&t, &r);
+    let near = encode(&o, 32.0, Reach::FromPosition);
+    let far = encode(&o, 32.0, Reach::FromFreeAt);
+    assert!(near.may_wait);
+    assert!(!far.may_wait, "nobody is sooner from (60, 60)");
+    // The task→robot bias of that robot moves from its position to its free-at point.
+    let nr = r.len();
+    let (want_near, want_far) = (
+        (1.0 + 4.0) / 32.0,
+        (distance([60.0, 60.0], t[1].origin) + 4.0) / 32.0,
+    );
+    assert!((near.task_robot[nr + 1] - want_near).abs() < 1e-6);
+    assert!((far.task_robot[nr + 1] - want_far.min(features::FAR)).abs() < 1e-6);
+    // Both estimates match the defer rule's test under the same estimate.
+    for seed in 0..200 {
+        let (t, r) = case(6, 5, seed);
+        let o = obs(&t, &r);
+        for reach in [Reach::FromPosition, Reach::FromFreeAt] {
+            let rule = o.available().next().is_some()
+                && o.available()
+                    .all(|t| crate::policy::defer::someone_sooner_by(&o, t, reach));
+            assert_eq!(encode(&o, 32.0, reach).may_wait, rule, "seed {seed}");
+        }
     }
 }
 
@@ -283,8 +325,8 @@ fn the_wait_slot_takes_sigma_of_the_gate_and_the_tasks_keep_their_proportions() 
         ..t[0]
     });
     let r2 = r.clone();
-    let e1 = encode(&obs(&t, &r), cfg.distance_scale_m);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
+    let e1 = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
     assert!(e1.may_wait && !e2.may_wait);
     let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
     let with: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
@@ -326,8 +368,9 @@ fn the_wait_gate_gets_a_finite_gradient_too() {
     let cfg = wait_cfg();
     let (varmap, model) = AttentionModel::init(&cfg, 5).unwrap();
     let (t, mut r) = a_case_where_the_decider_may_wait();
+    assert_eq!(r[1].position, [9.0, 24.0]);
     r[0].busy_s = 0.3; // a busy robot to wait for, so the busy distance enters
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
     let b = batch(&[&e], &Device::Cpu).unwrap();
     let logp = model.log_probs(&b).unwrap();
     // Claiming task 0 rather than waiting: d/dg log(1 − σ(g)) = −σ(g), large with the gate open.
@@ -351,4 +394,21 @@ fn the_wait_gate_gets_a_finite_gradient_too() {
         assert!(g.iter().all(|x| x.is_finite()), "{name}: {g:?}");
         assert!(g.iter().any(|x| *x != 0.0), "{name}: gradient is all zero");
     }
+}
+
+#[test]
+fn configs_without_the_newer_fields_load_as_before() {
+    // The shape of a config written before `lookahead_prior`, `wait_action` and
+    // `reach_from_free_at` existed.
+    let old = r#"{"version": 1, "d_model": 32, "heads": 4, "layers": 2, "ff_hidden": 64,
+        "tanh_clip": 10.0, "distance_scale_m": 32.0}"#;
+    let cfg: AttentionConfig = serde_json::from_str(old).unwrap();
+    assert!(!cfg.lookahead_prior && !cfg.wait_action && !cfg.reach_from_free_at);
+    assert_eq!(cfg.reach(), Reach::FromPosition);
+    let new: AttentionConfig = serde_json::from_str(&old.replace(
+        "\"distance_scale_m\": 32.0",
+        "\"distance_scale_m\": 32.0, \"reach_from_free_at\": true",
+    ))
+    .unwrap();
+    assert_eq!(new.reach(), Reach::FromFreeAt);
 }

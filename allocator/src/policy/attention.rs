@@ -110,9 +110,14 @@ impl Policy for Attention {
         self.model.has_wait()
     }
 
+    fn reach(&self) -> crate::observation::Reach {
+        self.model.config().reach()
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
-        let enc = encode(obs, self.model.config().distance_scale_m);
+        let cfg = self.model.config();
+        let enc = encode(obs, cfg.distance_scale_m, cfg.reach());
         match self.pick(&enc) {
             Some(WAIT) => None,
             Some(i) => Some(enc.ids[i]),

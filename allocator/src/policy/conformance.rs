@@ -39,6 +39,7 @@ fn random_case(seed: u64) -> (Vec<TaskView>, Vec<RobotView>) {
             } else {
                 rng(&mut s) * 20.0
             },
+            free_at: [rng(&mut s) * 30.0, rng(&mut s) * 30.0],
         })
         .collect();
     (tasks, others)
@@ -71,7 +72,11 @@ fn every_policy_returns_an_available_task_or_none_and_is_deterministic() {
                         o.available().next().is_none()
                             || policy.may_defer()
                                 && o.available()
-                                    .all(|t| crate::policy::defer::someone_sooner(&o, t)),
+                                    .all(|t| crate::policy::defer::someone_sooner_by(
+                                        &o,
+                                        t,
+                                        policy.reach()
+                                    )),
                         "{name} seed {seed}: stayed idle with tasks available"
                     )
                 }
@@ -105,6 +110,7 @@ fn nearest_picks_smallest_k_and_regret_prefers_the_uncontested_task() {
         id: 8,
         position: [3.0, 2.0],
         busy_s: 0.0,
+        free_at: [3.0, 2.0],
     }];
     let o = obs(&tasks, &others);
     assert_eq!(by_name("nearest").unwrap().choose(&o), Some(1));
@@ -139,6 +145,7 @@ fn every_policy_handles_many_robots_and_a_large_window() {
             id: id + 10,
             position: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
             busy_s: if id % 3 == 0 { 0.0 } else { rng(&mut s) * 30.0 },
+            free_at: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
         })
         .collect();
     let o = obs(&tasks, &others);
@@ -152,7 +159,7 @@ fn every_policy_handles_many_robots_and_a_large_window() {
             None => assert!(
                 policy.may_defer()
                     && o.available()
-                        .all(|t| crate::policy::defer::someone_sooner(&o, t)),
+                        .all(|t| crate::policy::defer::someone_sooner_by(&o, t, policy.reach())),
                 "{name} stayed idle with tasks available"
             ),
         }
@@ -178,6 +185,7 @@ fn hostile_numbers_never_make_a_policy_choose_badly() {
         id: 8,
         position: [f32::NAN, 2.0],
         busy_s: f32::INFINITY,
+        free_at: [f32::NAN, 2.0],
     }];
     let o = obs(&tasks, &others);
     for name in POLICY_NAMES {
@@ -203,6 +211,7 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
         id: 8,
         position: [3.5, 2.0],
         busy_s: 0.0,
+        free_at: [3.5, 2.0],
     }];
     assert_eq!(
         by_name("auction").unwrap().choose(&obs(&tasks, &idle)),

@@ -19,7 +19,7 @@
 
 use super::lookahead::cost;
 use super::{Policy, argmin_by_key};
-use crate::observation::{Observation, TaskView, distance};
+use crate::observation::{Observation, Reach, TaskView, distance};
 
 /// Yielding weight of the look-ahead cost (metres per metre).
 pub const DEFER_YIELD_WEIGHT: f32 = 1.0;
@@ -34,7 +34,12 @@ pub struct Defer;
 /// True when some robot of `obs.others` would reach `t`'s origin more than
 /// [`DEFER_MARGIN_M`] sooner than the decider.
 pub fn someone_sooner(obs: &Observation, t: &TaskView) -> bool {
-    distance(obs.me.position, t.origin) - obs.soonest_other_m(t.origin) > DEFER_MARGIN_M
+    someone_sooner_by(obs, t, Reach::FromPosition)
+}
+
+/// [`someone_sooner`] with the other robots' reach estimated by `reach`.
+pub fn someone_sooner_by(obs: &Observation, t: &TaskView, reach: Reach) -> bool {
+    distance(obs.me.position, t.origin) - obs.soonest_m(t.origin, reach) > DEFER_MARGIN_M
 }
 
 impl Policy for Defer {
@@ -81,6 +86,7 @@ mod tests {
             id: 7,
             position: [4.5, 0.5],
             busy_s: 0.0,
+            free_at: [4.5, 0.5],
         }];
         let o = Observation::for_test(0, [0.0, 0.0], 0.0, &tasks, &near_both);
         assert_eq!(Defer.choose(&o), None);
@@ -89,6 +95,7 @@ mod tests {
             id: 0,
             position: [0.0, 0.0],
             busy_s: 0.0,
+            free_at: [0.0, 0.0],
         }];
         let tasks7 = [task(1, [4.0, 0.0], 0.71), task(2, [5.0, 0.0], 0.71)];
         let o7 = Observation::for_test(7, [4.5, 0.5], 0.0, &tasks7, &me);

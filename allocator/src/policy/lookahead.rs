@@ -112,6 +112,7 @@ mod tests {
             id: 7,
             position: [4.0, 0.5],
             busy_s: 0.0,
+            free_at: [4.0, 0.5],
         }];
         assert_eq!(Lookahead.choose(&obs(&tasks, &others)), Some(2));
         // A busy one that frees up only in a minute does not scare it off.

@@ -54,6 +54,12 @@ pub trait Policy: Send {
     fn may_defer(&self) -> bool {
         false
     }
+
+    /// How a deferring policy judges that another robot would reach a task sooner
+    /// ([`crate::policy::defer::someone_sooner_by`]). Default: from the robots' positions.
+    fn reach(&self) -> crate::observation::Reach {
+        crate::observation::Reach::FromPosition
+    }
 }
 
 /// Names accepted by [`by_name`].

@@ -128,13 +128,14 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                     id: o as u32,
                     position: positions[o],
                     busy_s: (robots[o].t_free - t).max(0.0) as f32,
+                    free_at: if robots[o].t_free > t {
+                        robots[o].destination
+                    } else {
+                        positions[o]
+                    },
                 }));
                 let obs = Observation {
-                    me: RobotView {
-                        id: r as u32,
-                        position: positions[r],
-                        busy_s: 0.0,
-                    },
+                    me: RobotView::idle(r as u32, positions[r]),
                     max_speed: inst.max_speed,
                     time_s: t,
                     tasks: &views,

@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 use candle_core::Device;
 
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
-use crate::observation::Observation;
+use crate::observation::{Observation, Reach};
 use crate::policy::Policy;
 use crate::policy::attention::{Decoding, decide};
 use crate::rng::SplitMix64;
@@ -48,6 +48,7 @@ enum Brain {
 pub struct Actor {
     brain: Brain,
     scale_m: f32,
+    reach: Reach,
     /// Decisions recorded while sampling (only those with at least two available tasks: a
     /// forced choice has log-probability 0 and no gradient).
     pub steps: Vec<Step>,
@@ -61,28 +62,30 @@ pub struct Actor {
 impl Actor {
     /// The nearest-task rule; `scale_m` only scales features.
     pub fn nearest(scale_m: f32) -> Self {
-        Self::with(Brain::Nearest, scale_m)
+        Self::with(Brain::Nearest, scale_m, Reach::FromPosition)
     }
 
     /// The network, greedy decoding.
     pub fn greedy(model: Arc<AttentionModel>) -> Self {
-        let s = model.config().distance_scale_m;
-        Self::with(Brain::Greedy(model), s)
+        let (s, reach) = (model.config().distance_scale_m, model.config().reach());
+        Self::with(Brain::Greedy(model), s, reach)
     }
 
     /// The network, sampled from its distribution with an RNG seeded by `seed`.
     pub fn sampling(model: Arc<AttentionModel>, seed: u64) -> Self {
-        let s = model.config().distance_scale_m;
+        let (s, reach) = (model.config().distance_scale_m, model.config().reach());
         Self::with(
             Brain::Sample(model, Decoding::Sample(SplitMix64::new(seed))),
             s,
+            reach,
         )
     }
 
-    fn with(brain: Brain, scale_m: f32) -> Self {
+    fn with(brain: Brain, scale_m: f32, reach: Reach) -> Self {
         Self {
             brain,
             scale_m,
+            reach,
             steps: Vec::new(),
             decisions: 0,
             wait_s: 0.0,
@@ -96,7 +99,7 @@ impl Actor {
 
     /// Features of `obs` as this actor encodes them.
     pub fn encode(&self, obs: &Observation) -> Encoded {
-        encode(obs, self.scale_m)
+        encode(obs, self.scale_m, self.reach)
     }
 
     /// One decision per observation: index into its `ids`, [`WAIT`] to claim nothing this
