@@ -37,8 +37,9 @@ pub struct AttentionConfig {
     /// Estimate how soon another robot could reach a task from where it will be free (its
     /// task's destination) instead of from where it is ([`crate::observation::Reach`]); this
     /// feeds the task→robot attention bias, the yielding prior and the wait slot's test.
-    /// Configs written before this field existed load as `false`.
-    #[serde(default)]
+    /// Configs written before this field existed load as `false`, and `false` is not written,
+    /// so the configs of earlier models come out byte-identical.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub reach_from_free_at: bool,
 }
 

@@ -411,4 +411,12 @@ fn configs_without_the_newer_fields_load_as_before() {
     ))
     .unwrap();
     assert_eq!(new.reach(), Reach::FromFreeAt);
+    // `false` is not written, so an earlier model's config is written back as it was.
+    let written = serde_json::to_string(&cfg).unwrap();
+    assert!(!written.contains("reach_from_free_at"), "{written}");
+    assert!(
+        serde_json::to_string(&new)
+            .unwrap()
+            .contains("\"reach_from_free_at\":true")
+    );
 }
