@@ -10,29 +10,37 @@ use ipc_schema::{EpisodeState, NO_TASK, WorldSnapshot};
 use world::referee::{Outcome, World};
 use world::scenario::{Overrides, Scenario};
 
+/// `scenarios/quick.toml` with `agents` robots running `policy`, every robot joined, and one
+/// brain per robot.
+fn quick_episode(agents: usize, policy: &str) -> (Scenario, World, Vec<Brain>) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
+    let overrides = Overrides {
+        agents: Some(agents),
+        policy: Some(policy.into()),
+        ..Overrides::default()
+    };
+    let scenario = Scenario::load(&path, &overrides).unwrap();
+    let f = &scenario.file;
+    let mut world = World::new(&scenario).unwrap();
+    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
+    let brains = (0..f.robots.count as u32)
+        .map(|id| {
+            world.join(id, 0).unwrap();
+            Brain::new(
+                BrainConfig::from_scenario(f, id),
+                Arc::clone(&nav),
+                allocator::by_name(policy).unwrap(),
+            )
+        })
+        .collect();
+    (scenario, world, brains)
+}
+
 #[test]
 fn agents_and_world_agree_on_every_booking() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
     for policy in allocator::policy::POLICY_NAMES.iter().copied() {
-        let overrides = Overrides {
-            agents: Some(16),
-            policy: Some(policy.into()),
-            ..Overrides::default()
-        };
-        let scenario = Scenario::load(&path, &overrides).unwrap();
+        let (scenario, mut world, mut brains) = quick_episode(16, policy);
         let f = &scenario.file;
-        let mut world = World::new(&scenario).unwrap();
-        let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-        let mut brains: Vec<Brain> = (0..f.robots.count as u32)
-            .map(|id| {
-                world.join(id, 0).unwrap();
-                Brain::new(
-                    BrainConfig::from_scenario(f, id),
-                    Arc::clone(&nav),
-                    allocator::by_name(policy).unwrap(),
-                )
-            })
-            .collect();
         let mut snap = WorldSnapshot::boxed();
         let mut contested = 0;
         let mut booked = 0;
@@ -94,26 +102,7 @@ fn agents_and_world_agree_on_every_booking() {
 /// works on (booked, else claimed), from the world's book; its own position without one.
 #[test]
 fn bodies_say_where_the_robot_will_be_free() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
-    let overrides = Overrides {
-        agents: Some(8),
-        policy: Some("nearest".into()),
-        ..Overrides::default()
-    };
-    let scenario = Scenario::load(&path, &overrides).unwrap();
-    let f = &scenario.file;
-    let mut world = World::new(&scenario).unwrap();
-    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let mut brains: Vec<Brain> = (0..f.robots.count as u32)
-        .map(|id| {
-            world.join(id, 0).unwrap();
-            Brain::new(
-                BrainConfig::from_scenario(f, id),
-                Arc::clone(&nav),
-                allocator::by_name("nearest").unwrap(),
-            )
-        })
-        .collect();
+    let (_, mut world, mut brains) = quick_episode(8, "nearest");
     let mut snap = WorldSnapshot::boxed();
     let (mut busy, mut idle) = (0, 0);
     while world.outcome() == Outcome::Running {
