@@ -192,8 +192,9 @@ pub struct Body {
     pub claim_tick: u64,
     /// The robot's relayed estimate of its time until free; seconds.
     pub busy_s: f32,
-    /// Where the robot will be free: its booked task's destination, or its position when it
-    /// has none (filled in by the world from its task book, not relayed); metres, world frame.
+    /// Where the robot will be free: the destination of its booked task, else of the task it
+    /// claims, else its position (filled in by the world from its task book, not relayed);
+    /// metres, world frame.
     pub free_at: [f32; 2],
     /// Reserved, zero.
     pub reserved2: u32,
