@@ -260,6 +260,11 @@ struct TrainArgs {
     /// docs/allocation.md).
     #[arg(long, default_value_t = 1.0)]
     wait_cost: f64,
+    /// Credit each decision with the cost of the next this many seconds of simulated time,
+    /// against the greedy rollout's cost in the same window, instead of the whole episode's
+    /// (coupled reward only; default: the whole episode).
+    #[arg(long, value_name = "SECONDS")]
+    credit_horizon_s: Option<f64>,
     /// No progress lines.
     #[arg(long)]
     quiet: bool,
@@ -570,6 +575,17 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 "--wait-cost: must be a finite number >= 0, got {}",
                 a.wait_cost
             );
+            if let Some(h) = a.credit_horizon_s {
+                anyhow::ensure!(
+                    h.is_finite() && h > 0.0,
+                    "--credit-horizon-s: must be a finite number of seconds > 0, got {h}"
+                );
+                anyhow::ensure!(
+                    a.reward == allocator::train::reinforce::Reward::Coupled,
+                    "--credit-horizon-s: only with the coupled reward (the decoupled one has no \
+                     cost in time to window)"
+                );
+            }
             let report = dcmrta::train::run(&dcmrta::train::TrainOptions {
                 scenarios: a.scenarios,
                 out: a.out,
@@ -588,6 +604,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     lr: a.lr,
                     reward: a.reward,
                     wait_cost: a.wait_cost,
+                    credit_horizon_s: a.credit_horizon_s,
                     validate_every: a.validate_every,
                     validate_instances: a.validate_instances,
                     ..Default::default()

@@ -342,6 +342,13 @@ impl Env for SimEnv {
                 .collect(),
             completed: t.makespan_s.is_some(),
             wait_s: std::mem::take(&mut actor.wait_s),
+            claims: world
+                .book()
+                .records()
+                .iter()
+                .filter_map(|r| Some((r.claim_s?, r.pickup_s? - r.claim_s?)))
+                .collect(),
+            waits: std::mem::take(&mut actor.waits),
         })
     }
 
@@ -605,4 +612,30 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
         weights: last,
         best_weights: best,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_environments_spread_the_travel_delay_over_the_claims() {
+        let s = load_scenario(Path::new("scenarios/quick.toml"), 12).unwrap();
+        for mut env in [
+            Box::new(FastEnv::new(std::slice::from_ref(&s))) as Box<dyn Env>,
+            Box::new(SimEnv::new(std::slice::from_ref(&s))),
+        ] {
+            let out = env.play(7, &mut Actor::nearest(32.0)).unwrap();
+            assert!(out.completed, "{}: {out:?}", env.describe());
+            assert_eq!(out.claims.len(), 12, "{}: {out:?}", env.describe());
+            let spread: f64 = out.claims.iter().map(|c| c.1).sum();
+            assert!(
+                (spread - out.ttd_s).abs() < 1e-6 && out.ttd_s > 0.0,
+                "{}: {out:?}",
+                env.describe()
+            );
+            assert!(out.claims.iter().all(|&(t, d)| t >= 0.0 && d >= 0.0));
+            assert!(out.waits.is_empty(), "nearest never waits");
+        }
+    }
 }

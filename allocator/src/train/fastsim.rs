@@ -144,7 +144,7 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                 ks.push(views.iter().map(|v| v.pickup_distance_m).collect());
                 encs.push(actor.encode(&obs));
             }
-            let choices = actor.act(&encs);
+            let choices = actor.act(&encs, t);
             // Claim rule: per task, lowest ETA then lowest robot id.
             let mut winner: Vec<Option<(f32, usize, usize)>> = vec![None; open.len()];
             for (n, c) in choices.iter().enumerate() {
@@ -179,8 +179,10 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                     t_free: t + to_pickup + l,
                 };
                 out.ttd_s += to_pickup;
+                out.claims.push((t, to_pickup));
                 if let Some(since) = waiting_since[r].take() {
                     out.wait_s += t - since;
+                    out.waits.push((since, t));
                 }
                 out.deliveries_s.push(t + to_pickup + l);
                 won[n] = true;
@@ -304,6 +306,13 @@ mod tests {
         let k1 = (0.5f64 * 0.5 + 1.0).sqrt();
         assert!((out.wait_s - 1.1).abs() < 1e-4, "{out:?}");
         assert!((out.ttd_s - (0.1 + k1 + 8.0)).abs() < 1e-3, "{out:?}");
+        // The same figures spread over time, for credit by window: one wait, three claims.
+        assert_eq!(out.waits.len(), 1, "{out:?}");
+        assert!(out.waits[0].0 == 0.0 && (out.waits[0].1 - 1.1).abs() < 1e-4);
+        let claimed: f64 = out.claims.iter().map(|c| c.1).sum();
+        assert_eq!(out.claims.len(), 3);
+        assert!((claimed - out.ttd_s).abs() < 1e-9, "{out:?}");
+        assert!(out.claims.iter().all(|c| c.0 <= out.makespan_s));
         // Nearest never waits: robot 0 takes task 1 at t = 0 (8.5 m).
         let near = play(&inst, &mut Euclid(&inst), &mut Actor::nearest(32.0));
         assert_eq!(near.wait_s, 0.0);

@@ -22,13 +22,16 @@ use crate::policy::Policy;
 use crate::policy::attention::{Decoding, decide};
 use crate::rng::SplitMix64;
 
-/// One sampled decision: what the robot saw and which task (index into `enc.ids`) it took.
+/// One sampled decision: what the robot saw, when, and which task (index into `enc.ids`) it
+/// took.
 #[derive(Clone, Debug)]
 pub struct Step {
     /// The observation's features.
     pub enc: Encoded,
     /// The chosen task's index, or [`WAIT`].
     pub action: usize,
+    /// Simulated time of the decision; seconds.
+    pub time_s: f64,
 }
 
 /// Who decides.
@@ -57,6 +60,9 @@ pub struct Actor {
     /// Seconds robots waited by choice before claiming, summed (filled by the driver that
     /// knows the clock: [`RecordingPolicy`]).
     pub wait_s: f64,
+    /// Every wait by choice that ended in a claim, as (start, end) in seconds (filled by
+    /// [`RecordingPolicy`], like [`Self::wait_s`]).
+    pub waits: Vec<(f64, f64)>,
 }
 
 impl Actor {
@@ -89,6 +95,7 @@ impl Actor {
             steps: Vec::new(),
             decisions: 0,
             wait_s: 0.0,
+            waits: Vec::new(),
         }
     }
 
@@ -102,10 +109,11 @@ impl Actor {
         encode(obs, self.scale_m, self.reach)
     }
 
-    /// One decision per observation: index into its `ids`, [`WAIT`] to claim nothing this
-    /// time (only a network with a wait slot, where the decider may wait), `None` when nothing
-    /// is available. All observations with a real choice go through the network in one batch.
-    pub fn act(&mut self, encs: &[Encoded]) -> Vec<Option<usize>> {
+    /// One decision per observation, all taken at simulated time `time_s`: index into its
+    /// `ids`, [`WAIT`] to claim nothing this time (only a network with a wait slot, where the
+    /// decider may wait), `None` when nothing is available. All observations with a real
+    /// choice go through the network in one batch.
+    pub fn act(&mut self, encs: &[Encoded], time_s: f64) -> Vec<Option<usize>> {
         /// Marks an observation that needs the network (never a task index, and not [`WAIT`]).
         const UNDECIDED: usize = usize::MAX - 1;
         let can_wait = match &self.brain {
@@ -161,6 +169,7 @@ impl Actor {
                         self.steps.push(Step {
                             enc: e.clone(),
                             action: a,
+                            time_s,
                         });
                     }
                     c
@@ -197,6 +206,13 @@ pub struct Outcome {
     pub completed: bool,
     /// Seconds robots waited by choice (the wait slot) before their next claim, summed.
     pub wait_s: f64,
+    /// Every claim that led to a pickup, as (claim time, pickup − claim) in seconds: the
+    /// travel delay of [`Self::ttd_s`] spread over time, for credit by time window
+    /// ([`reinforce::TrainConfig::credit_horizon_s`]).
+    pub claims: Vec<(f64, f64)>,
+    /// Every wait by choice that ended in a claim, as (start, end) in seconds: [`Self::wait_s`]
+    /// spread over time.
+    pub waits: Vec<(f64, f64)>,
 }
 
 /// Something that can play an episode of instance `instance` (a seed) with an actor.
@@ -239,13 +255,14 @@ impl Policy for RecordingPolicy {
         obs.available().next()?;
         let mut actor = self.actor.lock().unwrap_or_else(|p| p.into_inner());
         let enc = actor.encode(obs);
-        let i = actor.act(std::slice::from_ref(&enc))[0]?;
+        let i = actor.act(std::slice::from_ref(&enc), obs.time_s)[0]?;
         if i == WAIT {
             self.waiting_since.get_or_insert(obs.time_s);
             return None;
         }
         if let Some(since) = self.waiting_since.take() {
             actor.wait_s += (obs.time_s - since).max(0.0);
+            actor.waits.push((since, obs.time_s.max(since)));
         }
         Some(enc.ids[i])
     }
