@@ -39,14 +39,17 @@ fn envs() -> Vec<Box<dyn Env>> {
     vec![Box::new(Small), Box::new(Small)]
 }
 
-#[test]
-fn a_short_run_beats_the_random_policy() {
+/// 40 steps of a small model from random weights on [`Small`] (credit by window when
+/// `credit_horizon_s` is set); asserts they close most of the gap to `nearest` and returns
+/// the trainer.
+fn short_run_beats_the_random_policy(credit_horizon_s: Option<f64>) -> Trainer {
     let cfg = TrainConfig {
         seed: 3,
         steps: 40,
         batch: 16,
         lr: 3e-3,
         validate_instances: 32,
+        credit_horizon_s,
         model: AttentionConfig {
             d_model: 16,
             heads: 2,
@@ -74,6 +77,12 @@ fn a_short_run_beats_the_random_policy() {
         after.ttd_s < 1.25 * after.nearest_ttd_s,
         "before {before:?} after {after:?}"
     );
+    t
+}
+
+#[test]
+fn a_short_run_beats_the_random_policy() {
+    let t = short_run_beats_the_random_policy(None);
     assert!(t.distance_prior() > 0.0, "β = {}", t.distance_prior());
 }
 
@@ -257,37 +266,5 @@ fn a_window_as_long_as_the_episode_credits_the_first_decision_like_the_whole_epi
 
 #[test]
 fn a_short_run_with_credit_by_window_beats_the_random_policy() {
-    let cfg = TrainConfig {
-        seed: 3,
-        steps: 40,
-        batch: 16,
-        lr: 3e-3,
-        validate_instances: 32,
-        credit_horizon_s: Some(10.0),
-        model: AttentionConfig {
-            d_model: 16,
-            heads: 2,
-            layers: 1,
-            ff_hidden: 32,
-            ..AttentionConfig::default()
-        },
-        ..TrainConfig::default()
-    };
-    let mut t = Trainer::new(cfg).unwrap();
-    let mut envs = envs();
-    let mut nearest = Vec::new();
-    let before = t.validate(&mut envs, &mut nearest).unwrap();
-    for _ in 0..t.cfg.steps {
-        let s = t.step(&mut envs).unwrap();
-        assert!(s.loss.is_finite() && s.grad_norm.is_finite(), "{s:?}");
-    }
-    let after = t.validate(&mut envs, &mut nearest).unwrap();
-    assert!(
-        after.ttd_s < 0.8 * before.ttd_s,
-        "before {before:?} after {after:?}"
-    );
-    assert!(
-        after.ttd_s < 1.25 * after.nearest_ttd_s,
-        "before {before:?} after {after:?}"
-    );
+    short_run_beats_the_random_policy(Some(10.0));
 }
