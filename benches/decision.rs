@@ -2,13 +2,16 @@
 //! of the paper's window (10 open tasks, 100 robots) and of the largest the runtime allows
 //! (64 tasks, 1000 robots), for every policy; the attention policy with the shipped weights.
 //!
-//! `cargo bench --bench decision` (set `RAYON_NUM_THREADS=1`, as every agent process has).
+//! `cargo bench --bench decision` (set `RAYON_NUM_THREADS=1`, as every agent process has). The
+//! allocator is tuned as in every `dcmrta` process (`dcmrta::malloc`); `DCMRTA_MALLOC=system`
+//! measures glibc's defaults.
 
 use allocator::policy::POLICY_NAMES;
 use allocator::rng::SplitMix64;
 use allocator::{Observation, RobotView, TaskView, by_name};
 
 fn main() {
+    dcmrta::malloc::tune();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
         // SAFETY: before any thread exists.
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };

@@ -17,6 +17,7 @@ pub mod goal_sim;
 pub mod import;
 pub mod launch;
 pub mod logging;
+pub mod malloc;
 pub mod outdir;
 pub mod plot;
 pub mod progress;

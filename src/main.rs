@@ -446,6 +446,7 @@ fn sim_goals(common: &Common, threads: usize, text: &str) -> anyhow::Result<Exit
 }
 
 fn main() -> ExitCode {
+    dcmrta::malloc::tune();
     match real_main() {
         Ok(code) => code,
         Err(e) => {
