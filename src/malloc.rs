@@ -5,7 +5,7 @@
 //! is an `mmap` and `munmap`, or heap that is trimmed back to the kernel, so every decision
 //! touches fresh pages: about 2 400 minor page faults a decision, a third of its time
 //! (`docs/performance.md`). Serving allocations below 4 MiB from the heap and keeping up to
-//! 16 MiB of freed heap makes that case about 1.5× faster at the same peak memory; small
+//! 16 MiB of freed heap makes that case about 1.6× faster at the same peak memory; small
 //! windows allocate below the default thresholds and do not change. Arithmetic, and so every
 //! decision and result, is the same either way.
 //!
