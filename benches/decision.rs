@@ -68,12 +68,7 @@ fn tasks64_robots1000(bencher: divan::Bencher, name: &str) {
 fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) {
     let (tasks, others) = case(n_tasks, n_robots);
     let obs = Observation {
-        me: RobotView {
-            id: 0,
-            position: [16.0, 16.0],
-            busy_s: 0.0,
-            free_at: [16.0, 16.0],
-        },
+        me: RobotView::idle(0, [16.0, 16.0]),
         max_speed: 1.0,
         time_s: 10.0,
         tasks: &tasks,

@@ -104,12 +104,7 @@ mod tests {
                     })
                     .collect();
                 let ctx = Context {
-                    me: RobotView {
-                        id: 1,
-                        position: [0.0, 0.0],
-                        busy_s: 0.0,
-                        free_at: [0.0, 0.0],
-                    },
+                    me: RobotView::idle(1, [0.0, 0.0]),
                     max_speed: 1.0,
                     time_s: 0.0,
                     others: &others,

@@ -106,12 +106,7 @@ fn nearest_picks_smallest_k_and_regret_prefers_the_uncontested_task() {
     // Task 1 is nearest for me, but another idle robot stands on it; task 2 is a bit further
     // and nobody else is near.
     let tasks = [t(1, 2.0, [3.0, 2.0]), t(2, 3.0, [-2.0, 2.0])];
-    let others = [RobotView {
-        id: 8,
-        position: [3.0, 2.0],
-        busy_s: 0.0,
-        free_at: [3.0, 2.0],
-    }];
+    let others = [RobotView::idle(8, [3.0, 2.0])];
     let o = obs(&tasks, &others);
     assert_eq!(by_name("nearest").unwrap().choose(&o), Some(1));
     assert_eq!(by_name("regret").unwrap().choose(&o), Some(2));
@@ -207,12 +202,7 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
     // I am at (1, 2). Task 1 at (3, 2) is nearest for me (2 m) but robot 8 stands 0.5 m from
     // it; task 2 at (-1, 2) is 2 m from me. The auction sells task 1 to robot 8 first.
     let tasks = [t(1, 2.0, [3.0, 2.0]), t(2, 2.5, [-1.5, 2.0])];
-    let idle = [RobotView {
-        id: 8,
-        position: [3.5, 2.0],
-        busy_s: 0.0,
-        free_at: [3.5, 2.0],
-    }];
+    let idle = [RobotView::idle(8, [3.5, 2.0])];
     assert_eq!(
         by_name("auction").unwrap().choose(&obs(&tasks, &idle)),
         Some(2)

@@ -82,21 +82,11 @@ mod tests {
     #[test]
     fn it_defers_when_another_robot_is_sooner_for_every_task_and_that_robot_does_not() {
         let tasks = [task(1, [4.0, 0.0], 4.0), task(2, [5.0, 0.0], 5.0)];
-        let near_both = [RobotView {
-            id: 7,
-            position: [4.5, 0.5],
-            busy_s: 0.0,
-            free_at: [4.5, 0.5],
-        }];
+        let near_both = [RobotView::idle(7, [4.5, 0.5])];
         let o = Observation::for_test(0, [0.0, 0.0], 0.0, &tasks, &near_both);
         assert_eq!(Defer.choose(&o), None);
         // Robot 7's own view: robot 0 at the origin is later for both, so 7 claims one.
-        let me = [RobotView {
-            id: 0,
-            position: [0.0, 0.0],
-            busy_s: 0.0,
-            free_at: [0.0, 0.0],
-        }];
+        let me = [RobotView::idle(0, [0.0, 0.0])];
         let tasks7 = [task(1, [4.0, 0.0], 0.71), task(2, [5.0, 0.0], 0.71)];
         let o7 = Observation::for_test(7, [4.5, 0.5], 0.0, &tasks7, &me);
         assert!(Defer.choose(&o7).is_some());

@@ -108,12 +108,7 @@ mod tests {
             task(2, [-6.0, 0.0], [-6.0, 4.0], 6.0),
         ];
         // Another idle robot stands on task 1's origin.
-        let others = [RobotView {
-            id: 7,
-            position: [4.0, 0.5],
-            busy_s: 0.0,
-            free_at: [4.0, 0.5],
-        }];
+        let others = [RobotView::idle(7, [4.0, 0.5])];
         assert_eq!(Lookahead.choose(&obs(&tasks, &others)), Some(2));
         // A busy one that frees up only in a minute does not scare it off.
         let busy = [RobotView {

@@ -227,18 +227,11 @@ fn a_window_as_long_as_the_episode_credits_the_first_decision_like_the_whole_epi
         ..Outcome::default()
     };
     let step = |time_s| Step {
-        enc: crate::model::Encoded {
-            ids: vec![],
-            tasks: vec![],
-            available: vec![],
-            n_robots: 0,
-            robots: vec![],
-            me: Default::default(),
-            task_robot: vec![],
-            task_task: vec![],
-            may_wait: false,
-            wait_for: 0.0,
-        },
+        enc: crate::model::encode(
+            &crate::Observation::for_test(0, [0.0, 0.0], time_s, &[], &[]),
+            32.0,
+            crate::Reach::FromPosition,
+        ),
         action: 0,
         time_s,
     };
