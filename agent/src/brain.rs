@@ -17,6 +17,9 @@
 //!    index) and the static obstacle edges gives the command.
 //! 4. **Stuck recovery.** No progress toward the goal for [`STUCK_TICKS`] ticks → replan and, for
 //!    a few ticks, rotate the preferred velocity by a deterministic angle (symmetry breaking).
+//!    A robot whose straight line to its next waypoint has crossed a shelf for [`STUCK_TICKS`]
+//!    ticks (ORCA pushed it past a corner) replans from where it is: pressed against the shelf,
+//!    it may still creep toward its goal fast enough to count as progress.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -32,6 +35,7 @@ use world::scenario::ScenarioFile;
 use crate::nav::astar::AStar;
 use crate::nav::grid::PlanningGrid;
 use crate::nav::path::{GlobalPath, path_distance, plan_path};
+use crate::nav::smooth::sight_line_blocked;
 use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams, SeparationGuard};
 
 /// Ticks without progress before a robot counts as stuck.
@@ -154,6 +158,8 @@ pub struct Brain {
     best_dist: f32,
     best_tick: u64,
     perturb_until: u64,
+    /// Since which tick a shelf has stood between the robot and its next waypoint.
+    hidden_since: Option<u64>,
     neighbors: Vec<Neighbor>,
     /// Busy neighbours slow within the yield gap of this idle robot, and since which tick.
     blocked: Vec<(u32, u64)>,
@@ -187,6 +193,7 @@ impl Brain {
             best_dist: f32::INFINITY,
             best_tick: 0,
             perturb_until: 0,
+            hidden_since: None,
             neighbors: Vec::new(),
             blocked: Vec::new(),
             views: Vec::new(),
@@ -540,6 +547,7 @@ impl Brain {
         if replan || stuck {
             let nav = &self.nav;
             self.path = plan_path(&mut self.planner, &nav.grid, pos, goal).map(|p| (goal, p));
+            self.hidden_since = None;
             if stuck {
                 self.best_tick = tick;
                 self.best_dist = dist;
@@ -549,7 +557,21 @@ impl Brain {
         let Some((_, path)) = &mut self.path else {
             return Vec2::ZERO;
         };
-        let v = path.preferred_velocity(&self.nav.grid, pos, self.cfg.max_speed, self.cfg.dt);
+        let mut v = path.preferred_velocity(&self.nav.grid, pos, self.cfg.max_speed, self.cfg.dt);
+        if sight_line_blocked(&self.nav.grid, pos, path.target()) {
+            let since = *self.hidden_since.get_or_insert(tick);
+            if tick.saturating_sub(since) >= STUCK_TICKS {
+                self.hidden_since = None;
+                self.path =
+                    plan_path(&mut self.planner, &self.nav.grid, pos, goal).map(|p| (goal, p));
+                let Some((_, path)) = &mut self.path else {
+                    return Vec2::ZERO;
+                };
+                v = path.preferred_velocity(&self.nav.grid, pos, self.cfg.max_speed, self.cfg.dt);
+            }
+        } else {
+            self.hidden_since = None;
+        }
         if tick < self.perturb_until && v != Vec2::ZERO {
             // Deterministic symmetry breaking: rotate by ±(20..60)° from (seed, id, tick).
             let h = splitmix(self.cfg.seed ^ ((self.cfg.id as u64) << 32) ^ tick);
@@ -607,14 +629,15 @@ mod tests {
     }
 
     fn idle_brain() -> Brain {
-        let s = Scenario::load(
-            Path::new(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../scenarios/quick.toml"
-            )),
-            &Overrides::default(),
-        )
-        .unwrap();
+        brain_on("quick.toml")
+    }
+
+    /// Robot 0 of `scenarios/{scenario}`, choosing with `nearest`.
+    fn brain_on(scenario: &str) -> Brain {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios")
+            .join(scenario);
+        let s = Scenario::load(&file, &Overrides::default()).unwrap();
         let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
         let policy = allocator::build("nearest", None).unwrap();
         Brain::new(BrainConfig::from_scenario(&s.file, 0), nav, policy)
@@ -654,6 +677,51 @@ mod tests {
         for tick in 0..STUCK_TICKS * 3 {
             let v = Vec2::from(brain.step(&standoff(BodyStatus::Idle, tick)).cmd_velocity);
             assert!(v.length() < 1e-3, "tick {tick}: moved {v}");
+        }
+    }
+
+    /// tight-100, regret, seed 20 (before this rule): a carrier pushed 0.3 m north past the gap
+    /// in a shelf row it meant to pass through pressed on the shelf toward its hidden waypoint,
+    /// crept north along it fast enough to count as progress and took 335 s for a 30 m delivery.
+    #[test]
+    fn a_robot_whose_waypoint_went_behind_a_shelf_replans() {
+        let mut brain = brain_on("tight-10.toml");
+        let goal = Vec2::new(1.25, 29.25);
+        // Planned from the east, through the gap (shelf cells x 3..4 m, gap y 15..16.5 m), and
+        // followed to the gap's mouth ...
+        brain.preferred_velocity(0, Vec2::new(14.82, 8.82), goal);
+        for _ in 0..4 {
+            brain.preferred_velocity(0, Vec2::new(4.3, 15.3), goal);
+        }
+        let grid = &brain.nav.grid;
+        let waypoint = brain.path.as_ref().unwrap().1.target();
+        assert!(
+            waypoint.x < 3.0,
+            "the plan goes west through the gap: {waypoint}"
+        );
+        // ... then pressed north beside the shelf, creeping on: progress, but no sight.
+        let creep = |tick: u64| Vec2::new(4.175, 16.8 + 0.004 * tick as f32);
+        assert!(sight_line_blocked(grid, creep(1), waypoint));
+        for tick in 1..=STUCK_TICKS + 2 {
+            let pref = brain.preferred_velocity(tick, creep(tick), goal);
+            let target = brain.path.as_ref().unwrap().1.target();
+            let blocked = sight_line_blocked(&brain.nav.grid, creep(tick), target);
+            // The creep counts as progress: the stuck rule never fires.
+            assert_eq!(brain.perturb_until, 0, "tick {tick}");
+            if tick < 1 + STUCK_TICKS {
+                assert_eq!(target, waypoint, "tick {tick}: replanned too early");
+                assert!(blocked);
+            } else {
+                assert!(
+                    !blocked,
+                    "tick {tick}: still heading into the shelf for {target}"
+                );
+                let to = (target - creep(tick)).normalize();
+                assert!(
+                    pref.normalize().dot(to) > 0.99,
+                    "tick {tick}: {pref} not toward {target}"
+                );
+            }
         }
     }
 }

@@ -48,6 +48,11 @@ impl GlobalPath {
         self.next
     }
 
+    /// The waypoint the robot currently heads for; metres.
+    pub fn target(&self) -> Vec2 {
+        self.waypoints[self.next]
+    }
+
     /// The goal (last waypoint); metres.
     pub fn goal(&self) -> Vec2 {
         self.waypoints[self.waypoints.len() - 1]

@@ -78,16 +78,29 @@ fn segment_box_dist_sq(a: Vec2, b: Vec2, lo: Vec2, hi: Vec2) -> f32 {
 /// True when a disc of the grid's radius can travel straight from `a` to `b` (metres) without
 /// overlapping a blocked map cell or leaving the map. False for NaN or points outside the map.
 pub fn line_of_sight(grid: &PlanningGrid, a: Vec2, b: Vec2) -> bool {
+    capsule_clear(grid, a, b, grid.radius())
+}
+
+/// True when the bare segment `a`–`b` (metres) crosses or grazes a blocked map cell, or an
+/// endpoint lies outside the map: what a robot hugging a wall needs to know about its next
+/// waypoint, where [`line_of_sight`] with the planning radius fails for any target.
+pub fn sight_line_blocked(grid: &PlanningGrid, a: Vec2, b: Vec2) -> bool {
+    !capsule_clear(grid, a, b, 0.0)
+}
+
+/// True when a disc of radius `r` (metres, ≥ 0) travels from `a` to `b` without overlapping a
+/// blocked map cell (less [`GEOMETRY_EPSILON`] of a cell of slack) and both ends are in the map.
+fn capsule_clear(grid: &PlanningGrid, a: Vec2, b: Vec2, r: f32) -> bool {
     let s = grid.cell_size();
     let size = Vec2::new(grid.width() as f32 * s, grid.height() as f32 * s);
     let inside = |p: Vec2| p.is_finite() && p.cmpge(Vec2::ZERO).all() && p.cmple(size).all();
     if !inside(a) || !inside(b) {
         return false;
     }
-    let r = grid.radius();
     // Required clearance; never below the slack itself, so a point robot cannot graze a corner.
     let clearance = (r - GEOMETRY_EPSILON * s).max(GEOMETRY_EPSILON * s);
     let clearance_sq = clearance * clearance;
+    let r = r.max(clearance);
     let (lo, hi) = (a.min(b), a.max(b));
     let d = b - a;
     let last_col = grid.width() as isize;
@@ -200,6 +213,24 @@ mod tests {
         let (a, b) = (Vec2::new(0.1, 2.5), Vec2::new(4.9, 2.5));
         assert!(!line_of_sight(&grid(&["....."; 5], 0.2), a, b));
         assert!(line_of_sight(&grid(&["....."; 5], 0.05), a, b));
+    }
+
+    #[test]
+    fn a_bare_sight_line_ignores_clearance_but_not_walls() {
+        let rows = [".....", ".....", "..@..", ".....", "....."];
+        let g = grid(&rows, 0.3);
+        // 0.05 m from the obstacle's top face: too close for the planning radius, still in sight.
+        let (a, b) = (Vec2::new(0.8, 1.95), Vec2::new(4.2, 1.95));
+        assert!(!line_of_sight(&g, a, b));
+        assert!(!sight_line_blocked(&g, a, b));
+        // Through the obstacle, or out of the map: blocked.
+        assert!(sight_line_blocked(
+            &g,
+            Vec2::new(0.8, 2.5),
+            Vec2::new(4.2, 2.5)
+        ));
+        assert!(sight_line_blocked(&g, a, Vec2::new(-0.5, 1.0)));
+        assert!(sight_line_blocked(&g, a, Vec2::NAN));
     }
 
     #[test]
