@@ -12,9 +12,10 @@
 //!    regret) `k` starts as the straight line and only chosen tasks get an exact path query
 //!    (`allocator::refine`); exact values are cached while the robot stays in its cell.
 //! 3. **Navigation.** The goal (claimed/booked origin, or destination once carrying) gets an A*
-//!    path, kept until the goal changes or the robot is stuck; the path gives the preferred
-//!    velocity; ORCA over the neighbours inside the sensing radius (read from the snapshot's grid
-//!    index) and the static obstacle edges gives the command.
+//!    path, kept until the goal changes, the robot is stuck or a shelf hides the next waypoint
+//!    (step 4); the path gives the preferred velocity; ORCA over the neighbours inside the
+//!    sensing radius (read from the snapshot's grid index) and the static obstacle edges gives
+//!    the command.
 //! 4. **Stuck recovery.** No progress toward the goal for [`STUCK_TICKS`] ticks → replan and, for
 //!    a few ticks, rotate the preferred velocity by a deterministic angle (symmetry breaking).
 //!    A robot whose straight line to its next waypoint has crossed a shelf for [`STUCK_TICKS`]
