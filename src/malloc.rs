@@ -28,12 +28,16 @@ pub enum Malloc {
 
 /// Sets the thresholds unless opted out; call before the process starts threads.
 pub fn tune() -> Malloc {
-    let opted_out = std::env::var("DCMRTA_MALLOC").is_ok_and(|v| v == "system");
-    let user_tunables = std::env::var("GLIBC_TUNABLES").is_ok_and(|v| v.contains("glibc.malloc"));
-    if opted_out || user_tunables {
+    if user_chose() {
         return Malloc::Untouched;
     }
     set_thresholds()
+}
+
+/// True when `DCMRTA_MALLOC=system` or `GLIBC_TUNABLES` sets a `glibc.malloc` tunable.
+fn user_chose() -> bool {
+    std::env::var("DCMRTA_MALLOC").is_ok_and(|v| v == "system")
+        || std::env::var("GLIBC_TUNABLES").is_ok_and(|v| v.contains("glibc.malloc"))
 }
 
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
@@ -57,9 +61,7 @@ mod tests {
 
     #[test]
     fn the_thresholds_are_set_on_glibc_unless_the_user_chose() {
-        let chose = std::env::var("DCMRTA_MALLOC").is_ok_and(|v| v == "system")
-            || std::env::var("GLIBC_TUNABLES").is_ok_and(|v| v.contains("glibc.malloc"));
-        let expected = if chose || !cfg!(all(target_os = "linux", target_env = "gnu")) {
+        let expected = if user_chose() || !cfg!(all(target_os = "linux", target_env = "gnu")) {
             Malloc::Untouched
         } else {
             Malloc::Tuned

@@ -533,6 +533,12 @@ impl Brain {
         }
     }
 
+    /// Plans a fresh path from `pos` to `goal`; the new path's waypoint is in sight.
+    fn plan(&mut self, pos: Vec2, goal: Vec2) {
+        self.path = plan_path(&mut self.planner, &self.nav.grid, pos, goal).map(|p| (goal, p));
+        self.hidden_since = None;
+    }
+
     /// Path following with replanning on goal change and stuck recovery.
     fn preferred_velocity(&mut self, tick: u64, pos: Vec2, goal: Vec2) -> Vec2 {
         let replan = match &self.path {
@@ -546,9 +552,7 @@ impl Brain {
         }
         let stuck = tick.saturating_sub(self.best_tick) >= STUCK_TICKS;
         if replan || stuck {
-            let nav = &self.nav;
-            self.path = plan_path(&mut self.planner, &nav.grid, pos, goal).map(|p| (goal, p));
-            self.hidden_since = None;
+            self.plan(pos, goal);
             if stuck {
                 self.best_tick = tick;
                 self.best_dist = dist;
@@ -562,9 +566,7 @@ impl Brain {
         if sight_line_blocked(&self.nav.grid, pos, path.target()) {
             let since = *self.hidden_since.get_or_insert(tick);
             if tick.saturating_sub(since) >= STUCK_TICKS {
-                self.hidden_since = None;
-                self.path =
-                    plan_path(&mut self.planner, &self.nav.grid, pos, goal).map(|p| (goal, p));
+                self.plan(pos, goal);
                 let Some((_, path)) = &mut self.path else {
                     return Vec2::ZERO;
                 };
