@@ -73,6 +73,7 @@ fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) 
         time_s: 10.0,
         tasks: &tasks,
         others: &others,
+        paths: None,
     };
     let mut policy = by_name(name).expect("policy");
     bencher.bench_local(|| policy.choose(divan::black_box(&obs)));

@@ -255,6 +255,10 @@ struct TrainArgs {
     /// yielding prior and the wait slot's test.
     #[arg(long)]
     reach_from_free_at: bool,
+    /// Estimate how soon any robot, the decider included, could reach a task along the map's
+    /// shortest path from where it is instead of the straight line: the same three terms.
+    #[arg(long, conflicts_with = "reach_from_free_at")]
+    reach_along_path: bool,
     /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
     /// travel delay (0 would pay robots to wait for ever; 0.5 already games TTD with 100 robots,
     /// docs/allocation.md).
@@ -571,6 +575,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             model.lookahead_prior |= a.lookahead_prior;
             model.wait_action |= a.wait_action;
             model.reach_from_free_at |= a.reach_from_free_at;
+            model.reach_along_path |= a.reach_along_path;
             anyhow::ensure!(
                 a.wait_cost.is_finite() && a.wait_cost >= 0.0,
                 "--wait-cost: must be a finite number >= 0, got {}",

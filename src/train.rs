@@ -25,7 +25,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use agent::brain::{Brain, BrainConfig, NavContext};
-use agent::nav::PlanningGrid;
+use agent::nav::{DistanceField, PlanningGrid};
 use allocator::train::fastsim::{self, Instance, PathLengths};
 use allocator::train::reinforce::{
     Reward, StepStats, TrainConfig, TrainState, Trainer, Validation,
@@ -110,76 +110,6 @@ fn with_seed(s: &Scenario, seed: u64) -> Scenario {
     let mut s = s.clone();
     s.file.seed = seed;
     s
-}
-
-/// Grid path distances from every cell to one goal point (Dijkstra over the planning grid with
-/// the moves and costs of the robots' A*: 8-connected, no corner cutting); metres.
-struct DistanceField {
-    dist: Vec<f32>,
-}
-
-impl DistanceField {
-    fn new(grid: &PlanningGrid, goal: [f32; 2]) -> Option<Self> {
-        use std::cmp::Reverse;
-        let (w, h) = (grid.width(), grid.height());
-        let s = grid.cell_size();
-        let goal_v = goal.into();
-        let start = grid.nearest_free(goal_v)?;
-        let mut dist = vec![f32::INFINITY; w * h];
-        let start_idx = start.1 * w + start.0;
-        dist[start_idx] = grid.cell_center(start).distance(goal_v);
-        // Min-heap on (distance bits, index): non-negative f32 order equals their bit order.
-        let mut heap = std::collections::BinaryHeap::new();
-        heap.push(Reverse((dist[start_idx].to_bits(), start_idx)));
-        let diag = std::f32::consts::SQRT_2 * s;
-        while let Some(Reverse((bits, i))) = heap.pop() {
-            let d = f32::from_bits(bits);
-            if d > dist[i] {
-                continue;
-            }
-            let (c, r) = ((i % w) as isize, (i / w) as isize);
-            for (dc, dr) in [
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
-            ] {
-                let (nc, nr) = (c + dc, r + dr);
-                if !grid.is_free_at(nc, nr) {
-                    continue;
-                }
-                let step = if dc != 0 && dr != 0 {
-                    if !grid.is_free_at(c + dc, r) || !grid.is_free_at(c, r + dr) {
-                        continue;
-                    }
-                    diag
-                } else {
-                    s
-                };
-                let j = nr as usize * w + nc as usize;
-                let nd = d + step;
-                if nd < dist[j] {
-                    dist[j] = nd;
-                    heap.push(Reverse((nd.to_bits(), j)));
-                }
-            }
-        }
-        Some(Self { dist })
-    }
-
-    fn distance_from(&self, grid: &PlanningGrid, p: [f32; 2]) -> f32 {
-        let p = p.into();
-        match grid.nearest_free(p) {
-            Some(cell) => {
-                self.dist[cell.1 * grid.width() + cell.0] + p.distance(grid.cell_center(cell))
-            }
-            None => f32::INFINITY,
-        }
-    }
 }
 
 /// Path lengths of one instance from distance fields of its task origins.

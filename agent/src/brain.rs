@@ -27,13 +27,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use allocator::refine::{Context, choose_refining};
-use allocator::{Claim, Policy, RobotView, TaskView, resolve};
+use allocator::{Claim, Policy, Reach, RobotView, TaskView, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, SCHEMA_VERSION, WorldSnapshot};
 use world::map::GridMap;
 use world::scenario::ScenarioFile;
 
 use crate::nav::astar::AStar;
+use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
 use crate::nav::path::{GlobalPath, path_distance, plan_path};
 use crate::nav::smooth::sight_line_blocked;
@@ -166,6 +167,11 @@ pub struct Brain {
     blocked: Vec<(u32, u64)>,
     views: Vec<TaskView>,
     others: Vec<RobotView>,
+    /// Distance fields of the open tasks' origins, for a policy that estimates reach along
+    /// paths ([`allocator::Reach::AlongPath`]); `None` where no free cell exists.
+    origin_fields: BTreeMap<u32, Option<DistanceField>>,
+    /// The observation's path table ([`allocator::Observation::paths`]).
+    reach_paths: Vec<f32>,
     claims_lost: u64,
 }
 
@@ -199,6 +205,8 @@ impl Brain {
             blocked: Vec::new(),
             views: Vec::new(),
             others: Vec::new(),
+            origin_fields: BTreeMap::new(),
+            reach_paths: Vec::new(),
             claims_lost: 0,
         }
     }
@@ -357,6 +365,36 @@ impl Brain {
         self.path = None;
     }
 
+    /// The path table of [`allocator::Observation::paths`] for the snapshot's tasks (in its
+    /// order) and `self.others`: path distances from this robot at `pos` and from each other
+    /// robot's position to every origin, one distance field per task, kept while it is open.
+    fn fill_reach_paths(&mut self, snap: &WorldSnapshot, pos: Vec2) {
+        let open = &self.open_ids;
+        self.origin_fields
+            .retain(|id, _| open.binary_search(id).is_ok());
+        let grid = &self.nav.grid;
+        self.reach_paths.clear();
+        for t in snap.tasks() {
+            let field = self
+                .origin_fields
+                .entry(t.id)
+                .or_insert_with(|| DistanceField::new(grid, t.origin));
+            match field {
+                Some(f) => {
+                    self.reach_paths.push(f.distance_from(grid, pos.into()));
+                    self.reach_paths.extend(
+                        self.others
+                            .iter()
+                            .map(|o| f.distance_from(grid, o.position)),
+                    );
+                }
+                None => self
+                    .reach_paths
+                    .extend(std::iter::repeat_n(f32::INFINITY, 1 + self.others.len())),
+            }
+        }
+    }
+
     /// Asks the policy for a task and makes the claim.
     fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
         let nav = Arc::clone(&self.nav);
@@ -423,11 +461,16 @@ impl Brain {
                 });
             }
         }
+        let along_path = self.policy.reach() == Reach::AlongPath;
+        if along_path {
+            self.fill_reach_paths(snap, pos);
+        }
         let ctx = Context {
             me: RobotView::idle(self.cfg.id, pos.into()),
             max_speed: self.cfg.max_speed,
             time_s: snap.time_s,
             others: &self.others,
+            paths: along_path.then_some(&self.reach_paths[..]),
         };
         let (planner, cache, origins) = (&mut self.planner, &mut self.pickup_cache, &self.origins);
         // Views are in snapshot order, so task i of the views is task i of the snapshot.

@@ -63,13 +63,17 @@ pub enum Reach {
     /// From where it will be free: `busy_s · v + |free_at − origin|`. For a busy robot this
     /// is where its empty drive really starts, its task's destination.
     FromFreeAt,
+    /// From where the robot is now, along the static map's shortest path rather than the
+    /// straight line: `busy_s · v + path(position, origin)`, for the decider too, from the
+    /// host's [`Observation::paths`] (the straight line where the host gave none).
+    AlongPath,
 }
 
 impl Reach {
     /// Where robot `r`'s empty drive starts by this estimate.
     pub fn start(self, r: &RobotView) -> [f32; 2] {
         match self {
-            Reach::FromPosition => r.position,
+            Reach::FromPosition | Reach::AlongPath => r.position,
             Reach::FromFreeAt => r.free_at,
         }
     }
@@ -88,6 +92,11 @@ pub struct Observation<'a> {
     pub tasks: &'a [TaskView],
     /// Every other active robot the decider hears about, ascending by id.
     pub others: &'a [RobotView],
+    /// Path distances over the static map from the robots' positions to the tasks' origins,
+    /// for policies that estimate reach [`Reach::AlongPath`] (`None` otherwise): row `t` of
+    /// `tasks.len()` rows holds `1 + others.len()` entries, the decider's first, then
+    /// `others[j]`'s at `1 + j`; metres, +inf when unreachable.
+    pub paths: Option<&'a [f32]>,
 }
 
 /// Straight-line distance between two points; metres.
@@ -121,6 +130,42 @@ impl Observation<'_> {
             .map(|r| self.reach_m(r, origin, reach))
             .fold(f32::INFINITY, f32::min)
     }
+
+    /// Metres of empty drive from robot `who` (`None`: the decider, `Some(j)`: `others[j]`) to
+    /// the origin of `tasks[task]`, by the estimate `reach`: along the path of
+    /// [`Observation::paths`] for [`Reach::AlongPath`] when the host gave them, else the straight
+    /// line from [`Reach::start`].
+    pub fn drive_m(&self, task: usize, who: Option<usize>, reach: Reach) -> f32 {
+        if let (Reach::AlongPath, Some(paths)) = (reach, self.paths) {
+            let row = 1 + self.others.len();
+            return paths[task * row + who.map_or(0, |j| 1 + j)];
+        }
+        let start = match who {
+            None => self.me.position,
+            Some(j) => reach.start(&self.others[j]),
+        };
+        distance(start, self.tasks[task].origin)
+    }
+
+    /// Metres (at max speed) until `others[j]` could be at the origin of `tasks[task]`: its
+    /// [`Observation::drive_m`] plus its remaining busy time (treated as in
+    /// [`Observation::reach_m`]).
+    pub fn reach_of(&self, task: usize, j: usize, reach: Reach) -> f32 {
+        self.drive_m(task, Some(j), reach) + self.others[j].busy_s.max(0.0) * self.max_speed
+    }
+
+    /// The least [`Observation::reach_of`] over the other robots (+inf with none).
+    pub fn soonest_of(&self, task: usize, reach: Reach) -> f32 {
+        (0..self.others.len())
+            .map(|j| self.reach_of(task, j, reach))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// Checks that [`Observation::paths`], if given, has one row of `1 + others.len()` per task.
+    pub fn paths_fit(&self) -> bool {
+        self.paths
+            .is_none_or(|p| p.len() == self.tasks.len() * (1 + self.others.len()))
+    }
 }
 
 #[cfg(test)]
@@ -139,6 +184,7 @@ impl<'a> Observation<'a> {
             time_s,
             tasks,
             others,
+            paths: None,
         }
     }
 }

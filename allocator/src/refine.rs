@@ -22,6 +22,8 @@ pub struct Context<'a> {
     pub time_s: f64,
     /// The other robots.
     pub others: &'a [RobotView],
+    /// [`Observation::paths`] for the views, in their order.
+    pub paths: Option<&'a [f32]>,
 }
 
 /// Runs `policy` on `views`, where `views[i].pickup_distance_m` is exact if `exact[i]` and a
@@ -51,6 +53,7 @@ pub fn choose_refining(
             time_s: ctx.time_s,
             tasks: views,
             others: ctx.others,
+            paths: ctx.paths,
         };
         let choice = policy.choose(&obs)?;
         let i = views.iter().position(|v| v.id == choice)?;
@@ -108,6 +111,7 @@ mod tests {
                     max_speed: 1.0,
                     time_s: 0.0,
                     others: &others,
+                    paths: None,
                 };
                 let full = by_name(name).unwrap().choose(&Observation {
                     me: ctx.me,
@@ -115,6 +119,7 @@ mod tests {
                     time_s: 0.0,
                     tasks: &exact_views,
                     others: &others,
+                    paths: None,
                 });
                 // Lower bounds: the exact value shrunk by a random factor.
                 let mut views: Vec<TaskView> = exact_views

@@ -6,11 +6,13 @@
 //! `[col·s, (col+1)·s] × [row·s, (row+1)·s]`.
 
 pub mod astar;
+pub mod field;
 pub mod grid;
 pub mod path;
 pub mod smooth;
 
 pub use astar::AStar;
+pub use field::DistanceField;
 pub use grid::PlanningGrid;
 pub use path::{GlobalPath, path_distance, plan_path};
 pub use smooth::{line_of_sight, smooth_path};

@@ -41,6 +41,13 @@ pub struct AttentionConfig {
     /// so the configs of earlier models come out byte-identical.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub reach_from_free_at: bool,
+    /// Estimate how soon a robot could reach a task along the static map's shortest path from
+    /// where it is, for the decider and every other robot alike, instead of the straight line
+    /// ([`crate::observation::Reach::AlongPath`]; the host supplies the distances). Feeds the
+    /// same three terms as `reach_from_free_at`, with which it cannot be combined. Configs
+    /// written before this field existed load as `false`, and `false` is not written.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub reach_along_path: bool,
 }
 
 impl AttentionConfig {
@@ -49,7 +56,9 @@ impl AttentionConfig {
 
     /// The reach estimate the features use.
     pub fn reach(&self) -> crate::observation::Reach {
-        if self.reach_from_free_at {
+        if self.reach_along_path {
+            crate::observation::Reach::AlongPath
+        } else if self.reach_from_free_at {
             crate::observation::Reach::FromFreeAt
         } else {
             crate::observation::Reach::FromPosition
@@ -91,6 +100,12 @@ impl AttentionConfig {
                 self.distance_scale_m
             ));
         }
+        if self.reach_from_free_at && self.reach_along_path {
+            return Err(
+                "reach_along_path: cannot be combined with reach_from_free_at (choose one reach)"
+                    .into(),
+            );
+        }
         Ok(())
     }
 }
@@ -107,6 +122,7 @@ impl Default for AttentionConfig {
             distance_scale_m: 32.0,
             lookahead_prior: false,
             reach_from_free_at: false,
+            reach_along_path: false,
             wait_action: false,
         }
     }

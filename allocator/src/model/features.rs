@@ -128,17 +128,14 @@ pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
         ]);
     }
     let mut task_robot = Vec::with_capacity(nt * nr);
-    for t in obs.tasks {
-        for r in obs.others {
+    for t in 0..nt {
+        for (j, r) in obs.others.iter().enumerate() {
             let busy = if r.busy_s.is_finite() {
                 r.busy_s.max(0.0)
             } else {
                 0.0
             };
-            task_robot.push(scaled(
-                distance(reach.start(r), t.origin) + busy * v,
-                scale_m,
-            ));
+            task_robot.push(scaled(obs.drive_m(t, Some(j), reach) + busy * v, scale_m));
         }
     }
     let mut task_task = Vec::with_capacity(nt * nt);
@@ -178,17 +175,21 @@ fn wait_features(obs: &Observation, v: f32, reach: Reach) -> (bool, f32) {
     };
     let mut any = false;
     let mut wait_for = 0.0f32;
-    for t in obs.available() {
+    for (i, t) in obs.tasks.iter().enumerate() {
+        if !t.is_available() {
+            continue;
+        }
         any = true;
-        if !crate::policy::defer::someone_sooner_by(obs, t, reach) {
+        if !crate::policy::defer::someone_sooner_at(obs, i, reach) {
             return (false, 0.0);
         }
-        let mine = distance(obs.me.position, t.origin);
+        let mine = obs.drive_m(i, None, reach);
         let least = obs
             .others
             .iter()
-            .filter(|r| distance(reach.start(r), t.origin) + busy(r) < mine)
-            .map(busy)
+            .enumerate()
+            .filter(|&(j, r)| obs.drive_m(i, Some(j), reach) + busy(r) < mine)
+            .map(|(_, r)| busy(r))
             .fold(f32::INFINITY, f32::min);
         if least.is_finite() {
             wait_for = wait_for.max(least);

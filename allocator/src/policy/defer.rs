@@ -37,9 +37,19 @@ pub fn someone_sooner(obs: &Observation, t: &TaskView) -> bool {
     someone_sooner_by(obs, t, Reach::FromPosition)
 }
 
-/// [`someone_sooner`] with the other robots' reach estimated by `reach`.
+/// [`someone_sooner`] with the robots' reach estimated by `reach`.
 pub fn someone_sooner_by(obs: &Observation, t: &TaskView, reach: Reach) -> bool {
-    distance(obs.me.position, t.origin) - obs.soonest_m(t.origin, reach) > DEFER_MARGIN_M
+    match obs.tasks.iter().position(|x| x.id == t.id) {
+        Some(i) => someone_sooner_at(obs, i, reach),
+        None => {
+            distance(obs.me.position, t.origin) - obs.soonest_m(t.origin, reach) > DEFER_MARGIN_M
+        }
+    }
+}
+
+/// [`someone_sooner_by`] for `obs.tasks[task]`.
+pub fn someone_sooner_at(obs: &Observation, task: usize, reach: Reach) -> bool {
+    obs.drive_m(task, None, reach) - obs.soonest_of(task, reach) > DEFER_MARGIN_M
 }
 
 impl Policy for Defer {

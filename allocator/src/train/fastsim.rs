@@ -14,7 +14,7 @@
 //! and detours from ORCA avoidance, the one-tick delay of a lost claim, acceleration.
 
 use crate::model::WAIT;
-use crate::observation::{Observation, RobotView, TaskView};
+use crate::observation::{Observation, Reach, RobotView, TaskView};
 
 use super::{Actor, Outcome};
 
@@ -101,6 +101,7 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
     let mut t = 0.0f64;
     let mut views: Vec<TaskView> = Vec::new();
     let mut others: Vec<RobotView> = Vec::new();
+    let mut table: Vec<f32> = Vec::new();
     loop {
         // Decision rounds at time t.
         let mut deciding: Vec<usize> = (0..robots.len())
@@ -134,12 +135,20 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                         positions[o]
                     },
                 }));
+                table.clear();
+                if actor.reach() == Reach::AlongPath {
+                    for &task in &open {
+                        table.push(paths.to_origin(task, positions[r]));
+                        table.extend(others.iter().map(|o| paths.to_origin(task, o.position)));
+                    }
+                }
                 let obs = Observation {
                     me: RobotView::idle(r as u32, positions[r]),
                     max_speed: inst.max_speed,
                     time_s: t,
                     tasks: &views,
                     others: &others,
+                    paths: (actor.reach() == Reach::AlongPath).then_some(&table[..]),
                 };
                 ks.push(views.iter().map(|v| v.pickup_distance_m).collect());
                 encs.push(actor.encode(&obs));

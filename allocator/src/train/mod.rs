@@ -99,6 +99,12 @@ impl Actor {
         }
     }
 
+    /// How this actor estimates reach (the host supplies path distances for
+    /// [`Reach::AlongPath`]).
+    pub fn reach(&self) -> Reach {
+        self.reach
+    }
+
     /// The distance scale of the features this actor expects.
     pub fn scale_m(&self) -> f32 {
         self.scale_m
