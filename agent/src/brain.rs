@@ -729,6 +729,107 @@ mod tests {
     /// tight-100, regret, seed 20 (before this rule): a carrier pushed 0.3 m north past the gap
     /// in a shelf row it meant to pass through pressed on the shelf toward its hidden waypoint,
     /// crept north along it fast enough to count as progress and took 335 s for a 30 m delivery.
+    /// Records the path table of every observation it is given; claims nothing.
+    struct PathRecorder {
+        reach: Reach,
+        seen: Arc<std::sync::Mutex<Vec<Option<Vec<f32>>>>>,
+    }
+
+    impl Policy for PathRecorder {
+        fn name(&self) -> &'static str {
+            "path-recorder"
+        }
+
+        fn choose(&mut self, obs: &allocator::Observation) -> Option<u32> {
+            assert!(obs.paths_fit(), "the table must have one row per task");
+            self.seen
+                .lock()
+                .unwrap()
+                .push(obs.paths.map(<[f32]>::to_vec));
+            None
+        }
+
+        fn reach(&self) -> Reach {
+            self.reach
+        }
+    }
+
+    #[test]
+    fn a_policy_that_reaches_along_paths_gets_every_robots_path_distance_to_every_origin() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tight-10.toml");
+        let s = Scenario::load(&file, &Overrides::default()).unwrap();
+        let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
+        let grid = &nav.grid;
+        // Four free cells far apart: the two robots and the two origins.
+        let free: Vec<Vec2> = (0..grid.height())
+            .flat_map(|r| (0..grid.width()).map(move |c| (c, r)))
+            .filter(|&c| grid.is_free(c))
+            .map(|c| grid.cell_center(c))
+            .collect();
+        let pick = |f: f32| free[((free.len() - 1) as f32 * f) as usize];
+        let (me, other) = (pick(0.1), pick(0.9));
+        let origins = [pick(0.35), pick(0.6)];
+        let mut snap = WorldSnapshot::boxed();
+        snap.tick = 1;
+        snap.dt = 0.25;
+        snap.n_bodies = 2;
+        for (id, p) in [(0u32, me), (1, other)] {
+            snap.bodies[id as usize] = Body {
+                id,
+                status: BodyStatus::Idle as u8,
+                position: p.into(),
+                free_at: p.into(),
+                radius: 0.125,
+                task_id: NO_TASK,
+                claim_task: NO_TASK,
+                ..Body::default()
+            };
+        }
+        snap.n_tasks = 2;
+        for (i, o) in origins.iter().enumerate() {
+            snap.tasks[i] = ipc_schema::TaskEntry {
+                id: 5 + i as u32,
+                origin: (*o).into(),
+                destination: me.into(),
+                reserved: 0,
+                release_s: 0.0,
+                reserved2: 0,
+            };
+        }
+        for (reach, want_table) in [(Reach::AlongPath, true), (Reach::FromPosition, false)] {
+            let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+            let policy = Box::new(PathRecorder {
+                reach,
+                seen: Arc::clone(&seen),
+            });
+            let mut brain = Brain::new(
+                BrainConfig::from_scenario(&s.file, 0),
+                Arc::clone(&nav),
+                policy,
+            );
+            brain.decide(&snap, me);
+            brain.decide(&snap, me); // the second decision reads the kept fields
+            let seen = seen.lock().unwrap();
+            assert_eq!(seen.len(), 2);
+            for table in seen.iter() {
+                if !want_table {
+                    assert!(table.is_none(), "{reach:?}: no table wanted");
+                    continue;
+                }
+                let table = table.as_ref().expect("a table for the path reach");
+                assert_eq!(table.len(), 2 * 2);
+                for (i, o) in origins.iter().enumerate() {
+                    let field = DistanceField::new(grid, (*o).into()).unwrap();
+                    for (j, p) in [me, other].iter().enumerate() {
+                        let d = table[i * 2 + j];
+                        assert_eq!(d, field.distance_from(grid, (*p).into()));
+                        assert!(d.is_finite() && d >= o.distance(*p) - 1e-4);
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn a_robot_whose_waypoint_went_behind_a_shelf_replans() {
         let mut brain = brain_on("tight-10.toml");

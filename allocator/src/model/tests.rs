@@ -307,6 +307,79 @@ fn the_free_at_reach_judges_a_busy_robot_from_where_it_will_be_free() {
 }
 
 #[test]
+fn the_path_reach_reads_the_hosts_table_for_the_decider_and_every_other_robot() {
+    let (t, r) = a_case_where_the_decider_may_wait();
+    // Straight lines: the idle robots beside the origins are sooner, the decider may wait.
+    let o = obs(&t, &r);
+    assert!(encode(&o, 32.0, Reach::FromPosition).may_wait);
+    // Along the paths a shelf stands between those two robots and the origins (30 m each),
+    // while the decider's own path is 21 m: nobody is sooner, and the bias follows the table.
+    let row = 1 + r.len();
+    let mut table = vec![0f32; t.len() * row];
+    for i in 0..t.len() {
+        table[i * row] = 21.0;
+        table[i * row + 1] = 30.0;
+        table[i * row + 2] = 30.0;
+        table[i * row + 3] = distance(r[2].position, t[i].origin) + 2.0;
+    }
+    let o = Observation {
+        paths: Some(&table),
+        ..obs(&t, &r)
+    };
+    assert!(o.paths_fit());
+    let along = encode(&o, 32.0, Reach::AlongPath);
+    assert!(
+        !along.may_wait,
+        "the decider is the soonest along the paths"
+    );
+    for i in 0..t.len() {
+        for j in 0..r.len() {
+            let want = (table[i * row + 1 + j] + r[j].busy_s * o.max_speed) / 32.0;
+            let got = along.task_robot[i * r.len() + j];
+            assert!(
+                (got - want.min(features::FAR)).abs() < 1e-6,
+                "task {i} robot {j}"
+            );
+        }
+    }
+    // The other estimates ignore the table: their features are those without it.
+    for reach in [Reach::FromPosition, Reach::FromFreeAt] {
+        assert_eq!(encode(&o, 32.0, reach), encode(&obs(&t, &r), 32.0, reach));
+    }
+    // Without a table the path reach is the straight line.
+    assert_eq!(
+        encode(&obs(&t, &r), 32.0, Reach::AlongPath),
+        encode(&obs(&t, &r), 32.0, Reach::FromPosition)
+    );
+    // With the table it agrees with the defer rule's test under the same estimate, on random
+    // cases whose path distances are the straight lines stretched by random detours.
+    for seed in 0..200 {
+        let (t, r) = case(6, 5, seed);
+        let row = 1 + r.len();
+        let mut table = Vec::with_capacity(t.len() * row);
+        for (i, task) in t.iter().enumerate() {
+            table.push(distance([5.0, 5.0], task.origin) * 1.4);
+            for (j, robot) in r.iter().enumerate() {
+                let detour = 1.0 + ((i * 7 + j * 3 + seed as usize) % 5) as f32 * 0.2;
+                table.push(distance(robot.position, task.origin) * detour);
+            }
+        }
+        let o = Observation {
+            paths: Some(&table),
+            ..obs(&t, &r)
+        };
+        let rule = o.available().next().is_some()
+            && o.available()
+                .all(|t| crate::policy::defer::someone_sooner_by(&o, t, Reach::AlongPath));
+        assert_eq!(
+            encode(&o, 32.0, Reach::AlongPath).may_wait,
+            rule,
+            "seed {seed}"
+        );
+    }
+}
+
+#[test]
 fn the_wait_slot_takes_sigma_of_the_gate_and_the_tasks_keep_their_proportions() {
     let cfg = wait_cfg();
     let (_, model) = AttentionModel::init(&cfg, 3).unwrap();
@@ -419,4 +492,18 @@ fn configs_without_the_newer_fields_load_as_before() {
             .unwrap()
             .contains("\"reach_from_free_at\":true")
     );
+    assert!(!written.contains("reach_along_path"), "{written}");
+    let along: AttentionConfig = serde_json::from_str(&old.replace(
+        "\"distance_scale_m\": 32.0",
+        "\"distance_scale_m\": 32.0, \"reach_along_path\": true",
+    ))
+    .unwrap();
+    assert_eq!(along.reach(), Reach::AlongPath);
+    assert_eq!(along.check(), Ok(()));
+    // The two reaches exclude each other, and the message names the field.
+    let both = AttentionConfig {
+        reach_from_free_at: true,
+        ..along
+    };
+    assert!(both.check().unwrap_err().contains("reach_along_path"));
 }

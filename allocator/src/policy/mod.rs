@@ -55,8 +55,10 @@ pub trait Policy: Send {
         false
     }
 
-    /// How a deferring policy judges that another robot would reach a task sooner
-    /// ([`crate::policy::defer::someone_sooner_by`]). Default: from the robots' positions.
+    /// How the policy estimates when a robot could reach a task, for a deferring policy's
+    /// test that another robot would be sooner ([`crate::policy::defer::someone_sooner_by`]).
+    /// For [`crate::Reach::AlongPath`] the host supplies [`Observation::paths`]. Default: the
+    /// straight line from the robots' positions.
     fn reach(&self) -> crate::observation::Reach {
         crate::observation::Reach::FromPosition
     }
