@@ -87,6 +87,48 @@ fn every_policy_returns_an_available_task_or_none_and_is_deterministic() {
 }
 
 #[test]
+fn with_a_path_table_every_policy_still_returns_an_available_task_or_none() {
+    for name in POLICY_NAMES {
+        for seed in 0..300 {
+            let (tasks, others) = random_case(seed);
+            let mut s = seed | 1;
+            let row = 1 + others.len();
+            let table: Vec<f32> = (0..tasks.len() * row)
+                .map(|_| {
+                    let r = rng(&mut s);
+                    if r < 0.05 { f32::INFINITY } else { r * 60.0 }
+                })
+                .collect();
+            let o = Observation {
+                paths: Some(&table),
+                ..obs(&tasks, &others)
+            };
+            assert!(o.paths_fit());
+            let a = by_name(name).unwrap().choose(&o);
+            assert_eq!(a, by_name(name).unwrap().choose(&o), "{name} seed {seed}");
+            let policy = by_name(name).unwrap();
+            match a {
+                Some(id) => assert!(
+                    tasks.iter().any(|t| t.id == id && t.is_available()),
+                    "{name} seed {seed}: chose unavailable task {id}"
+                ),
+                None => assert!(
+                    o.available().next().is_none()
+                        || policy.may_defer()
+                            && o.available()
+                                .all(|t| crate::policy::defer::someone_sooner_by(
+                                    &o,
+                                    t,
+                                    policy.reach()
+                                )),
+                    "{name} seed {seed}: stayed idle with tasks available"
+                ),
+            }
+        }
+    }
+}
+
+#[test]
 fn empty_queue_gives_none() {
     for name in POLICY_NAMES {
         assert_eq!(by_name(name).unwrap().choose(&obs(&[], &[])), None);
@@ -216,6 +258,26 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
         by_name("auction").unwrap().choose(&obs(&tasks, &busy)),
         Some(1)
     );
+    // Along the map's paths a shelf parts robot 8 from task 1 (9 m round it), and the path
+    // table the host gives prices both robots that way: now I win task 1.
+    assert_eq!(by_name("auction").unwrap().reach(), crate::Reach::AlongPath);
+    let paths = [
+        2.0, 9.0, // task 1: me, robot 8
+        2.5, 5.0, // task 2
+    ];
+    let along = Observation {
+        paths: Some(&paths),
+        ..obs(&tasks, &idle)
+    };
+    assert_eq!(by_name("auction").unwrap().choose(&along), Some(1));
+    // A robot that cannot reach a task does not bid on it: robot 8 is walled off from both,
+    // task 2 is not reachable for me either, and I take task 1.
+    let walled = [2.0, f32::INFINITY, f32::INFINITY, f32::INFINITY];
+    let o = Observation {
+        paths: Some(&walled),
+        ..obs(&tasks, &idle)
+    };
+    assert_eq!(by_name("auction").unwrap().choose(&o), Some(1));
 }
 
 #[test]
