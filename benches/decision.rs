@@ -8,7 +8,7 @@
 
 use allocator::policy::POLICY_NAMES;
 use allocator::rng::SplitMix64;
-use allocator::{Observation, RobotView, TaskView, by_name};
+use allocator::{Observation, Reach, RobotView, TaskView, by_name};
 
 fn main() {
     dcmrta::malloc::tune();
@@ -67,14 +67,27 @@ fn tasks64_robots1000(bencher: divan::Bencher, name: &str) {
 
 fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) {
     let (tasks, others) = case(n_tasks, n_robots);
+    let mut policy = by_name(name).expect("policy");
+    let me = RobotView::idle(0, [16.0, 16.0]);
+    // A policy that reaches along paths gets the host's table (here 1.3 × the straight lines;
+    // the host's distance-field lookups are not part of the decision).
+    let table: Vec<f32> = tasks
+        .iter()
+        .flat_map(|t| {
+            std::iter::once(&me).chain(&others).map(|r| {
+                1.3 * ((r.position[0] - t.origin[0]).powi(2)
+                    + (r.position[1] - t.origin[1]).powi(2))
+                .sqrt()
+            })
+        })
+        .collect();
     let obs = Observation {
-        me: RobotView::idle(0, [16.0, 16.0]),
+        me,
         max_speed: 1.0,
         time_s: 10.0,
         tasks: &tasks,
         others: &others,
-        paths: None,
+        paths: (policy.reach() == Reach::AlongPath).then_some(&table[..]),
     };
-    let mut policy = by_name(name).expect("policy");
     bencher.bench_local(|| policy.choose(divan::black_box(&obs)));
 }
