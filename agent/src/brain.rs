@@ -23,7 +23,7 @@
 //!    it may still creep toward its goal fast enough to count as progress.
 
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use allocator::refine::{Context, choose_refining};
@@ -63,6 +63,17 @@ pub struct NavContext {
     pub grid: PlanningGrid,
     /// Obstacle polygons for ORCA.
     pub obstacles: ObstacleSet,
+    /// Distance fields of open tasks' origins, shared by the brains that use this context:
+    /// one per process in `dcmrta run`, one for the whole fleet in `dcmrta sim`. A field
+    /// depends on the origin alone, so sharing it changes no number.
+    origin_fields: Mutex<OriginFields>,
+}
+
+/// Distance fields by origin point (`f32` bits); `None` where the grid has no free cell.
+type OriginFields = BTreeMap<(u32, u32), Option<Arc<DistanceField>>>;
+
+fn origin_key(p: [f32; 2]) -> (u32, u32) {
+    (p[0].to_bits(), p[1].to_bits())
 }
 
 impl NavContext {
@@ -78,7 +89,33 @@ impl NavContext {
         Self {
             grid,
             obstacles: ObstacleSet::from_grid_map(map),
+            origin_fields: Mutex::new(BTreeMap::new()),
         }
+    }
+
+    /// The distance fields of `origins` (computed on first use), in their order; fields of
+    /// other origins are dropped when `keep_only` is set (the open tasks are all of them).
+    pub fn origin_fields(
+        &self,
+        origins: impl IntoIterator<Item = [f32; 2]>,
+        keep_only: bool,
+    ) -> Vec<Option<Arc<DistanceField>>> {
+        let mut cache = self.origin_fields.lock().unwrap_or_else(|e| e.into_inner());
+        let mut out = Vec::new();
+        let mut keys = Vec::new();
+        for o in origins {
+            let key = origin_key(o);
+            let field = cache
+                .entry(key)
+                .or_insert_with(|| DistanceField::new(&self.grid, o).map(Arc::new));
+            out.push(field.clone());
+            keys.push(key);
+        }
+        if keep_only {
+            keys.sort_unstable();
+            cache.retain(|k, _| keys.binary_search(k).is_ok());
+        }
+        out
     }
 }
 
@@ -167,9 +204,6 @@ pub struct Brain {
     blocked: Vec<(u32, u64)>,
     views: Vec<TaskView>,
     others: Vec<RobotView>,
-    /// Distance fields of the open tasks' origins, for a policy that estimates reach along
-    /// paths ([`allocator::Reach::AlongPath`]); `None` where no free cell exists.
-    origin_fields: BTreeMap<u32, Option<DistanceField>>,
     /// The observation's path table ([`allocator::Observation::paths`]).
     reach_paths: Vec<f32>,
     claims_lost: u64,
@@ -205,7 +239,6 @@ impl Brain {
             blocked: Vec::new(),
             views: Vec::new(),
             others: Vec::new(),
-            origin_fields: BTreeMap::new(),
             reach_paths: Vec::new(),
             claims_lost: 0,
         }
@@ -367,26 +400,20 @@ impl Brain {
 
     /// The path table of [`allocator::Observation::paths`] for the snapshot's tasks (in its
     /// order) and `self.others`: path distances from this robot at `pos` and from each other
-    /// robot's position to every origin, one distance field per task, kept while it is open.
+    /// robot's position to every origin, one distance field per open task
+    /// ([`NavContext::origin_fields`]).
     fn fill_reach_paths(&mut self, snap: &WorldSnapshot, pos: Vec2) {
-        let open = &self.open_ids;
-        self.origin_fields
-            .retain(|id, _| open.binary_search(id).is_ok());
+        let fields = self
+            .nav
+            .origin_fields(snap.tasks().iter().map(|t| t.origin), true);
         let grid = &self.nav.grid;
         self.reach_paths.clear();
-        for t in snap.tasks() {
-            let field = self
-                .origin_fields
-                .entry(t.id)
-                .or_insert_with(|| DistanceField::new(grid, t.origin));
+        for field in &fields {
             match field {
                 Some(f) => {
                     self.reach_paths.push(f.distance_from(grid, pos.into()));
-                    self.reach_paths.extend(
-                        self.others
-                            .iter()
-                            .map(|o| f.distance_from(grid, o.position)),
-                    );
+                    self.reach_paths
+                        .extend(self.others.iter().map(|o| f.distance_from(grid, o.position)));
                 }
                 None => self
                     .reach_paths
@@ -510,6 +537,9 @@ impl Brain {
             eta_s: v.pickup_distance_m / self.cfg.max_speed,
         });
         self.path = None;
+        // A claim ends the decisions until the robot is free again: give the path table's
+        // memory back (tasks × robots, 256 KB with 64 tasks and 1000 robots).
+        self.reach_paths = Vec::new();
     }
 
     /// Path length from a task's origin to its destination, computed once per task.

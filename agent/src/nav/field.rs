@@ -13,6 +13,14 @@ pub struct DistanceField {
     dist: Vec<f32>,
 }
 
+impl std::fmt::Debug for DistanceField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DistanceField")
+            .field("cells", &self.dist.len())
+            .finish_non_exhaustive()
+    }
+}
+
 impl DistanceField {
     /// The field of `goal` on `grid` (Dijkstra from the free cell nearest the goal); `None`
     /// when the grid has no free cell.
