@@ -8,7 +8,7 @@
 
 use allocator::policy::POLICY_NAMES;
 use allocator::rng::SplitMix64;
-use allocator::{Observation, Reach, RobotView, TaskView, by_name};
+use allocator::{Observation, PathTable, Reach, RobotView, TaskView, by_name};
 
 fn main() {
     dcmrta::malloc::tune();
@@ -81,13 +81,17 @@ fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) 
             })
         })
         .collect();
+    let table = PathTable {
+        others: others.len(),
+        metres: &table,
+    };
     let obs = Observation {
         me,
         max_speed: 1.0,
         time_s: 10.0,
         tasks: &tasks,
         others: &others,
-        paths: (policy.reach() == Reach::AlongPath).then_some(&table[..]),
+        paths: (policy.reach() == Reach::AlongPath).then_some(&table as &dyn allocator::PathOracle),
     };
     bencher.bench_local(|| policy.choose(divan::black_box(&obs)));
 }

@@ -70,7 +70,10 @@ pub struct NavContext {
 }
 
 /// Distance fields by origin point (`f32` bits); `None` where the grid has no free cell.
-type OriginFields = BTreeMap<(u32, u32), Option<Arc<DistanceField>>>;
+type OriginFields = BTreeMap<(u32, u32), Option<SharedField>>;
+
+/// A distance field that brains of one process extend as they ask it.
+pub type SharedField = Arc<Mutex<DistanceField>>;
 
 fn origin_key(p: [f32; 2]) -> (u32, u32) {
     (p[0].to_bits(), p[1].to_bits())
@@ -93,21 +96,22 @@ impl NavContext {
         }
     }
 
-    /// The distance fields of `origins` (computed on first use), in their order; fields of
-    /// other origins are dropped when `keep_only` is set (the open tasks are all of them).
+    /// The distance fields of `origins` (started on first use, searched as far as asked), in
+    /// their order; fields of other origins are dropped when `keep_only` is set (the open
+    /// tasks are all of them).
     pub fn origin_fields(
         &self,
         origins: impl IntoIterator<Item = [f32; 2]>,
         keep_only: bool,
-    ) -> Vec<Option<Arc<DistanceField>>> {
+    ) -> Vec<Option<SharedField>> {
         let mut cache = self.origin_fields.lock().unwrap_or_else(|e| e.into_inner());
         let mut out = Vec::new();
         let mut keys = Vec::new();
         for o in origins {
             let key = origin_key(o);
-            let field = cache
-                .entry(key)
-                .or_insert_with(|| DistanceField::new(&self.grid, o).map(Arc::new));
+            let field = cache.entry(key).or_insert_with(|| {
+                DistanceField::new(&self.grid, o).map(|f| Arc::new(Mutex::new(f)))
+            });
             out.push(field.clone());
             keys.push(key);
         }
@@ -116,6 +120,37 @@ impl NavContext {
             cache.retain(|k, _| keys.binary_search(k).is_ok());
         }
         out
+    }
+}
+
+/// The path oracle of one decision ([`allocator::PathOracle`]): the shared fields of the
+/// snapshot's tasks, in its order, asked from the decider's and the other robots' positions.
+struct FieldPaths<'a> {
+    fields: &'a [Option<SharedField>],
+    grid: &'a PlanningGrid,
+    me: [f32; 2],
+    others: &'a [RobotView],
+}
+
+impl std::fmt::Debug for FieldPaths<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FieldPaths")
+            .field("tasks", &self.fields.len())
+            .field("others", &self.others.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl allocator::PathOracle for FieldPaths<'_> {
+    fn path_m(&self, task: usize, who: Option<usize>) -> f32 {
+        let Some(field) = &self.fields[task] else {
+            return f32::INFINITY;
+        };
+        let from = who.map_or(self.me, |j| self.others[j].position);
+        field
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .distance_from(self.grid, from)
     }
 }
 
@@ -204,8 +239,9 @@ pub struct Brain {
     blocked: Vec<(u32, u64)>,
     views: Vec<TaskView>,
     others: Vec<RobotView>,
-    /// The observation's path table ([`allocator::Observation::paths`]).
-    reach_paths: Vec<f32>,
+    /// The distance fields of the snapshot's tasks, for the observation's path oracle
+    /// ([`allocator::Observation::paths`]).
+    reach_fields: Vec<Option<SharedField>>,
     claims_lost: u64,
 }
 
@@ -239,7 +275,7 @@ impl Brain {
             blocked: Vec::new(),
             views: Vec::new(),
             others: Vec::new(),
-            reach_paths: Vec::new(),
+            reach_fields: Vec::new(),
             claims_lost: 0,
         }
     }
@@ -398,30 +434,6 @@ impl Brain {
         self.path = None;
     }
 
-    /// The path table of [`allocator::Observation::paths`] for the snapshot's tasks (in its
-    /// order) and `self.others`: path distances from this robot at `pos` and from each other
-    /// robot's position to every origin, one distance field per open task
-    /// ([`NavContext::origin_fields`]).
-    fn fill_reach_paths(&mut self, snap: &WorldSnapshot, pos: Vec2) {
-        let fields = self
-            .nav
-            .origin_fields(snap.tasks().iter().map(|t| t.origin), true);
-        let grid = &self.nav.grid;
-        self.reach_paths.clear();
-        for field in &fields {
-            match field {
-                Some(f) => {
-                    self.reach_paths.push(f.distance_from(grid, pos.into()));
-                    self.reach_paths
-                        .extend(self.others.iter().map(|o| f.distance_from(grid, o.position)));
-                }
-                None => self
-                    .reach_paths
-                    .extend(std::iter::repeat_n(f32::INFINITY, 1 + self.others.len())),
-            }
-        }
-    }
-
     /// Asks the policy for a task and makes the claim.
     fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
         let nav = Arc::clone(&self.nav);
@@ -490,14 +502,20 @@ impl Brain {
         }
         let along_path = self.policy.reach() == Reach::AlongPath;
         if along_path {
-            self.fill_reach_paths(snap, pos);
+            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin), true);
         }
+        let oracle = FieldPaths {
+            fields: &self.reach_fields,
+            grid: &nav.grid,
+            me: pos.into(),
+            others: &self.others,
+        };
         let ctx = Context {
             me: RobotView::idle(self.cfg.id, pos.into()),
             max_speed: self.cfg.max_speed,
             time_s: snap.time_s,
             others: &self.others,
-            paths: along_path.then_some(&self.reach_paths[..]),
+            paths: along_path.then_some(&oracle as &dyn allocator::PathOracle),
         };
         let (planner, cache, origins) = (&mut self.planner, &mut self.pickup_cache, &self.origins);
         // Views are in snapshot order, so task i of the views is task i of the snapshot.
@@ -537,9 +555,8 @@ impl Brain {
             eta_s: v.pickup_distance_m / self.cfg.max_speed,
         });
         self.path = None;
-        // A claim ends the decisions until the robot is free again: give the path table's
-        // memory back (tasks × robots, 256 KB with 64 tasks and 1000 robots).
-        self.reach_paths = Vec::new();
+        // A claim ends the decisions until the robot is free again: let go of the fields.
+        self.reach_fields.clear();
     }
 
     /// Path length from a task's origin to its destination, computed once per task.
@@ -759,7 +776,7 @@ mod tests {
     /// tight-100, regret, seed 20 (before this rule): a carrier pushed 0.3 m north past the gap
     /// in a shelf row it meant to pass through pressed on the shelf toward its hidden waypoint,
     /// crept north along it fast enough to count as progress and took 335 s for a 30 m delivery.
-    /// Records the path table of every observation it is given; claims nothing.
+    /// Records the answers of every observation's path oracle, every pair asked; claims nothing.
     struct PathRecorder {
         reach: Reach,
         seen: Arc<std::sync::Mutex<Vec<Option<Vec<f32>>>>>,
@@ -771,11 +788,17 @@ mod tests {
         }
 
         fn choose(&mut self, obs: &allocator::Observation) -> Option<u32> {
-            assert!(obs.paths_fit(), "the table must have one row per task");
-            self.seen
-                .lock()
-                .unwrap()
-                .push(obs.paths.map(<[f32]>::to_vec));
+            // Every pair asked, in the table's layout.
+            let table = obs.paths.map(|p| {
+                (0..obs.tasks.len())
+                    .flat_map(|t| {
+                        std::iter::once(None)
+                            .chain((0..obs.others.len()).map(Some))
+                            .map(move |who| p.path_m(t, who))
+                    })
+                    .collect()
+            });
+            self.seen.lock().unwrap().push(table);
             None
         }
 
@@ -849,7 +872,7 @@ mod tests {
                 let table = table.as_ref().expect("a table for the path reach");
                 assert_eq!(table.len(), 2 * 2);
                 for (i, o) in origins.iter().enumerate() {
-                    let field = DistanceField::new(grid, (*o).into()).unwrap();
+                    let mut field = DistanceField::new(grid, (*o).into()).unwrap();
                     for (j, p) in [me, other].iter().enumerate() {
                         let d = table[i * 2 + j];
                         assert_eq!(d, field.distance_from(grid, (*p).into()));

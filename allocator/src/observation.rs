@@ -93,10 +93,33 @@ pub struct Observation<'a> {
     /// Every other active robot the decider hears about, ascending by id.
     pub others: &'a [RobotView],
     /// Path distances over the static map from the robots' positions to the tasks' origins,
-    /// for policies that estimate reach [`Reach::AlongPath`] (`None` otherwise): row `t` of
-    /// `tasks.len()` rows holds `1 + others.len()` entries, the decider's first, then
-    /// `others[j]`'s at `1 + j`; metres, +inf when unreachable.
-    pub paths: Option<&'a [f32]>,
+    /// for policies that estimate reach [`Reach::AlongPath`] (`None` otherwise).
+    pub paths: Option<&'a dyn PathOracle>,
+}
+
+/// The host's answer to "how far along the map's paths is this robot from that origin", for
+/// the robots and tasks of one observation. A host may compute the answers on demand, so a
+/// policy should ask only what it needs; every answer must be at least the straight line.
+pub trait PathOracle: std::fmt::Debug {
+    /// Path metres from robot `who` (`None`: the decider, `Some(j)`: `others[j]`, at its
+    /// position) to the origin of `tasks[task]`; +inf when unreachable.
+    fn path_m(&self, task: usize, who: Option<usize>) -> f32;
+}
+
+/// A [`PathOracle`] of precomputed answers: row `t` of `metres` holds `1 + others` entries,
+/// the decider's first, then `others[j]`'s at `1 + j`.
+#[derive(Clone, Copy, Debug)]
+pub struct PathTable<'a> {
+    /// Other robots per row.
+    pub others: usize,
+    /// `tasks × (1 + others)` metres.
+    pub metres: &'a [f32],
+}
+
+impl PathOracle for PathTable<'_> {
+    fn path_m(&self, task: usize, who: Option<usize>) -> f32 {
+        self.metres[task * (1 + self.others) + who.map_or(0, |j| 1 + j)]
+    }
 }
 
 /// Straight-line distance between two points; metres.
@@ -137,8 +160,7 @@ impl Observation<'_> {
     /// line from [`Reach::start`].
     pub fn drive_m(&self, task: usize, who: Option<usize>, reach: Reach) -> f32 {
         if let (Reach::AlongPath, Some(paths)) = (reach, self.paths) {
-            let row = 1 + self.others.len();
-            return paths[task * row + who.map_or(0, |j| 1 + j)];
+            return paths.path_m(task, who);
         }
         let start = match who {
             None => self.me.position,
@@ -159,12 +181,6 @@ impl Observation<'_> {
         (0..self.others.len())
             .map(|j| self.reach_of(task, j, reach))
             .fold(f32::INFINITY, f32::min)
-    }
-
-    /// Checks that [`Observation::paths`], if given, has one row of `1 + others.len()` per task.
-    pub fn paths_fit(&self) -> bool {
-        self.paths
-            .is_none_or(|p| p.len() == self.tasks.len() * (1 + self.others.len()))
     }
 }
 

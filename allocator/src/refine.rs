@@ -23,7 +23,7 @@ pub struct Context<'a> {
     /// The other robots.
     pub others: &'a [RobotView],
     /// [`Observation::paths`] for the views, in their order.
-    pub paths: Option<&'a [f32]>,
+    pub paths: Option<&'a dyn crate::observation::PathOracle>,
 }
 
 /// Runs `policy` on `views`, where `views[i].pickup_distance_m` is exact if `exact[i]` and a

@@ -322,11 +322,14 @@ fn the_path_reach_reads_the_hosts_table_for_the_decider_and_every_other_robot() 
         table[i * row + 2] = 30.0;
         table[i * row + 3] = distance(r[2].position, t[i].origin) + 2.0;
     }
+    let pt = crate::PathTable {
+        others: r.len(),
+        metres: &table,
+    };
     let o = Observation {
-        paths: Some(&table),
+        paths: Some(&pt),
         ..obs(&t, &r)
     };
-    assert!(o.paths_fit());
     let along = encode(&o, 32.0, Reach::AlongPath);
     assert!(
         !along.may_wait,
@@ -364,8 +367,12 @@ fn the_path_reach_reads_the_hosts_table_for_the_decider_and_every_other_robot() 
                 table.push(distance(robot.position, task.origin) * detour);
             }
         }
+        let pt = crate::PathTable {
+            others: r.len(),
+            metres: &table,
+        };
         let o = Observation {
-            paths: Some(&table),
+            paths: Some(&pt),
             ..obs(&t, &r)
         };
         let rule = o.available().next().is_some()

@@ -8,15 +8,25 @@
 //! when every robot prices every robot the same way, so that the robots that hear about the same
 //! idle robots compute the same assignment without talking. So the bid is the path distance
 //! over the static map from the bidder's position to the task's origin, for every bidder alike:
-//! the policy reaches [`Reach::AlongPath`], and the host computes those distances from one
-//! distance field per origin ([`crate::Observation::paths`]). Without them (a host that gives
-//! none) the bids are straight lines. A bidder that cannot reach an item does not bid on it.
-//! Ties: lower bid, then lower robot id, then lower task id. When the decider wins nothing
-//! (more idle robots than tasks), it bids on its nearest task by path distance, as `nearest`
-//! would — the claim rule then decides.
+//! the policy reaches [`Reach::AlongPath`], and the host answers from one distance field per
+//! origin ([`crate::Observation::paths`]). Without them (a host that gives none) the bids are
+//! straight lines. A bidder that cannot reach an item does not bid on it. Ties: lower bid, then
+//! lower robot id, then lower task id. When the decider wins nothing (more idle robots than
+//! tasks), it bids on its nearest task by path distance, as `nearest` would — the claim rule
+//! then decides.
+//!
+//! Path distances are asked for lazily: every pair starts at its straight line, a lower bound
+//! of its path, and a pair is asked about only when that bound is the lowest bid still open.
+//! The auction sold is exactly the one with every bid exact (a pair is sold only when its bid is
+//! exact and no open pair's bound is below it), and with a crowd of idle robots only the pairs
+//! near each origin are ever asked about.
 
 use super::{Policy, argmin_by_key};
-use crate::observation::{Observation, Reach};
+use crate::observation::{Observation, Reach, distance};
+
+/// Straight lines are shrunk by this factor to bound the host's path distances from below
+/// despite rounding (the host's distances are at least the straight line, computed another way).
+const BOUND_SLACK: f32 = 1.0 - 1e-3;
 
 /// Sequential single-item auction.
 #[derive(Clone, Copy, Debug, Default)]
@@ -64,55 +74,71 @@ impl Policy for Auction {
                 .collect();
         bidders.sort_by_key(|b| b.0);
         bidders.dedup_by_key(|b| b.0);
-        let paths = obs.paths.filter(|_| obs.paths_fit());
         let me = obs.me.id;
-        // Bidder b's bid for item (_, i): its path distance, else the squared straight line
-        // (same order, no sqrt); +inf where it cannot reach the origin.
-        let row = 1 + obs.others.len();
-        let bid = |b: &(u32, [f32; 2], Option<usize>), i: usize| match paths {
-            Some(p) => p[i * row + b.2.map_or(0, |j| 1 + j)],
-            None => {
+        let n = items.len();
+        // Without paths every bid is exact at once: the squared straight line (same order).
+        let paths = obs.paths;
+        // Per (bidder, item), bidder-major: the bid, and whether it is exact or a lower bound.
+        let mut bids = Vec::with_capacity(bidders.len() * n);
+        let mut exact = Vec::with_capacity(bidders.len() * n);
+        for b in &bidders {
+            for &(_, i) in &items {
                 let o = obs.tasks[i].origin;
-                (b.1[0] - o[0]).powi(2) + (b.1[1] - o[1]).powi(2)
+                bids.push(match paths {
+                    Some(_) => distance(b.1, o) * BOUND_SLACK,
+                    None => (b.1[0] - o[0]).powi(2) + (b.1[1] - o[1]).powi(2),
+                });
+                exact.push(paths.is_none());
             }
-        };
+        }
         let mut bidder_open = vec![true; bidders.len()];
-        let mut item_open = vec![true; items.len()];
-        // Each bidder's best open item, recomputed only when that item is sold.
-        let best_of = |i: usize, item_open: &[bool]| -> Option<(f32, usize)> {
-            items
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| item_open[*j])
-                .map(|(j, it)| (bid(&bidders[i], it.1), j))
-                .filter(|(b, _)| b.is_finite())
-                .min_by(|a, b| a.0.total_cmp(&b.0).then(items[a.1].0.cmp(&items[b.1].0)))
+        let mut item_open = vec![true; n];
+        // Each bidder's lowest open (bid, item), recomputed when that item is sold or its bid
+        // made exact; a bidder with no finite bid left has none.
+        let best_of = |bids: &[f32], b: usize, item_open: &[bool]| -> Option<(f32, usize)> {
+            (0..n)
+                .filter(|&j| item_open[j] && bids[b * n + j].is_finite())
+                .map(|j| (bids[b * n + j], j))
+                .min_by(|x, y| x.0.total_cmp(&y.0).then(items[x.1].0.cmp(&items[y.1].0)))
         };
-        let mut best: Vec<Option<(f32, usize)>> =
-            (0..bidders.len()).map(|i| best_of(i, &item_open)).collect();
-        for _ in 0..items.len().min(bidders.len()) {
+        let mut best: Vec<Option<(f32, usize)>> = (0..bidders.len())
+            .map(|b| best_of(&bids, b, &item_open))
+            .collect();
+        loop {
             let Some((winner, (_, item))) = best
                 .iter()
                 .enumerate()
-                .filter(|(i, _)| bidder_open[*i])
-                .filter_map(|(i, b)| b.map(|b| (i, b)))
-                .min_by(|a, b| {
-                    a.1.0
-                        .total_cmp(&b.1.0)
-                        .then(bidders[a.0].0.cmp(&bidders[b.0].0))
-                        .then(items[a.1.1].0.cmp(&items[b.1.1].0))
+                .filter(|(b, _)| bidder_open[*b])
+                .filter_map(|(b, x)| x.map(|x| (b, x)))
+                .min_by(|x, y| {
+                    x.1.0
+                        .total_cmp(&y.1.0)
+                        .then(bidders[x.0].0.cmp(&bidders[y.0].0))
+                        .then(items[x.1.1].0.cmp(&items[y.1.1].0))
                 })
             else {
                 break;
             };
+            let k = winner * n + item;
+            if !exact[k] {
+                // The lowest open bid is a bound: ask for the path, then look again.
+                let path = paths.map_or(f32::INFINITY, |p| {
+                    p.path_m(items[item].1, bidders[winner].2)
+                });
+                debug_assert!(!(path < bids[k]), "a path below its straight line");
+                bids[k] = path;
+                exact[k] = true;
+                best[winner] = best_of(&bids, winner, &item_open);
+                continue;
+            }
             if bidders[winner].0 == me {
                 return Some(items[item].0);
             }
             bidder_open[winner] = false;
             item_open[item] = false;
-            for i in 0..bidders.len() {
-                if bidder_open[i] && best[i].is_some_and(|b| b.1 == item) {
-                    best[i] = best_of(i, &item_open);
+            for b in 0..bidders.len() {
+                if bidder_open[b] && best[b].is_some_and(|x| x.1 == item) {
+                    best[b] = best_of(&bids, b, &item_open);
                 }
             }
         }

@@ -1,7 +1,7 @@
 //! One conformance suite, run against every policy of [`super::POLICY_NAMES`].
 
 use super::*;
-use crate::observation::{RobotView, TaskView};
+use crate::observation::{PathOracle, PathTable, RobotView, TaskView, distance};
 
 fn rng(state: &mut u64) -> f32 {
     *state ^= *state << 13;
@@ -86,24 +86,123 @@ fn every_policy_returns_an_available_task_or_none_and_is_deterministic() {
     }
 }
 
+/// A path table for `obs(tasks, others)`: each straight line stretched by a pseudo-random
+/// detour of 0–150 %, one pair in twenty unreachable.
+fn detoured_table(tasks: &[TaskView], others: &[RobotView], seed: u64) -> Vec<f32> {
+    let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let me = obs(&[], &[]).me.position;
+    tasks
+        .iter()
+        .flat_map(|t| {
+            std::iter::once(me)
+                .chain(others.iter().map(|r| r.position))
+                .map(move |p| (p, t.origin))
+                .collect::<Vec<_>>()
+        })
+        .map(|(p, o)| {
+            let r = rng(&mut s);
+            if r < 0.05 {
+                f32::INFINITY
+            } else {
+                distance(p, o) * (1.0 + 1.5 * r)
+            }
+        })
+        .collect()
+}
+
+/// Counts the questions asked of a table.
+#[derive(Debug)]
+struct Counting<'a>(PathTable<'a>, std::cell::Cell<usize>);
+
+impl PathOracle for Counting<'_> {
+    fn path_m(&self, task: usize, who: Option<usize>) -> f32 {
+        self.1.set(self.1.get() + 1);
+        self.0.path_m(task, who)
+    }
+}
+
+/// The auction with every bid known at once: sell the lowest (bid, robot id, task id) among
+/// open pairs with a finite bid until the decider wins, else `nearest`.
+fn eager_auction(o: &Observation) -> Option<u32> {
+    let paths = o.paths.unwrap();
+    let items: Vec<usize> = (0..o.tasks.len())
+        .filter(|&i| o.tasks[i].is_available())
+        .collect();
+    let mut bidders: Vec<(u32, Option<usize>)> = std::iter::once((o.me.id, None))
+        .chain(
+            o.others
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.busy_s == 0.0 && r.id != o.me.id)
+                .map(|(j, r)| (r.id, Some(j))),
+        )
+        .collect();
+    bidders.sort_by_key(|b| b.0);
+    let (mut items_open, mut bidders_open) = (items.clone(), bidders.clone());
+    loop {
+        let mut best: Option<(f32, u32, u32, usize, usize)> = None;
+        for (bi, b) in bidders_open.iter().enumerate() {
+            for (ii, &i) in items_open.iter().enumerate() {
+                let bid = paths.path_m(i, b.1);
+                if !bid.is_finite() {
+                    continue;
+                }
+                let key = (bid, b.0, o.tasks[i].id, bi, ii);
+                if best.is_none_or(|x| (key.0, key.1, key.2) < (x.0, x.1, x.2)) {
+                    best = Some(key);
+                }
+            }
+        }
+        let Some((_, robot, task, bi, ii)) = best else {
+            return by_name("nearest").unwrap().choose(o);
+        };
+        if robot == o.me.id {
+            return Some(task);
+        }
+        bidders_open.remove(bi);
+        items_open.remove(ii);
+    }
+}
+
+#[test]
+fn the_lazy_auction_sells_as_the_auction_with_every_bid_known_and_asks_less() {
+    let (mut asked, mut all) = (0, 0);
+    for seed in 0..400 {
+        let (tasks, others) = random_case(seed);
+        let table = detoured_table(&tasks, &others, seed);
+        let counting = Counting(
+            PathTable {
+                others: others.len(),
+                metres: &table,
+            },
+            std::cell::Cell::new(0),
+        );
+        let o = Observation {
+            paths: Some(&counting),
+            ..obs(&tasks, &others)
+        };
+        let lazy = by_name("auction").unwrap().choose(&o);
+        asked += counting.1.get();
+        all += table.len();
+        assert_eq!(lazy, eager_auction(&o), "seed {seed}");
+    }
+    assert!(asked < all / 2, "asked {asked} of {all} pairs");
+}
+
 #[test]
 fn with_a_path_table_every_policy_still_returns_an_available_task_or_none() {
     for name in POLICY_NAMES {
         for seed in 0..300 {
             let (tasks, others) = random_case(seed);
-            let mut s = seed | 1;
-            let row = 1 + others.len();
-            let table: Vec<f32> = (0..tasks.len() * row)
-                .map(|_| {
-                    let r = rng(&mut s);
-                    if r < 0.05 { f32::INFINITY } else { r * 60.0 }
-                })
-                .collect();
+            let table = detoured_table(&tasks, &others, seed);
+            let pt = PathTable {
+                others: others.len(),
+                metres: &table,
+            };
             let o = Observation {
-                paths: Some(&table),
+                paths: Some(&pt),
                 ..obs(&tasks, &others)
             };
-            assert!(o.paths_fit());
             let a = by_name(name).unwrap().choose(&o);
             assert_eq!(a, by_name(name).unwrap().choose(&o), "{name} seed {seed}");
             let policy = by_name(name).unwrap();
@@ -265,16 +364,24 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
         2.0, 9.0, // task 1: me, robot 8
         2.5, 5.0, // task 2
     ];
+    let pt = PathTable {
+        others: 1,
+        metres: &paths,
+    };
     let along = Observation {
-        paths: Some(&paths),
+        paths: Some(&pt),
         ..obs(&tasks, &idle)
     };
     assert_eq!(by_name("auction").unwrap().choose(&along), Some(1));
     // A robot that cannot reach a task does not bid on it: robot 8 is walled off from both,
     // task 2 is not reachable for me either, and I take task 1.
     let walled = [2.0, f32::INFINITY, f32::INFINITY, f32::INFINITY];
+    let pt = PathTable {
+        others: 1,
+        metres: &walled,
+    };
     let o = Observation {
-        paths: Some(&walled),
+        paths: Some(&pt),
         ..obs(&tasks, &idle)
     };
     assert_eq!(by_name("auction").unwrap().choose(&o), Some(1));

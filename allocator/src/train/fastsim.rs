@@ -14,7 +14,7 @@
 //! and detours from ORCA avoidance, the one-tick delay of a lost claim, acceleration.
 
 use crate::model::WAIT;
-use crate::observation::{Observation, Reach, RobotView, TaskView};
+use crate::observation::{Observation, PathTable, Reach, RobotView, TaskView};
 
 use super::{Actor, Outcome};
 
@@ -142,13 +142,18 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                         table.extend(others.iter().map(|o| paths.to_origin(task, o.position)));
                     }
                 }
+                let table = PathTable {
+                    others: others.len(),
+                    metres: &table,
+                };
                 let obs = Observation {
                     me: RobotView::idle(r as u32, positions[r]),
                     max_speed: inst.max_speed,
                     time_s: t,
                     tasks: &views,
                     others: &others,
-                    paths: (actor.reach() == Reach::AlongPath).then_some(&table[..]),
+                    paths: (actor.reach() == Reach::AlongPath)
+                        .then_some(&table as &dyn crate::observation::PathOracle),
                 };
                 ks.push(views.iter().map(|v| v.pickup_distance_m).collect());
                 encs.push(actor.encode(&obs));
