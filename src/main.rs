@@ -384,7 +384,7 @@ struct Common {
     /// Seed of every random draw; overrides `seed`.
     #[arg(long)]
     seed: Option<u64>,
-    /// Task-allocation policy: nearest, regret, auction, lookahead, attention or defer; overrides `policy.name`.
+    /// Task-allocation policy: nearest, regret, auction, auction-line, lookahead, attention or defer; overrides `policy.name`.
     #[arg(long)]
     policy: Option<String>,
     /// Folder for summary.json, tasks.csv, positions.csv, trajectory.bin, replay.html and logs

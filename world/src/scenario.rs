@@ -168,8 +168,8 @@ pub struct TasksSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicySection {
-    /// Task-allocation policy of every robot: `nearest`, `regret`, `auction`, `lookahead`,
-    /// `attention` or `defer` (an experiment).
+    /// Task-allocation policy of every robot: `nearest`, `regret`, `auction`, `auction-line`,
+    /// `lookahead`, `attention` or `defer` (an experiment).
     pub name: String,
     /// Weights of the `attention` policy: a `.safetensors` file with its `.json` config beside
     /// it; relative paths are relative to the scenario file. Empty (the default): the weights

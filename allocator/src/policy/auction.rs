@@ -9,8 +9,8 @@
 //! idle robots compute the same assignment without talking. So the bid is the path distance
 //! over the static map from the bidder's position to the task's origin, for every bidder alike:
 //! the policy reaches [`Reach::AlongPath`], and the host answers from one distance field per
-//! origin ([`crate::Observation::paths`]). Without them (a host that gives none) the bids are
-//! straight lines. A bidder that cannot reach an item does not bid on it. Ties: lower bid, then
+//! origin ([`crate::Observation::paths`]). Without them (a host that gives none, or the
+//! `auction-line` variant, which asks for none) the bids are straight lines. A bidder that cannot reach an item does not bid on it. Ties: lower bid, then
 //! lower robot id, then lower task id. When the decider wins nothing (more idle robots than
 //! tasks), it bids on its nearest task by path distance, as `nearest` would — the claim rule
 //! then decides.
@@ -29,12 +29,27 @@ use crate::observation::{Observation, Reach, distance};
 const BOUND_SLACK: f32 = 1.0 - 1e-3;
 
 /// Sequential single-item auction.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Auction;
+#[derive(Clone, Copy, Debug)]
+pub struct Auction {
+    /// Bid path distances (`auction`); false bids straight lines (`auction-line`), which costs
+    /// no distance field: with 1000 agent processes on one machine the fields cost each agent
+    /// about 1.7× the CPU (docs/allocation.md).
+    pub path_bids: bool,
+}
+
+impl Default for Auction {
+    fn default() -> Self {
+        Self { path_bids: true }
+    }
+}
 
 impl Policy for Auction {
     fn name(&self) -> &'static str {
-        "auction"
+        if self.path_bids {
+            "auction"
+        } else {
+            "auction-line"
+        }
     }
 
     /// The bids do not use `k`; it only orders the fallback (as in `nearest`), so the choice
@@ -44,7 +59,11 @@ impl Policy for Auction {
     }
 
     fn reach(&self) -> Reach {
-        Reach::AlongPath
+        if self.path_bids {
+            Reach::AlongPath
+        } else {
+            Reach::FromPosition
+        }
     }
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
@@ -77,7 +96,7 @@ impl Policy for Auction {
         let me = obs.me.id;
         let n = items.len();
         // Without paths every bid is exact at once: the squared straight line (same order).
-        let paths = obs.paths;
+        let paths = obs.paths.filter(|_| self.path_bids);
         // Per (bidder, item), bidder-major: the bid, and whether it is exact or a lower bound.
         let mut bids = Vec::with_capacity(bidders.len() * n);
         let mut exact = Vec::with_capacity(bidders.len() * n);
@@ -104,28 +123,28 @@ impl Policy for Auction {
         let mut best: Vec<Option<(f32, usize)>> = (0..bidders.len())
             .map(|b| best_of(&bids, b, &item_open))
             .collect();
-        loop {
-            let Some((winner, (_, item))) = best
-                .iter()
-                .enumerate()
-                .filter(|(b, _)| bidder_open[*b])
-                .filter_map(|(b, x)| x.map(|x| (b, x)))
-                .min_by(|x, y| {
-                    x.1.0
-                        .total_cmp(&y.1.0)
-                        .then(bidders[x.0].0.cmp(&bidders[y.0].0))
-                        .then(items[x.1.1].0.cmp(&items[y.1.1].0))
-                })
-            else {
-                break;
-            };
+        while let Some((winner, (_, item))) = best
+            .iter()
+            .enumerate()
+            .filter(|(b, _)| bidder_open[*b])
+            .filter_map(|(b, x)| x.map(|x| (b, x)))
+            .min_by(|x, y| {
+                x.1.0
+                    .total_cmp(&y.1.0)
+                    .then(bidders[x.0].0.cmp(&bidders[y.0].0))
+                    .then(items[x.1.1].0.cmp(&items[y.1.1].0))
+            })
+        {
             let k = winner * n + item;
             if !exact[k] {
                 // The lowest open bid is a bound: ask for the path, then look again.
                 let path = paths.map_or(f32::INFINITY, |p| {
                     p.path_m(items[item].1, bidders[winner].2)
                 });
-                debug_assert!(!(path < bids[k]), "a path below its straight line");
+                debug_assert!(
+                    path.is_nan() || path >= bids[k],
+                    "a path below its straight line"
+                );
                 bids[k] = path;
                 exact[k] = true;
                 best[winner] = best_of(&bids, winner, &item_open);

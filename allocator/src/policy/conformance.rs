@@ -373,6 +373,10 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
         ..obs(&tasks, &idle)
     };
     assert_eq!(by_name("auction").unwrap().choose(&along), Some(1));
+    // `auction-line` asks for no paths and keeps the straight-line bids, table or not.
+    let line = by_name("auction-line").unwrap();
+    assert_eq!(line.reach(), crate::Reach::FromPosition);
+    assert_eq!(by_name("auction-line").unwrap().choose(&along), Some(2));
     // A robot that cannot reach a task does not bid on it: robot 8 is walled off from both,
     // task 2 is not reachable for me either, and I take task 1.
     let walled = [2.0, f32::INFINITY, f32::INFINITY, f32::INFINITY];

@@ -7,7 +7,8 @@
 //! |---|---|
 //! | `nearest` | the task whose origin is nearest by path distance (MPDM) |
 //! | `regret` | the task where the decider's lead over the closest other robot is largest (RBTS) |
-//! | `auction` | a sequential single-item auction among the idle robots the decider knows |
+//! | `auction` | a sequential single-item auction among the idle robots the decider knows, bids by path distance |
+//! | `auction-line` | the same auction with straight-line bids (no distance fields: cheaper with 1000 agents) |
 //! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
 //! | `attention` | the learned attention network ([`crate::model`]), greedy decoding; with a wait slot it may also claim nothing while another robot is sooner for every task |
 //! | `defer` | an experiment: `lookahead` that claims nothing while another robot is sooner for every task |
@@ -69,6 +70,7 @@ pub const POLICY_NAMES: &[&str] = &[
     "nearest",
     "regret",
     "auction",
+    "auction-line",
     "lookahead",
     "attention",
     "defer",
@@ -120,7 +122,8 @@ pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, Poli
     match name {
         "nearest" => Ok(Box::new(Nearest)),
         "regret" => Ok(Box::new(Regret)),
-        "auction" => Ok(Box::new(Auction)),
+        "auction" => Ok(Box::new(Auction::default())),
+        "auction-line" => Ok(Box::new(Auction { path_bids: false })),
         "lookahead" => Ok(Box::new(Lookahead)),
         "defer" => Ok(Box::new(Defer)),
         "attention" => {
