@@ -33,7 +33,7 @@ const BOUND_SLACK: f32 = 1.0 - 1e-3;
 pub struct Auction {
     /// Bid path distances (`auction`); false bids straight lines (`auction-line`), which costs
     /// no distance field: with 1000 agent processes on one machine the fields cost each agent
-    /// about 1.7× the CPU (docs/allocation.md).
+    /// 1.4–1.7× the CPU (docs/allocation.md).
     pub path_bids: bool,
 }
 
