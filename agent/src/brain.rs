@@ -96,13 +96,11 @@ impl NavContext {
         }
     }
 
-    /// The distance fields of `origins` (started on first use, searched as far as asked), in
-    /// their order; fields of other origins are dropped when `keep_only` is set (the open
-    /// tasks are all of them).
+    /// The distance fields of `origins`, the open tasks' (started on first use, searched as
+    /// far as asked), in their order; the fields of every other origin are dropped.
     pub fn origin_fields(
         &self,
         origins: impl IntoIterator<Item = [f32; 2]>,
-        keep_only: bool,
     ) -> Vec<Option<SharedField>> {
         let mut cache = self.origin_fields.lock().unwrap_or_else(|e| e.into_inner());
         let mut out = Vec::new();
@@ -115,10 +113,8 @@ impl NavContext {
             out.push(field.clone());
             keys.push(key);
         }
-        if keep_only {
-            keys.sort_unstable();
-            cache.retain(|k, _| keys.binary_search(k).is_ok());
-        }
+        keys.sort_unstable();
+        cache.retain(|k, _| keys.binary_search(k).is_ok());
         out
     }
 }
@@ -502,7 +498,7 @@ impl Brain {
         }
         let along_path = self.policy.reach() == Reach::AlongPath;
         if along_path {
-            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin), true);
+            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
         }
         let oracle = FieldPaths {
             fields: &self.reach_fields,
