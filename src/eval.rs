@@ -353,8 +353,8 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         weights: opts.weights.clone(),
         ..Overrides::default()
     };
-    let loaded = Scenario::load(&job.scenario, &overrides)
-        .with_context(|| format!("scenario {}", job.scenario.display()))?;
+    // Its errors name the scenario, or the map or task file at fault.
+    let loaded = Scenario::load(&job.scenario, &overrides)?;
     let mut file = loaded.file.clone();
     if let Some(t) = opts.tasks {
         file.tasks.count = t;

@@ -96,8 +96,8 @@ pub struct TrainReport {
 
 /// Loads `path` for training: the scenario with `tasks` tasks.
 fn load_scenario(path: &Path, tasks: usize) -> Result<Scenario> {
-    let s = Scenario::load(path, &Overrides::default())
-        .with_context(|| format!("scenario {}", path.display()))?;
+    // Its errors name the scenario, or the map or task file at fault.
+    let s = Scenario::load(path, &Overrides::default())?;
     let mut file = s.file.clone();
     file.tasks.count = tasks;
     file.policy.name = "nearest".into();

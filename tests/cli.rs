@@ -69,6 +69,15 @@ fn bad_flags_are_refused() {
     let (code, err) = stderr_of(&["sim", "no/such.toml"]);
     assert_eq!(code, 2);
     assert!(err.contains("no/such.toml"), "{err}");
+    // `eval` and `train` name a missing scenario once, as `sim` does.
+    for args in [
+        &["eval", "no/such.toml", "--policies", "nearest", "--quiet"][..],
+        &["train", "no/such.toml", "--steps", "1"][..],
+    ] {
+        let (code, err) = stderr_of(args);
+        assert_eq!(code, 2, "{args:?}");
+        assert_eq!(err.matches("no/such.toml").count(), 1, "{args:?}: {err}");
+    }
 }
 
 #[test]
