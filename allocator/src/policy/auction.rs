@@ -10,10 +10,10 @@
 //! over the static map from the bidder's position to the task's origin, for every bidder alike:
 //! the policy reaches [`Reach::AlongPath`], and the host answers from one distance field per
 //! origin ([`crate::Observation::paths`]). Without them (a host that gives none, or the
-//! `auction-line` variant, which asks for none) the bids are straight lines. A bidder that cannot reach an item does not bid on it. Ties: lower bid, then
-//! lower robot id, then lower task id. When the decider wins nothing (more idle robots than
-//! tasks), it bids on its nearest task by path distance, as `nearest` would — the claim rule
-//! then decides.
+//! `auction-line` variant, which asks for none) the bids are straight lines. A bidder that
+//! cannot reach an item does not bid on it. Ties: lower bid, then lower robot id, then lower
+//! task id. When the decider wins nothing (more idle robots than tasks), it bids on its
+//! nearest task by path distance, as `nearest` would — the claim rule then decides.
 //!
 //! Path distances are asked for lazily: every pair starts at its straight line, a lower bound
 //! of its path, and a pair is asked about only when that bound is the lowest bid still open.
