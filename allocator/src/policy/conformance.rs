@@ -49,38 +49,40 @@ fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
     Observation::for_test(7, [1.0, 2.0], 3.0, tasks, others)
 }
 
+/// Asserts what every policy's choice on `o` must satisfy: the same choice twice, an
+/// available task, or none only where nothing is available or the policy may defer it all.
+fn assert_conforms(name: &str, seed: u64, o: &Observation) {
+    let a = by_name(name).unwrap().choose(o);
+    assert_eq!(
+        a,
+        by_name(name).unwrap().choose(o),
+        "{name} seed {seed}: not deterministic"
+    );
+    match a {
+        Some(id) => assert!(
+            o.tasks.iter().any(|t| t.id == id && t.is_available()),
+            "{name} seed {seed}: chose unavailable task {id}"
+        ),
+        None => {
+            let policy = by_name(name).unwrap();
+            assert!(
+                o.available().next().is_none()
+                    || policy.may_defer()
+                        && o.available().all(|t| {
+                            crate::policy::defer::someone_sooner_by(o, t, policy.reach())
+                        }),
+                "{name} seed {seed}: stayed idle with tasks available"
+            )
+        }
+    }
+}
+
 #[test]
 fn every_policy_returns_an_available_task_or_none_and_is_deterministic() {
     for name in POLICY_NAMES {
         for seed in 0..500 {
             let (tasks, others) = random_case(seed);
-            let o = obs(&tasks, &others);
-            let a = by_name(name).unwrap().choose(&o);
-            let b = by_name(name).unwrap().choose(&o);
-            assert_eq!(a, b, "{name} seed {seed}: not deterministic");
-            match a {
-                Some(id) => {
-                    let t = tasks.iter().find(|t| t.id == id);
-                    assert!(
-                        t.is_some_and(|t| t.is_available()),
-                        "{name} seed {seed}: chose unavailable task {id}"
-                    );
-                }
-                None => {
-                    let policy = by_name(name).unwrap();
-                    assert!(
-                        o.available().next().is_none()
-                            || policy.may_defer()
-                                && o.available()
-                                    .all(|t| crate::policy::defer::someone_sooner_by(
-                                        &o,
-                                        t,
-                                        policy.reach()
-                                    )),
-                        "{name} seed {seed}: stayed idle with tasks available"
-                    )
-                }
-            }
+            assert_conforms(name, seed, &obs(&tasks, &others));
             assert_eq!(by_name(name).unwrap().name(), *name);
         }
     }
@@ -203,26 +205,7 @@ fn with_a_path_table_every_policy_still_returns_an_available_task_or_none() {
                 paths: Some(&pt),
                 ..obs(&tasks, &others)
             };
-            let a = by_name(name).unwrap().choose(&o);
-            assert_eq!(a, by_name(name).unwrap().choose(&o), "{name} seed {seed}");
-            let policy = by_name(name).unwrap();
-            match a {
-                Some(id) => assert!(
-                    tasks.iter().any(|t| t.id == id && t.is_available()),
-                    "{name} seed {seed}: chose unavailable task {id}"
-                ),
-                None => assert!(
-                    o.available().next().is_none()
-                        || policy.may_defer()
-                            && o.available()
-                                .all(|t| crate::policy::defer::someone_sooner_by(
-                                    &o,
-                                    t,
-                                    policy.reach()
-                                )),
-                    "{name} seed {seed}: stayed idle with tasks available"
-                ),
-            }
+            assert_conforms(name, seed, &o);
         }
     }
 }
