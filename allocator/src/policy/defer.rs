@@ -39,7 +39,13 @@ pub fn someone_sooner(obs: &Observation, t: &TaskView) -> bool {
 
 /// [`someone_sooner`] with the robots' reach estimated by `reach`.
 pub fn someone_sooner_by(obs: &Observation, t: &TaskView, reach: Reach) -> bool {
-    match obs.tasks.iter().position(|x| x.id == t.id) {
+    // Only path distances are asked by task index; straight lines need no lookup (the same
+    // figures as `someone_sooner_at`).
+    let along = reach == Reach::AlongPath && obs.paths.is_some();
+    match along
+        .then(|| obs.tasks.iter().position(|x| x.id == t.id))
+        .flatten()
+    {
         Some(i) => someone_sooner_at(obs, i, reach),
         None => {
             distance(obs.me.position, t.origin) - obs.soonest_m(t.origin, reach) > DEFER_MARGIN_M
