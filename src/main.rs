@@ -259,6 +259,11 @@ struct TrainArgs {
     /// shortest path from where it is instead of the straight line: the same three terms.
     #[arg(long, conflicts_with = "reach_from_free_at")]
     reach_along_path: bool,
+    /// Open the wait slot only where an auction among the robots the decider knows sells every
+    /// available task to another robot first (with --wait-action or an --init model that has
+    /// the slot).
+    #[arg(long)]
+    wait_if_outbid: bool,
     /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
     /// travel delay (0 would pay robots to wait for ever; 0.5 already games TTD with 100 robots,
     /// docs/allocation.md).
@@ -576,6 +581,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             model.wait_action |= a.wait_action;
             model.reach_from_free_at |= a.reach_from_free_at;
             model.reach_along_path |= a.reach_along_path;
+            model.wait_if_outbid |= a.wait_if_outbid;
             anyhow::ensure!(
                 a.wait_cost.is_finite() && a.wait_cost >= 0.0,
                 "--wait-cost: must be a finite number >= 0, got {}",

@@ -48,6 +48,13 @@ pub struct AttentionConfig {
     /// written before this field existed load as `false`, and `false` is not written.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub reach_along_path: bool,
+    /// Open the wait slot only where the decider is outbid: a sequential auction among it and
+    /// the robots it knows sells every available task to another robot before it wins one
+    /// ([`crate::policy::outbid`]), instead of wherever each task alone has a sooner robot.
+    /// Needs `wait_action`. Configs written before this field existed load as `false`, and
+    /// `false` is not written.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub wait_if_outbid: bool,
 }
 
 impl AttentionConfig {
@@ -62,6 +69,15 @@ impl AttentionConfig {
             crate::observation::Reach::FromFreeAt
         } else {
             crate::observation::Reach::FromPosition
+        }
+    }
+
+    /// The test that opens the wait slot.
+    pub fn wait_test(&self) -> crate::model::WaitTest {
+        if self.wait_if_outbid {
+            crate::model::WaitTest::Outbid
+        } else {
+            crate::model::WaitTest::EveryTaskSooner
         }
     }
 
@@ -106,6 +122,9 @@ impl AttentionConfig {
                     .into(),
             );
         }
+        if self.wait_if_outbid && !self.wait_action {
+            return Err("wait_if_outbid: needs wait_action (a wait slot to open)".into());
+        }
         Ok(())
     }
 }
@@ -123,6 +142,7 @@ impl Default for AttentionConfig {
             lookahead_prior: false,
             reach_from_free_at: false,
             reach_along_path: false,
+            wait_if_outbid: false,
             wait_action: false,
         }
     }

@@ -19,7 +19,10 @@
 //! Two more numbers serve the decoder's wait slot ([`super::AttentionConfig::wait_action`]):
 //! whether the decider may wait at all (every available task has another robot that would reach
 //! it sooner, the `defer` rule's test), and how long it would wait (the longest, over the
-//! available tasks, of the least busy distance among the robots sooner than it).
+//! available tasks, of the least busy distance among the robots sooner than it). With
+//! [`WaitTest::Outbid`] (models with `wait_if_outbid`) the decider may wait only where a
+//! sequential auction sells every available task to a sooner robot ([`crate::policy::outbid`]),
+//! and it would wait for the largest busy distance among the winners.
 
 use candle_core::{Device, Result, Tensor};
 
@@ -35,6 +38,17 @@ pub const ME_FEATURES: usize = 4;
 pub const FAR: f32 = 4.0;
 /// Additive logit of a masked entry: `exp(MASKED)` is exactly 0 in f32, yet finite (no NaN).
 pub const MASKED: f32 = -1.0e4;
+
+/// Which test opens the wait slot ([`Encoded::may_wait`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WaitTest {
+    /// Every available task has another robot that would reach it sooner (the `defer` rule's
+    /// test, [`crate::policy::defer::someone_sooner_at`]).
+    #[default]
+    EveryTaskSooner,
+    /// The decider is outbid for every available task ([`crate::policy::outbid::outbid`]).
+    Outbid,
+}
 
 /// One observation as plain numbers, ready to be batched.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,8 +69,9 @@ pub struct Encoded {
     pub task_robot: Vec<f32>,
     /// `ids.len() × ids.len()`: scaled distance from task i's destination to task j's origin.
     pub task_task: Vec<f32>,
-    /// True when every available task has another robot that would reach it sooner
-    /// ([`crate::policy::defer::someone_sooner`]): the decider may wait.
+    /// True when the decider may wait: every available task has another robot that would
+    /// reach it sooner ([`crate::policy::defer::someone_sooner`]), or, by
+    /// [`WaitTest::Outbid`], the decider is outbid for every one.
     pub may_wait: bool,
     /// Scaled busy distance the decider would wait for: over the available tasks, the largest
     /// of the least `busy_s · v` among the robots sooner than it (0 when it may not wait).
@@ -84,8 +99,14 @@ fn scaled(d: f32, scale: f32) -> f32 {
 }
 
 /// The features of `obs`, distances divided by `scale_m` (> 0); how soon another robot could
-/// reach a task (the task→robot term and the wait test) is estimated by `reach`.
+/// reach a task (the task→robot term and the wait test) is estimated by `reach`; the wait slot
+/// opens by [`WaitTest::EveryTaskSooner`].
 pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
+    encode_with(obs, scale_m, reach, WaitTest::EveryTaskSooner)
+}
+
+/// [`encode`] with the wait slot opened by `wait_test`.
+pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: WaitTest) -> Encoded {
     let me = obs.me.position;
     let v = if obs.max_speed.is_finite() && obs.max_speed > 0.0 {
         obs.max_speed
@@ -144,7 +165,10 @@ pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
             task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
-    let (may_wait, wait_for) = wait_features(obs, v, reach);
+    let (may_wait, wait_for) = match wait_test {
+        WaitTest::EveryTaskSooner => wait_features(obs, v, reach),
+        WaitTest::Outbid => outbid_features(obs, reach),
+    };
     Encoded {
         ids: obs.tasks.iter().map(|t| t.id).collect(),
         tasks,
@@ -161,6 +185,14 @@ pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
         task_task,
         may_wait,
         wait_for: scaled(wait_for, scale_m),
+    }
+}
+
+/// `(may_wait, wait_for)` by [`WaitTest::Outbid`], unscaled (metres at max speed).
+fn outbid_features(obs: &Observation, reach: Reach) -> (bool, f32) {
+    match crate::policy::outbid::outbid(obs, reach) {
+        Some(busy) => (true, busy),
+        None => (false, 0.0),
     }
 }
 

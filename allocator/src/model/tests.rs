@@ -513,4 +513,73 @@ fn configs_without_the_newer_fields_load_as_before() {
         ..along
     };
     assert!(both.check().unwrap_err().contains("reach_along_path"));
+    // The auction's wait test: read, not written when false, and only with a wait slot.
+    assert!(!written.contains("wait_if_outbid"), "{written}");
+    assert_eq!(cfg.wait_test(), WaitTest::EveryTaskSooner);
+    let outbid: AttentionConfig = serde_json::from_str(&old.replace(
+        "\"distance_scale_m\": 32.0",
+        "\"distance_scale_m\": 32.0, \"wait_if_outbid\": true",
+    ))
+    .unwrap();
+    assert_eq!(outbid.wait_test(), WaitTest::Outbid);
+    assert!(outbid.check().unwrap_err().contains("wait_if_outbid"));
+    let with_slot = AttentionConfig {
+        wait_action: true,
+        ..outbid
+    };
+    assert_eq!(with_slot.check(), Ok(()));
+}
+
+#[test]
+fn the_outbid_wait_test_opens_the_slot_only_where_the_auction_sells_every_task_first() {
+    // One busy robot between two tasks is sooner for both: the defer test opens the slot,
+    // the auction gives it one task and the decider the other.
+    let t = [
+        TaskView {
+            id: 1,
+            origin: [10.0, 0.0],
+            destination: [15.0, 0.0],
+            pickup_distance_m: 10.0,
+            length_m: 5.0,
+            claimed: false,
+        },
+        TaskView {
+            id: 2,
+            origin: [10.0, 1.0],
+            destination: [15.0, 1.0],
+            pickup_distance_m: 10.05,
+            length_m: 5.0,
+            claimed: false,
+        },
+    ];
+    let one = RobotView {
+        id: 7,
+        position: [10.0, 0.5],
+        busy_s: 1.0,
+        free_at: [10.0, 0.5],
+    };
+    let r = [one];
+    let o = Observation::for_test(0, [0.0, 0.0], 0.0, &t, &r);
+    assert!(encode(&o, 32.0, Reach::FromPosition).may_wait);
+    let e = encode_with(&o, 32.0, Reach::FromPosition, WaitTest::Outbid);
+    assert!(!e.may_wait);
+    assert_eq!(e.wait_for, 0.0);
+    // A second sooner robot takes the other task: now the decider is outbid, and it would
+    // wait for the longer busy distance (3 m at 1 m/s), scaled.
+    let r2 = [
+        one,
+        RobotView {
+            id: 8,
+            position: [11.0, 1.0],
+            busy_s: 3.0,
+            free_at: [11.0, 1.0],
+        },
+    ];
+    let o2 = Observation::for_test(0, [0.0, 0.0], 0.0, &t, &r2);
+    let e2 = encode_with(&o2, 32.0, Reach::FromPosition, WaitTest::Outbid);
+    assert!(e2.may_wait);
+    assert!((e2.wait_for - 3.0 / 32.0).abs() < 1e-6, "{}", e2.wait_for);
+    // Everything else is encoded as by the default test.
+    let d2 = encode(&o2, 32.0, Reach::FromPosition);
+    assert_eq!((e2.tasks, e2.task_robot), (d2.tasks, d2.task_robot));
 }

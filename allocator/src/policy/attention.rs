@@ -16,7 +16,7 @@ use std::sync::Arc;
 use candle_core::Device;
 
 use super::{Policy, PolicyError, argmin_by_key};
-use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
+use crate::model::{AttentionModel, Encoded, WAIT, batch, encode_with};
 use crate::observation::Observation;
 use crate::rng::{SplitMix64, sample_index};
 
@@ -117,7 +117,7 @@ impl Policy for Attention {
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
         let cfg = self.model.config();
-        let enc = encode(obs, cfg.distance_scale_m, cfg.reach());
+        let enc = encode_with(obs, cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
         match self.pick(&enc) {
             Some(WAIT) => None,
             Some(i) => Some(enc.ids[i]),

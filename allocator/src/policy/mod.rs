@@ -18,6 +18,7 @@ mod auction;
 pub mod defer;
 pub mod lookahead;
 mod nearest;
+pub mod outbid;
 mod regret;
 
 pub use attention::{Attention, Decoding, default_weights};

@@ -16,7 +16,7 @@ use std::sync::{Arc, Mutex};
 
 use candle_core::Device;
 
-use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
+use crate::model::{AttentionModel, Encoded, WAIT, WaitTest, batch, encode_with};
 use crate::observation::{Observation, Reach};
 use crate::policy::Policy;
 use crate::policy::attention::{Decoding, decide};
@@ -52,6 +52,7 @@ pub struct Actor {
     brain: Brain,
     scale_m: f32,
     reach: Reach,
+    wait_test: WaitTest,
     /// Decisions recorded while sampling (only those with at least two available tasks: a
     /// forced choice has log-probability 0 and no gradient).
     pub steps: Vec<Step>,
@@ -68,30 +69,39 @@ pub struct Actor {
 impl Actor {
     /// The nearest-task rule; `scale_m` only scales features.
     pub fn nearest(scale_m: f32) -> Self {
-        Self::with(Brain::Nearest, scale_m, Reach::FromPosition)
+        Self::with(
+            Brain::Nearest,
+            scale_m,
+            Reach::FromPosition,
+            WaitTest::default(),
+        )
     }
 
     /// The network, greedy decoding.
     pub fn greedy(model: Arc<AttentionModel>) -> Self {
-        let (s, reach) = (model.config().distance_scale_m, model.config().reach());
-        Self::with(Brain::Greedy(model), s, reach)
+        let cfg = model.config();
+        let (s, reach, test) = (cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
+        Self::with(Brain::Greedy(model), s, reach, test)
     }
 
     /// The network, sampled from its distribution with an RNG seeded by `seed`.
     pub fn sampling(model: Arc<AttentionModel>, seed: u64) -> Self {
-        let (s, reach) = (model.config().distance_scale_m, model.config().reach());
+        let cfg = model.config();
+        let (s, reach, test) = (cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
         Self::with(
             Brain::Sample(model, Decoding::Sample(SplitMix64::new(seed))),
             s,
             reach,
+            test,
         )
     }
 
-    fn with(brain: Brain, scale_m: f32, reach: Reach) -> Self {
+    fn with(brain: Brain, scale_m: f32, reach: Reach, wait_test: WaitTest) -> Self {
         Self {
             brain,
             scale_m,
             reach,
+            wait_test,
             steps: Vec::new(),
             decisions: 0,
             wait_s: 0.0,
@@ -112,7 +122,7 @@ impl Actor {
 
     /// Features of `obs` as this actor encodes them.
     pub fn encode(&self, obs: &Observation) -> Encoded {
-        encode(obs, self.scale_m, self.reach)
+        encode_with(obs, self.scale_m, self.reach, self.wait_test)
     }
 
     /// One decision per observation, all taken at simulated time `time_s`: index into its
