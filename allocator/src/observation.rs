@@ -143,7 +143,13 @@ impl Observation<'_> {
     /// Metres (at max speed) until robot `r` could be at `origin`, by the estimate `reach`.
     /// A negative or NaN busy time counts as 0, an infinite one keeps it out of reach.
     pub fn reach_m(&self, r: &RobotView, origin: [f32; 2], reach: Reach) -> f32 {
-        distance(reach.start(r), origin) + r.busy_s.max(0.0) * self.max_speed
+        distance(reach.start(r), origin) + self.busy_m(r)
+    }
+
+    /// Robot `r`'s remaining busy time as metres at max speed; a negative or NaN busy time
+    /// counts as 0, an infinite one stays infinite.
+    pub fn busy_m(&self, r: &RobotView) -> f32 {
+        r.busy_s.max(0.0) * self.max_speed
     }
 
     /// The least [`Observation::reach_m`] over the other robots (+inf with none).
@@ -170,10 +176,10 @@ impl Observation<'_> {
     }
 
     /// Metres (at max speed) until `others[j]` could be at the origin of `tasks[task]`: its
-    /// [`Observation::drive_m`] plus its remaining busy time (treated as in
-    /// [`Observation::reach_m`]).
+    /// [`Observation::drive_m`] plus its [`Observation::busy_m`]; the figure of
+    /// [`Observation::reach_m`] wherever the drive is a straight line.
     pub fn reach_of(&self, task: usize, j: usize, reach: Reach) -> f32 {
-        self.drive_m(task, Some(j), reach) + self.others[j].busy_s.max(0.0) * self.max_speed
+        self.drive_m(task, Some(j), reach) + self.busy_m(&self.others[j])
     }
 
     /// The least [`Observation::reach_of`] over the other robots (+inf with none).

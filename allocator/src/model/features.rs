@@ -38,6 +38,11 @@ pub const ME_FEATURES: usize = 4;
 pub const FAR: f32 = 4.0;
 /// Additive logit of a masked entry: `exp(MASKED)` is exactly 0 in f32, yet finite (no NaN).
 pub const MASKED: f32 = -1.0e4;
+/// Most other robots the tasks attend to. With more, only the robots soonest at some task (the
+/// least task→robot distance over the tasks) enter the attention; the decider's own features,
+/// the yielding prior and the wait test still count every robot. The network was trained
+/// with at most 99 others, so every fleet of up to 129 robots is encoded whole.
+pub const ATTENDED_ROBOTS: usize = 128;
 
 /// Which test opens the wait slot ([`Encoded::may_wait`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -67,6 +72,9 @@ pub struct Encoded {
     pub me: [f32; ME_FEATURES],
     /// `ids.len() × n_robots`: scaled distance robot r still covers before reaching task t.
     pub task_robot: Vec<f32>,
+    /// Per task: the least task→robot distance over *every* other robot, also those left out
+    /// of the attention ([`ATTENDED_ROBOTS`]); +inf with no other robot.
+    pub soonest: Vec<f32>,
     /// `ids.len() × ids.len()`: scaled distance from task i's destination to task j's origin.
     pub task_task: Vec<f32>,
     /// True when the decider may wait: every available task has another robot that would
@@ -90,7 +98,8 @@ impl Encoded {
     }
 }
 
-fn scaled(d: f32, scale: f32) -> f32 {
+/// `d / scale` clamped to ±[`FAR`]; [`FAR`] where `d` is not finite.
+pub(crate) fn scaled(d: f32, scale: f32) -> f32 {
     if d.is_finite() {
         (d / scale).clamp(-FAR, FAR)
     } else {
@@ -169,11 +178,20 @@ pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: Wai
         WaitTest::EveryTaskSooner => wait_features(obs, v, reach),
         WaitTest::Outbid => outbid_features(obs, reach),
     };
+    let soonest: Vec<f32> = (0..nt)
+        .map(|t| {
+            task_robot[t * nr..(t + 1) * nr]
+                .iter()
+                .copied()
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect();
+    let (attended, robots, task_robot) = attend(nt, nr, robots, task_robot);
     Encoded {
         ids: obs.tasks.iter().map(|t| t.id).collect(),
         tasks,
         available,
-        n_robots: nr,
+        n_robots: attended,
         robots,
         me: [
             scaled(me[0], scale_m),
@@ -182,10 +200,50 @@ pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: Wai
             if nr > 0 { idle as f32 / nr as f32 } else { 0.0 },
         ],
         task_robot,
+        soonest,
         task_task,
         may_wait,
         wait_for: scaled(wait_for, scale_m),
     }
+}
+
+/// The robot rows and task→robot columns of the [`ATTENDED_ROBOTS`] robots soonest at some
+/// task (ties: the lower index), in their original order; everything as it is with no more
+/// robots than that. Returns the number of robots kept.
+fn attend(
+    nt: usize,
+    nr: usize,
+    robots: Vec<f32>,
+    task_robot: Vec<f32>,
+) -> (usize, Vec<f32>, Vec<f32>) {
+    if nr <= ATTENDED_ROBOTS {
+        return (nr, robots, task_robot);
+    }
+    let mut key: Vec<(f32, usize)> = (0..nr)
+        .map(|j| {
+            let least = (0..nt)
+                .map(|t| task_robot[t * nr + j])
+                .fold(f32::INFINITY, f32::min);
+            (least, j)
+        })
+        .collect();
+    let by_key = |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    key.select_nth_unstable_by(ATTENDED_ROBOTS - 1, by_key);
+    let mut keep: Vec<usize> = key[..ATTENDED_ROBOTS].iter().map(|&(_, j)| j).collect();
+    keep.sort_unstable();
+    let kept_robots = keep
+        .iter()
+        .flat_map(|&j| {
+            robots[j * ROBOT_FEATURES..(j + 1) * ROBOT_FEATURES]
+                .iter()
+                .copied()
+        })
+        .collect();
+    let kept_pairs = (0..nt)
+        .flat_map(|t| keep.iter().map(move |&j| t * nr + j))
+        .map(|i| task_robot[i])
+        .collect();
+    (ATTENDED_ROBOTS, kept_robots, kept_pairs)
 }
 
 /// `(may_wait, wait_for)` by [`WaitTest::Outbid`], unscaled (metres at max speed).
@@ -311,10 +369,7 @@ pub fn batch(items: &[&Encoded], device: &Device) -> Result<Batch> {
                 .map(|j| e.task_task[i * nt + j])
                 .fold(f32::INFINITY, f32::min);
             chain[b * t + i] = if next.is_finite() { next } else { 0.0 };
-            let soonest = e.task_robot[i * nr..(i + 1) * nr]
-                .iter()
-                .copied()
-                .fold(f32::INFINITY, f32::min);
+            let soonest = e.soonest[i];
             late[b * t + i] = if soonest.is_finite() {
                 (k - soonest).max(0.0)
             } else {

@@ -583,3 +583,67 @@ fn the_outbid_wait_test_opens_the_slot_only_where_the_auction_sells_every_task_f
     let d2 = encode(&o2, 32.0, Reach::FromPosition);
     assert_eq!((e2.tasks, e2.task_robot), (d2.tasks, d2.task_robot));
 }
+
+#[test]
+fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
+    use features::ATTENDED_ROBOTS;
+    // Up to the bound every robot is encoded.
+    let (t, r) = case(8, ATTENDED_ROBOTS, 5);
+    let whole = encode(&obs(&t, &r), 32.0, Reach::FromPosition);
+    assert_eq!(whole.n_robots, ATTENDED_ROBOTS);
+    assert_eq!(
+        whole.robots.len(),
+        ATTENDED_ROBOTS * features::ROBOT_FEATURES
+    );
+    // 300 robots: 128 attended, the others only counted.
+    let (t, r) = case(8, 300, 5);
+    let o = obs(&t, &r);
+    let e = encode(&o, 32.0, Reach::FromPosition);
+    assert_eq!(e.n_robots, ATTENDED_ROBOTS);
+    assert_eq!(e.robots.len(), ATTENDED_ROBOTS * features::ROBOT_FEATURES);
+    assert_eq!(e.task_robot.len(), t.len() * ATTENDED_ROBOTS);
+    assert!(
+        (e.me[2] - 301f32.ln()).abs() < 1e-6,
+        "ln(1 + robots) counts all"
+    );
+    // The kept robots are those with the least reach over the tasks, in their order.
+    let reach = |j: usize| {
+        (0..t.len())
+            .map(|i| o.reach_of(i, j, Reach::FromPosition))
+            .fold(f32::INFINITY, f32::min)
+    };
+    let mut order: Vec<usize> = (0..r.len()).collect();
+    order.sort_by(|&a, &b| reach(a).total_cmp(&reach(b)).then(a.cmp(&b)));
+    let mut keep = order[..ATTENDED_ROBOTS].to_vec();
+    keep.sort_unstable();
+    for (k, &j) in keep.iter().enumerate() {
+        let alone = [r[j]];
+        let one = encode(&obs(&t, &alone), 32.0, Reach::FromPosition);
+        assert_eq!(
+            e.robots[k * features::ROBOT_FEATURES..(k + 1) * features::ROBOT_FEATURES],
+            one.robots[..],
+            "robot {j}"
+        );
+        for i in 0..t.len() {
+            assert_eq!(e.task_robot[i * ATTENDED_ROBOTS + k], one.task_robot[i]);
+        }
+    }
+    // The yielding prior's soonest robot and the wait test still see every robot.
+    for (i, s) in e.soonest.iter().enumerate() {
+        let least = (0..r.len())
+            .map(|j| features::scaled(o.reach_of(i, j, Reach::FromPosition), 32.0))
+            .fold(f32::INFINITY, f32::min);
+        assert_eq!(*s, least, "task {i}");
+    }
+    let rule = o.available().next().is_some()
+        && o.available()
+            .all(|t| crate::policy::defer::someone_sooner(&o, t));
+    assert_eq!(e.may_wait, rule);
+    // And the network decides on it.
+    let cfg = wait_cfg();
+    let (_, model) = AttentionModel::init(&cfg, 3).unwrap();
+    let b = batch(&[&e], &Device::Cpu).unwrap();
+    let logits = model.forward(&b).unwrap().flatten_all().unwrap();
+    let logits: Vec<f32> = logits.to_vec1().unwrap();
+    assert!(logits.iter().all(|l| l.is_finite()), "{logits:?}");
+}

@@ -66,7 +66,7 @@ pub fn outbid(obs: &Observation, reach: Reach) -> Option<f32> {
         }
         sold[t] = true;
         taken[j] = true;
-        wait_for = wait_for.max(obs.others[j].busy_s.max(0.0) * obs.max_speed);
+        wait_for = wait_for.max(obs.busy_m(&obs.others[j]));
     }
     Some(wait_for)
 }
