@@ -28,7 +28,9 @@ pub struct Context<'a> {
 
 /// Runs `policy` on `views`, where `views[i].pickup_distance_m` is exact if `exact[i]` and a
 /// lower bound otherwise; `refine(i)` returns task `i`'s exact distance (+inf if unreachable).
-/// Policies without lazy distances get every distance refined first.
+/// Policies without lazy distances get every distance refined first, unless no task is
+/// available even by its lower bound: an exact distance is never below its bound, so then no
+/// task is available at all, every policy must choose none, and nothing is refined.
 pub fn choose_refining(
     policy: &mut dyn Policy,
     ctx: Context,
@@ -37,6 +39,9 @@ pub fn choose_refining(
     mut refine: impl FnMut(usize) -> f32,
 ) -> Option<u32> {
     debug_assert_eq!(views.len(), exact.len());
+    if !views.iter().any(TaskView::is_available) {
+        return None;
+    }
     if !policy.lazy_distances() {
         for i in 0..views.len() {
             if !exact[i] {
@@ -152,5 +157,52 @@ mod tests {
             refinements < decisions * 6,
             "{refinements} refinements for {decisions}"
         );
+    }
+
+    #[test]
+    fn with_nothing_available_nothing_is_refined_for_any_policy() {
+        let views: Vec<TaskView> = (0..5)
+            .map(|i| TaskView {
+                id: i,
+                origin: [i as f32, 3.0],
+                destination: [i as f32, 9.0],
+                pickup_distance_m: 3.0,
+                length_m: if i == 4 { f32::INFINITY } else { 6.0 },
+                claimed: i != 4,
+            })
+            .collect();
+        let ctx = Context {
+            me: RobotView::idle(1, [0.0, 0.0]),
+            max_speed: 1.0,
+            time_s: 0.0,
+            others: &[],
+            paths: None,
+        };
+        for name in crate::policy::POLICY_NAMES {
+            let (mut v, mut exact) = (views.clone(), vec![false; views.len()]);
+            let mut refined = 0;
+            let mut policy = by_name(name).unwrap();
+            let got = choose_refining(policy.as_mut(), ctx, &mut v, &mut exact, |_| {
+                refined += 1;
+                3.0
+            });
+            assert_eq!((got, refined), (None, 0), "{name}");
+        }
+        // One task available again: a policy without lazy distances gets every one refined.
+        let mut v = views.clone();
+        v[2].claimed = false;
+        let mut exact = vec![false; v.len()];
+        let mut refined = 0;
+        let got = choose_refining(
+            by_name("attention").unwrap().as_mut(),
+            ctx,
+            &mut v,
+            &mut exact,
+            |_| {
+                refined += 1;
+                3.0
+            },
+        );
+        assert_eq!((got, refined), (Some(2), 5));
     }
 }

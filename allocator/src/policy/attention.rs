@@ -9,12 +9,6 @@
 //! Guards: no available task → `None` without running the network; one available task and no
 //! wait open → that task; a network error (which would be a bug) falls back to the nearest
 //! available task, since a robot must never stop because of its policy.
-//!
-//! In a large fleet a network with a wait slot leaves to the others every task for which at
-//! least [`CONTENDERS`] robots would be sooner than the decider (it sees such a task as
-//! claimed), and claims nothing without running the network when that is every available
-//! task. So a newly released task is weighed by its nearest robots, not by every idle robot of
-//! a thousand. No fleet of up to `CONTENDERS` robots is affected.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -23,12 +17,8 @@ use candle_core::Device;
 
 use super::{Policy, PolicyError, argmin_by_key};
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode_with};
-use crate::observation::{Observation, TaskView};
+use crate::observation::Observation;
 use crate::rng::{SplitMix64, sample_index};
-
-/// A network with a wait slot leaves a task to the others where at least this many robots
-/// would reach it sooner than the decider (by the model's reach estimate).
-pub const CONTENDERS: usize = 128;
 
 /// The weights shipped in the repository (`models/attention.safetensors`, config beside it).
 pub fn default_weights() -> PathBuf {
@@ -127,102 +117,11 @@ impl Policy for Attention {
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
         let cfg = self.model.config();
-        let narrowed: Vec<TaskView>;
-        let contended;
-        let obs = if self.model.has_wait() && obs.others.len() >= CONTENDERS {
-            narrowed = obs
-                .tasks
-                .iter()
-                .enumerate()
-                .map(|(i, t)| TaskView {
-                    claimed: t.claimed
-                        || (t.is_available()
-                            && super::defer::at_least_sooner_at(obs, i, cfg.reach(), CONTENDERS)),
-                    ..*t
-                })
-                .collect();
-            narrowed.iter().find(|t| t.is_available())?;
-            contended = Observation {
-                tasks: &narrowed,
-                ..*obs
-            };
-            &contended
-        } else {
-            obs
-        };
         let enc = encode_with(obs, cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
         match self.pick(&enc) {
             Some(WAIT) => None,
             Some(i) => Some(enc.ids[i]),
             None => argmin_by_key(obs, |t| t.pickup_distance_m),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::observation::RobotView;
-
-    fn task(id: u32, origin: [f32; 2]) -> TaskView {
-        TaskView {
-            id,
-            origin,
-            destination: [origin[0], origin[1] + 4.0],
-            pickup_distance_m: crate::observation::distance([0.0, 0.0], origin),
-            length_m: 4.0,
-            claimed: false,
-        }
-    }
-
-    /// `n` idle robots in a ring of radius 1 m around `centre`.
-    fn crowd(n: usize, centre: [f32; 2], first_id: u32) -> Vec<RobotView> {
-        (0..n)
-            .map(|i| {
-                let a = i as f32 * std::f32::consts::TAU / n as f32;
-                RobotView::idle(
-                    first_id + i as u32,
-                    [centre[0] + a.cos(), centre[1] + a.sin()],
-                )
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_task_with_contenders_enough_nearer_is_left_to_them() {
-        let mut policy = Attention::load(&default_weights()).unwrap();
-        assert!(policy.model().has_wait());
-        // The decider at the origin; one task 30 m away with 130 idle robots around it.
-        let far = [task(1, [30.0, 0.0])];
-        let near_it = crowd(CONTENDERS + 2, [30.0, 0.0], 100);
-        let o = Observation::for_test(0, [0.0, 0.0], 0.0, &far, &near_it);
-        assert!(super::super::defer::at_least_sooner_at(
-            &o,
-            0,
-            policy.reach(),
-            CONTENDERS
-        ));
-        assert_eq!(policy.choose(&o), None);
-        // A second task beside the decider, which nobody is nearer to: the far one is out of
-        // its choice, so it takes the near one (the only one left, no wait open).
-        let two = [far[0], task(2, [2.0, 0.0])];
-        let o = Observation::for_test(0, [0.0, 0.0], 0.0, &two, &near_it);
-        assert_eq!(policy.choose(&o), Some(2));
-        // Fewer contenders than the bound: the far task stays the decider's to weigh, and the
-        // decision is the network's (the same as without the rule).
-        let few = crowd(CONTENDERS - 1, [30.0, 0.0], 100);
-        let o = Observation::for_test(0, [0.0, 0.0], 0.0, &far, &few);
-        assert!(!super::super::defer::at_least_sooner_at(
-            &o,
-            0,
-            policy.reach(),
-            CONTENDERS
-        ));
-        let cfg = policy.model().config().clone();
-        let enc = encode_with(&o, cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
-        let want = policy
-            .pick(&enc)
-            .map(|i| if i == WAIT { None } else { Some(enc.ids[i]) });
-        assert_eq!(Some(policy.choose(&o)), want);
     }
 }

@@ -58,18 +58,6 @@ pub fn someone_sooner_at(obs: &Observation, task: usize, reach: Reach) -> bool {
     obs.drive_m(task, None, reach) - obs.soonest_of(task, reach) > DEFER_MARGIN_M
 }
 
-/// True when at least `n` robots of `obs.others` would each reach the origin of
-/// `obs.tasks[task]` sooner than the decider, by the test of [`someone_sooner_at`] (so for
-/// `n` ≥ 1 it implies that test). Stops counting at `n`.
-pub fn at_least_sooner_at(obs: &Observation, task: usize, reach: Reach, n: usize) -> bool {
-    let mine = obs.drive_m(task, None, reach);
-    (0..obs.others.len())
-        .filter(|&j| mine - obs.reach_of(task, j, reach) > DEFER_MARGIN_M)
-        .take(n)
-        .count()
-        >= n
-}
-
 impl Policy for Defer {
     fn name(&self) -> &'static str {
         "defer"
