@@ -82,7 +82,8 @@ pub struct Encoded {
     /// [`WaitTest::Outbid`], the decider is outbid for every one.
     pub may_wait: bool,
     /// Scaled busy distance the decider would wait for: over the available tasks, the largest
-    /// of the least `busy_s · v` among the robots sooner than it (0 when it may not wait).
+    /// of the least `busy_s · v` among the robots sooner than it (by [`WaitTest::Outbid`]: the
+    /// largest among the auction's winners); 0 when it may not wait.
     pub wait_for: f32,
 }
 

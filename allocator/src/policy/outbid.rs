@@ -128,8 +128,8 @@ mod tests {
         assert_eq!(outbid(&o, Reach::FromPosition), None);
     }
 
-    /// The auction over every pair, the decider's included, stopped at nothing: the
-    /// decider's outcome, as (outbid, largest winner's busy distance).
+    /// The auction over every pair, the decider's included, run until the decider wins a
+    /// task (`None`) or every available task is sold (the largest winner's busy distance).
     fn reference(o: &Observation) -> Option<f32> {
         let avail: Vec<usize> = (0..o.tasks.len())
             .filter(|&t| o.tasks[t].is_available())
@@ -141,17 +141,20 @@ mod tests {
         let mut taken = vec![false; o.others.len()];
         let mut wait_for = 0.0f32;
         loop {
-            // The lowest open pair; the decider's pairs are checked first so that it wins ties,
-            // and another robot must beat the decider's bid by more than the margin.
+            // The lowest open pair, the decider's first at an equal reach; another robot must
+            // beat the decider's bid for the same task by more than the margin.
             let mut best: Option<(f32, usize, Option<usize>)> = None;
+            let beats = |c: f32, robot: bool, b: Option<(f32, usize, Option<usize>)>| {
+                b.is_none_or(|b| c < b.0 || (c == b.0 && !robot && b.2.is_some()))
+            };
             for &t in avail.iter().filter(|&&t| !sold[t]) {
                 let mine = o.drive_m(t, None, Reach::FromPosition);
-                if best.is_none_or(|b| mine < b.0) {
+                if beats(mine, false, best) {
                     best = Some((mine, t, None));
                 }
                 for j in (0..o.others.len()).filter(|&j| !taken[j]) {
                     let c = o.reach_of(t, j, Reach::FromPosition);
-                    if mine - c > DEFER_MARGIN_M && best.is_none_or(|b| c < b.0) {
+                    if mine - c > DEFER_MARGIN_M && beats(c, true, best) {
                         best = Some((c, t, Some(j)));
                     }
                 }
