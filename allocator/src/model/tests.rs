@@ -483,13 +483,17 @@ fn configs_without_the_newer_fields_load_as_before() {
     let old = r#"{"version": 1, "d_model": 32, "heads": 4, "layers": 2, "ff_hidden": 64,
         "tanh_clip": 10.0, "distance_scale_m": 32.0}"#;
     let cfg: AttentionConfig = serde_json::from_str(old).unwrap();
+    // The old config with one of the newer flags set.
+    let with = |field: &str| -> AttentionConfig {
+        serde_json::from_str(&old.replace(
+            "\"distance_scale_m\": 32.0",
+            &format!("\"distance_scale_m\": 32.0, \"{field}\": true"),
+        ))
+        .unwrap()
+    };
     assert!(!cfg.lookahead_prior && !cfg.wait_action && !cfg.reach_from_free_at);
     assert_eq!(cfg.reach(), Reach::FromPosition);
-    let new: AttentionConfig = serde_json::from_str(&old.replace(
-        "\"distance_scale_m\": 32.0",
-        "\"distance_scale_m\": 32.0, \"reach_from_free_at\": true",
-    ))
-    .unwrap();
+    let new = with("reach_from_free_at");
     assert_eq!(new.reach(), Reach::FromFreeAt);
     // `false` is not written, so an earlier model's config is written back as it was.
     let written = serde_json::to_string(&cfg).unwrap();
@@ -500,11 +504,7 @@ fn configs_without_the_newer_fields_load_as_before() {
             .contains("\"reach_from_free_at\":true")
     );
     assert!(!written.contains("reach_along_path"), "{written}");
-    let along: AttentionConfig = serde_json::from_str(&old.replace(
-        "\"distance_scale_m\": 32.0",
-        "\"distance_scale_m\": 32.0, \"reach_along_path\": true",
-    ))
-    .unwrap();
+    let along = with("reach_along_path");
     assert_eq!(along.reach(), Reach::AlongPath);
     assert_eq!(along.check(), Ok(()));
     // The two reaches exclude each other, and the message names the field.
@@ -516,11 +516,7 @@ fn configs_without_the_newer_fields_load_as_before() {
     // The auction's wait test: read, not written when false, and only with a wait slot.
     assert!(!written.contains("wait_if_outbid"), "{written}");
     assert_eq!(cfg.wait_test(), WaitTest::EveryTaskSooner);
-    let outbid: AttentionConfig = serde_json::from_str(&old.replace(
-        "\"distance_scale_m\": 32.0",
-        "\"distance_scale_m\": 32.0, \"wait_if_outbid\": true",
-    ))
-    .unwrap();
+    let outbid = with("wait_if_outbid");
     assert_eq!(outbid.wait_test(), WaitTest::Outbid);
     assert!(outbid.check().unwrap_err().contains("wait_if_outbid"));
     let with_slot = AttentionConfig {
