@@ -26,14 +26,13 @@
 //! the world's waits all have a timeout, and it drains every answer that is in whatever the
 //! counters say. (A process that truncates the file makes every process that maps it fault:
 //! the same holds for iceoryx2's own shared-memory files; the run's files are only as safe as
-//! the user account that owns them.) The page records the pid of
-//! the world that created it, which agents compare with the snapshot's `world_pid` to notice a
-//! bell of an earlier world.
+//! the user account that owns them.) The page records the pid of the world that created it,
+//! which agents compare with the snapshot's `world_pid` to notice a bell of an earlier world.
 
 use std::fs::{File, OpenOptions};
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::OpenOptionsExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
@@ -42,9 +41,9 @@ use crate::{Error, RunSpace};
 /// Marks an initialised bell page ("DCTB"); written last by the world.
 const MAGIC: u32 = 0x4443_5442;
 /// Layout version of the page.
-const VERSION: u32 = 1;
+pub(crate) const VERSION: u32 = 1;
 /// Size of the mapping (one page).
-const PAGE: usize = 4096;
+pub(crate) const PAGE: usize = 4096;
 
 /// The shared page. Each counter sits on its own cache line. Every field is atomic (the padding
 /// too): other processes write this memory.
@@ -103,17 +102,18 @@ impl TickBell {
     /// made the existing bell is still alive: a second world must not take over its agents.
     pub fn create(space: &RunSpace) -> Result<Self, Error> {
         let path = Self::path(space);
-        std::fs::create_dir_all(space.root())
-            .map_err(|e| format!("cannot create {}: {e}", space.root().display()))?;
+        std::fs::create_dir_all(space.root()).map_err(|source| Error::Io {
+            action: "create",
+            path: space.root(),
+            source,
+        })?;
         if let Ok(old) = Self::open(space) {
             let pid = old.world_pid();
             if pid != std::process::id() && crate::PidFd::open(pid).is_ok_and(|p| !p.has_exited()) {
-                return Err(format!(
-                    "run {} already has a live world (pid {pid}); stop it, or remove a stale \
-                     run with `dcmrta clean --run-id {}`",
-                    space.run_id, space.run_id
-                )
-                .into());
+                return Err(Error::BellLiveWorld {
+                    run_id: space.run_id.clone(),
+                    pid,
+                });
             }
         }
         let _ = std::fs::remove_file(&path);
@@ -123,10 +123,10 @@ impl TickBell {
             .create_new(true)
             .mode(0o600)
             .open(&path)
-            .map_err(|e| format!("cannot create the tick bell {}: {e}", path.display()))?;
+            .map_err(|source| io_error("create the tick bell", &path, source))?;
         file.set_len(PAGE as u64)
-            .map_err(|e| format!("cannot size the tick bell {}: {e}", path.display()))?;
-        let page = map(&file).map_err(|e| format!("cannot map {}: {e}", path.display()))?;
+            .map_err(|source| io_error("size the tick bell", &path, source))?;
+        let page = map(&file).map_err(|source| io_error("map", &path, source))?;
         let bell = Self {
             page,
             path,
@@ -147,16 +147,12 @@ impl TickBell {
             .read(true)
             .write(true)
             .open(&path)
-            .map_err(|e| format!("cannot open the tick bell {}: {e}", path.display()))?;
+            .map_err(|source| io_error("open the tick bell", &path, source))?;
         let len = file.metadata().map(|m| m.len()).unwrap_or(0);
         if len < PAGE as u64 {
-            return Err(format!(
-                "{} is {len} bytes, not a tick bell of {PAGE}",
-                path.display()
-            )
-            .into());
+            return Err(Error::BellTooShort { path, len });
         }
-        let page = map(&file).map_err(|e| format!("cannot map {}: {e}", path.display()))?;
+        let page = map(&file).map_err(|source| io_error("map", &path, source))?;
         let bell = Self {
             page,
             path,
@@ -164,15 +160,16 @@ impl TickBell {
         };
         let p = bell.page();
         if p.magic.load(Ordering::Acquire) != MAGIC {
-            return Err(format!("{} is not initialised yet", bell.path.display()).into());
+            return Err(Error::BellUninitialised {
+                path: bell.path.clone(),
+            });
         }
         let version = p.version.load(Ordering::Relaxed);
         if version != VERSION {
-            return Err(format!(
-                "{}: tick bell layout version {version}, this build speaks {VERSION}",
-                bell.path.display()
-            )
-            .into());
+            return Err(Error::BellVersion {
+                path: bell.path.clone(),
+                version,
+            });
         }
         Ok(bell)
     }
@@ -197,7 +194,9 @@ impl TickBell {
     /// system call. Returns how many waiters were woken.
     pub fn ring(&self) -> Result<usize, Error> {
         if !self.owner {
-            return Err("only the world rings the tick bell".into());
+            return Err(Error::BellNotOwner {
+                path: self.path.clone(),
+            });
         }
         let word = &self.page().rings;
         word.fetch_add(1, Ordering::Release);
@@ -214,7 +213,12 @@ impl TickBell {
             )
         };
         if woken < 0 {
-            return Err(format!("FUTEX_WAKE: {}", std::io::Error::last_os_error()).into());
+            // Read errno before anything else can touch it.
+            let source = std::io::Error::last_os_error();
+            return Err(Error::BellWake {
+                path: self.path.clone(),
+                source,
+            });
         }
         Ok(woken as usize)
     }
@@ -299,6 +303,15 @@ impl Drop for TickBell {
         unsafe {
             libc::munmap(self.page as *mut libc::c_void, PAGE);
         }
+    }
+}
+
+/// The [`Error::Io`] of `action` on the bell's file `path`.
+fn io_error(action: &'static str, path: &Path, source: std::io::Error) -> Error {
+    Error::Io {
+        action,
+        path: path.to_path_buf(),
+        source,
     }
 }
 
@@ -394,7 +407,20 @@ mod tests {
     #[test]
     fn a_missing_or_foreign_bell_is_refused() {
         let space = space("c");
-        let e = TickBell::open(&space).unwrap_err().to_string();
+        let e = TickBell::open(&space).unwrap_err();
+        let bell_path = TickBell::path(&space);
+        assert!(
+            matches!(
+                &e,
+                Error::Io { action: "open the tick bell", path, .. } if *path == bell_path
+            ),
+            "{e:?}"
+        );
+        assert!(
+            std::error::Error::source(&e).is_some(),
+            "the io error is kept"
+        );
+        let e = e.to_string();
         assert!(e.contains("tick.bell"), "{e}");
         std::fs::create_dir_all(space.root()).unwrap();
         std::fs::write(TickBell::path(&space), b"not a bell").unwrap();
@@ -417,7 +443,12 @@ mod tests {
             .unwrap();
         let world = TickBell::create(&space).unwrap();
         world.page().world_pid.store(other.id(), Ordering::Relaxed);
-        let e = TickBell::create(&space).unwrap_err().to_string();
+        let e = TickBell::create(&space).unwrap_err();
+        assert!(
+            matches!(&e, Error::BellLiveWorld { pid, .. } if *pid == other.id()),
+            "{e:?}"
+        );
+        let e = e.to_string();
         assert!(e.contains("already has a live world"), "{e}");
         other.kill().unwrap();
         other.wait().unwrap();

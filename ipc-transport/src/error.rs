@@ -1,0 +1,338 @@
+//! [`Error`]: the one error type of the crate. Each variant says what failed and on what (run
+//! id, path, service name, robot id); where an iceoryx2 or io error is underneath, it is the
+//! variant's `source`, returned by [`std::error::Error::source`], so the chain is kept.
+//!
+//! The message (`Display`) also ends with the underlying error's text, as the boxed strings this
+//! type replaced did: the processes print errors with `{e}` alone, and the cause must show.
+
+use std::fmt;
+use std::io;
+use std::path::PathBuf;
+
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
+use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::{LoanError, SendError};
+use iceoryx2::prelude::SemanticStringError;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::service_name::ServiceNameError;
+
+/// What failed in the transport layer. `Send + Sync + 'static`, so `?` converts it into
+/// `anyhow::Error` or `Box<dyn std::error::Error + Send + Sync>`.
+#[derive(Debug)]
+pub enum Error {
+    /// A run id that is not 1–24 characters of `[a-z0-9-]` ([`crate::RunSpace::new`]).
+    RunId {
+        /// The refused id.
+        run_id: String,
+    },
+    /// iceoryx2 refuses `name` as a node name.
+    NodeName {
+        /// The refused name.
+        name: String,
+        /// iceoryx2's reason.
+        source: SemanticStringError,
+    },
+    /// Creating the node `name` failed.
+    CreateNode {
+        /// The node's name.
+        name: String,
+        /// iceoryx2's reason.
+        source: NodeCreationFailure,
+    },
+    /// Listing the nodes of run `run_id` failed.
+    ListNodes {
+        /// The run.
+        run_id: String,
+        /// iceoryx2's reason.
+        source: NodeListFailure,
+    },
+    /// iceoryx2 refuses `service` as a service name.
+    ServiceName {
+        /// The refused name.
+        service: String,
+        /// iceoryx2's reason.
+        source: ServiceNameError,
+    },
+    /// Opening (or creating) the publish-subscribe service `service` failed.
+    OpenPubSub {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// Opening (or creating) the event service `service` failed.
+    OpenEvent {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: EventOpenOrCreateError,
+    },
+    /// `state` shard `shard` is not open in the [`crate::Services`] the ports were made from.
+    ShardNotOpen {
+        /// The shard.
+        shard: usize,
+        /// The robot whose shard it is, for an agent's ports.
+        robot_id: Option<u32>,
+    },
+    /// Creating a publisher on `service` failed.
+    CreatePublisher {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: PublisherCreateError,
+    },
+    /// Creating a subscriber on `service` failed.
+    CreateSubscriber {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: SubscriberCreateError,
+    },
+    /// Creating a listener on `service` failed.
+    CreateListener {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: ListenerCreateError,
+    },
+    /// Creating a notifier on `service` failed.
+    CreateNotifier {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: NotifierCreateError,
+    },
+    /// Loaning a sample from the publisher on `service` failed.
+    Loan {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: LoanError,
+    },
+    /// Sending a sample on `service` failed.
+    Send {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: SendError,
+    },
+    /// Notifying on the event service `service` failed.
+    Notify {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: NotifierNotifyError,
+    },
+    /// Run `run_id` already has a live world (process `pid`): its bell is not taken over.
+    BellLiveWorld {
+        /// The run.
+        run_id: String,
+        /// The live world's process.
+        pid: u32,
+    },
+    /// The file at `path` is `len` bytes, too short for a tick bell.
+    BellTooShort {
+        /// The bell's file.
+        path: PathBuf,
+        /// Its length.
+        len: u64,
+    },
+    /// The tick bell at `path` is not initialised yet (its world is still making it).
+    BellUninitialised {
+        /// The bell's file.
+        path: PathBuf,
+    },
+    /// The tick bell at `path` has another layout version than this build.
+    BellVersion {
+        /// The bell's file.
+        path: PathBuf,
+        /// The version found in it.
+        version: u32,
+    },
+    /// An agent's bell was asked to ring: only the world rings.
+    BellNotOwner {
+        /// The bell's file.
+        path: PathBuf,
+    },
+    /// `FUTEX_WAKE` on the tick bell at `path` failed.
+    BellWake {
+        /// The bell's file.
+        path: PathBuf,
+        /// The system's reason.
+        source: io::Error,
+    },
+    /// A file operation: cannot `action` `path` (`action` is e.g. "create", "map", "open the
+    /// tick bell").
+    Io {
+        /// What was done, as a verb phrase.
+        action: &'static str,
+        /// The file or folder.
+        path: PathBuf,
+        /// The system's reason.
+        source: io::Error,
+    },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::RunId { run_id } => {
+                write!(
+                    f,
+                    "run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'"
+                )
+            }
+            Self::NodeName { name, source } => write!(f, "node name {name:?}: {source}"),
+            Self::CreateNode { name, source } => write!(f, "cannot create node {name}: {source}"),
+            Self::ListNodes { run_id, source } => {
+                write!(f, "cannot list the nodes of run {run_id}: {source}")
+            }
+            Self::ServiceName { service, source } => {
+                write!(f, "service name {service:?}: {source}")
+            }
+            Self::OpenPubSub { service, source } => {
+                write!(f, "cannot open service {service}: {source}")
+            }
+            Self::OpenEvent { service, source } => {
+                write!(f, "cannot open service {service}: {source}")
+            }
+            Self::ShardNotOpen {
+                shard,
+                robot_id: None,
+            } => write!(f, "state shard {shard} is not open"),
+            Self::ShardNotOpen {
+                shard,
+                robot_id: Some(robot_id),
+            } => write!(f, "state shard {shard} of robot {robot_id} is not open"),
+            Self::CreatePublisher { service, source } => {
+                write!(f, "cannot create a publisher on {service}: {source}")
+            }
+            Self::CreateSubscriber { service, source } => {
+                write!(f, "cannot create a subscriber on {service}: {source}")
+            }
+            Self::CreateListener { service, source } => {
+                write!(f, "cannot create a listener on {service}: {source}")
+            }
+            Self::CreateNotifier { service, source } => {
+                write!(f, "cannot create a notifier on {service}: {source}")
+            }
+            Self::Loan { service, source } => {
+                write!(f, "cannot loan a sample on {service}: {source}")
+            }
+            Self::Send { service, source } => write!(f, "cannot send on {service}: {source}"),
+            Self::Notify { service, source } => write!(f, "cannot notify on {service}: {source}"),
+            Self::BellLiveWorld { run_id, pid } => write!(
+                f,
+                "run {run_id} already has a live world (pid {pid}); stop it, or remove a stale \
+                 run with `dcmrta clean --run-id {run_id}`"
+            ),
+            Self::BellTooShort { path, len } => write!(
+                f,
+                "{} is {len} bytes, not a tick bell of {}",
+                path.display(),
+                crate::bell::PAGE
+            ),
+            Self::BellUninitialised { path } => {
+                write!(f, "{} is not initialised yet", path.display())
+            }
+            Self::BellVersion { path, version } => write!(
+                f,
+                "{}: tick bell layout version {version}, this build speaks {}",
+                path.display(),
+                crate::bell::VERSION
+            ),
+            Self::BellNotOwner { .. } => write!(f, "only the world rings the tick bell"),
+            Self::BellWake { source, .. } => write!(f, "FUTEX_WAKE: {source}"),
+            Self::Io {
+                action,
+                path,
+                source,
+            } => write!(f, "cannot {action} {}: {source}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::NodeName { source, .. } => Some(source),
+            Self::CreateNode { source, .. } => Some(source),
+            Self::ListNodes { source, .. } => Some(source),
+            Self::ServiceName { source, .. } => Some(source),
+            Self::OpenPubSub { source, .. } => Some(source),
+            Self::OpenEvent { source, .. } => Some(source),
+            Self::CreatePublisher { source, .. } => Some(source),
+            Self::CreateSubscriber { source, .. } => Some(source),
+            Self::CreateListener { source, .. } => Some(source),
+            Self::CreateNotifier { source, .. } => Some(source),
+            Self::Loan { source, .. } => Some(source),
+            Self::Send { source, .. } => Some(source),
+            Self::Notify { source, .. } => Some(source),
+            Self::BellWake { source, .. } | Self::Io { source, .. } => Some(source),
+            Self::RunId { .. }
+            | Self::ShardNotOpen { .. }
+            | Self::BellLiveWorld { .. }
+            | Self::BellTooShort { .. }
+            | Self::BellUninitialised { .. }
+            | Self::BellVersion { .. }
+            | Self::BellNotOwner { .. } => None,
+        }
+    }
+}
+
+// Callers box it or wrap it in `anyhow::Error`: both need these bounds.
+const _: () = {
+    const fn bounds<T: std::error::Error + Send + Sync + 'static>() {}
+    bounds::<Error>()
+};
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error as _;
+
+    use super::*;
+
+    #[test]
+    fn messages_name_what_failed_and_the_source_is_kept() {
+        let e = Error::Io {
+            action: "open the tick bell",
+            path: PathBuf::from("/dev/shm/dcmrta/x/tick.bell"),
+            source: io::Error::from(io::ErrorKind::NotFound),
+        };
+        let text = e.to_string();
+        assert!(
+            text.starts_with("cannot open the tick bell /dev/shm/dcmrta/x/tick.bell: "),
+            "{text}"
+        );
+        let source = e.source().expect("an io source");
+        assert_eq!(
+            source.downcast_ref::<io::Error>().map(io::Error::kind),
+            Some(io::ErrorKind::NotFound)
+        );
+
+        let e = Error::Send {
+            service: "dcmrta/x/state-3".into(),
+            source: SendError::ConnectionCorrupted,
+        };
+        assert!(e.to_string().contains("dcmrta/x/state-3"), "{e}");
+        assert_eq!(
+            e.source().and_then(|s| s.downcast_ref::<SendError>()),
+            Some(&SendError::ConnectionCorrupted)
+        );
+
+        let e = Error::ShardNotOpen {
+            shard: 2,
+            robot_id: Some(18),
+        };
+        assert_eq!(e.to_string(), "state shard 2 of robot 18 is not open");
+        assert!(e.source().is_none());
+
+        // `?` into a boxed error keeps the typed value and its chain.
+        let boxed: Box<dyn std::error::Error + Send + Sync> = Box::new(e);
+        assert!(boxed.downcast_ref::<Error>().is_some());
+    }
+}

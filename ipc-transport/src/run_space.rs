@@ -1,0 +1,234 @@
+//! [`RunSpace`]: where one run's iceoryx2 resources live, and their removal.
+//!
+//! Every run has its own id, its own root folder on tmpfs (`/dev/shm/dcmrta/<run-id>/`, for
+//! iceoryx2's files and sockets and the tick bell) and its own shared-memory prefix
+//! (`dcmrta_<run-id>_`, since POSIX shm objects always live flat in `/dev/shm`), so runs and
+//! tests never collide and "nothing left behind" is a listing of two places. The root is on
+//! tmpfs because a node starts there in ~1 ms instead of ~0.5 s on disk.
+
+use std::path::{Path, PathBuf};
+
+use iceoryx2::prelude::*;
+
+use crate::Error;
+
+/// Where one run's iceoryx2 resources live.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunSpace {
+    /// The run id: `[a-z0-9-]`, at most 24 characters.
+    pub run_id: String,
+}
+
+/// Base folder of all runs' root folders (tmpfs).
+pub const SHM_BASE: &str = "/dev/shm/dcmrta";
+
+impl RunSpace {
+    /// The space of run `run_id`; the id must be 1–24 characters of `[a-z0-9-]` (it becomes
+    /// part of file names and unix socket paths, which are limited to 108 bytes).
+    pub fn new(run_id: &str) -> Result<Self, Error> {
+        let ok = !run_id.is_empty()
+            && run_id.len() <= 24
+            && run_id
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
+        if !ok {
+            return Err(Error::RunId {
+                run_id: run_id.to_string(),
+            });
+        }
+        Ok(Self {
+            run_id: run_id.to_string(),
+        })
+    }
+
+    /// A fresh run id from the process id and the clock.
+    pub fn fresh_id() -> String {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        format!("{:x}-{:x}", std::process::id(), (nanos as u64) & 0xff_ffff)
+    }
+
+    /// The run's root folder for iceoryx2 files and sockets.
+    pub fn root(&self) -> PathBuf {
+        Path::new(SHM_BASE).join(&self.run_id)
+    }
+
+    /// The run's prefix of shared-memory objects in `/dev/shm`.
+    pub fn prefix(&self) -> String {
+        format!("dcmrta_{}_", self.run_id.replace('-', "_"))
+    }
+
+    /// The iceoryx2 configuration of this run: root and prefix as above, no automatic
+    /// dead-node cleanup (it makes start and stop O(N²); [`RunSpace::remove_stale`] does it).
+    pub fn config(&self) -> Config {
+        let mut config = Config::default();
+        let root = format!("{}/", self.root().display());
+        config
+            .global
+            .set_root_path(&iceoryx2::prelude::Path::new(root.as_bytes()).expect("checked run id"));
+        config.global.prefix = FileName::new(self.prefix().as_bytes()).expect("checked run id");
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
+        config
+    }
+
+    /// Creates a node named `name` in this run, with iceoryx2's own signal handling disabled
+    /// (the processes install their own handlers).
+    pub fn node(&self, name: &str) -> Result<Node<ipc::Service>, Error> {
+        let node_name = NodeName::new(name).map_err(|source| Error::NodeName {
+            name: name.to_string(),
+            source,
+        })?;
+        NodeBuilder::new()
+            .name(&node_name)
+            .config(&self.config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|source| Error::CreateNode {
+                name: name.to_string(),
+                source,
+            })
+    }
+
+    /// Every file and shared-memory object of this run that still exists.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let root = self.root();
+        if root.exists() {
+            let mut stack = vec![root];
+            while let Some(dir) = stack.pop() {
+                out.push(dir.clone());
+                if let Ok(rd) = std::fs::read_dir(&dir) {
+                    for e in rd.flatten() {
+                        let p = e.path();
+                        if p.is_dir() {
+                            stack.push(p);
+                        } else {
+                            out.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        let prefix = self.prefix();
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    out.push(e.path());
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// Calls `f` on the state of every node of this run.
+    fn list_nodes(
+        &self,
+        f: impl FnMut(NodeState<ipc::Service>) -> CallbackProgression,
+    ) -> Result<(), Error> {
+        Node::<ipc::Service>::list(&self.config(), f).map_err(|source| Error::ListNodes {
+            run_id: self.run_id.clone(),
+            source,
+        })
+    }
+
+    /// Removes the resources of dead nodes of this run (a process killed without cleanup).
+    /// Returns the number of dead nodes cleaned. Off the tick path: call it at start, on stop,
+    /// or from `dcmrta clean`.
+    pub fn remove_stale(&self) -> Result<usize, Error> {
+        if !self.root().exists() {
+            return Ok(0);
+        }
+        let mut cleaned = 0;
+        self.list_nodes(|state| {
+            if let NodeState::Dead(view) = state
+                && view.try_remove_stale_resources().is_ok()
+            {
+                cleaned += 1;
+            }
+            CallbackProgression::Continue
+        })?;
+        Ok(cleaned)
+    }
+
+    /// Number of alive nodes of this run (processes still attached).
+    pub fn alive_nodes(&self) -> Result<usize, Error> {
+        if !self.root().exists() {
+            return Ok(0);
+        }
+        let mut alive = 0;
+        self.list_nodes(|state| {
+            if let NodeState::Alive(_) = state {
+                alive += 1;
+            }
+            CallbackProgression::Continue
+        })?;
+        Ok(alive)
+    }
+
+    /// Removes everything of this run that is left. Only call when no process of the run is
+    /// alive (after a clean stop, or from `dcmrta clean` after a crash).
+    pub fn remove_all(&self) -> Result<(), Error> {
+        self.remove_stale()?;
+        // SAFETY: no process of this run (same root and prefix) is running, as required above.
+        let _ = unsafe {
+            iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config())
+        };
+        for p in self.leftovers() {
+            if p.starts_with("/dev/shm") && p.parent() == Some(Path::new("/dev/shm")) {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
+        let root = self.root();
+        if root.exists() {
+            std::fs::remove_dir_all(&root).map_err(|source| Error::Io {
+                action: "remove",
+                path: root.clone(),
+                source,
+            })?;
+        }
+        // The shared base folder goes when the last run's folder is gone.
+        let _ = std::fs::remove_dir(SHM_BASE);
+        Ok(())
+    }
+
+    /// The ids of every run with a root folder on this machine (the names of shared-memory
+    /// objects do not give the id back: their prefix has `_` for `-`).
+    pub fn list_runs() -> Vec<String> {
+        let mut ids: Vec<String> = std::fs::read_dir(SHM_BASE)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        ids.sort();
+        ids.dedup();
+        ids
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_checked() {
+        assert!(RunSpace::new("abc-12").is_ok());
+        for bad in ["", "ABC", "a/b", "a_b", &"x".repeat(25)] {
+            let e = RunSpace::new(bad).unwrap_err();
+            assert!(
+                matches!(&e, Error::RunId { run_id } if run_id == bad),
+                "{e:?}"
+            );
+            let e = e.to_string();
+            assert!(e.contains("run id"), "{e}");
+        }
+        let s = RunSpace::new(&RunSpace::fresh_id()).unwrap();
+        assert!(s.prefix().starts_with("dcmrta_"));
+        assert!(s.root().starts_with(SHM_BASE));
+    }
+}
