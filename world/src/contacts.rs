@@ -5,7 +5,9 @@
 //! contact episode — for a pair of robots, or for a robot against the static map — from the tick
 //! the overlap starts until the tick it ends. Broad phase: a uniform grid of robots with cells
 //! at least one robot diameter wide, so the cost is O(N) for bounded density; the static check
-//! only looks at map cells under the robot's disc.
+//! only looks at map cells under the robot's disc. The [`ContactReport`] of a tick names the
+//! episodes that began in it (robot pairs and robots against the map), which is what the
+//! trajectory log records as collision events.
 
 use std::collections::BTreeSet;
 
@@ -33,14 +35,27 @@ pub struct Disc {
 /// What one tick's contact check found.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactReport {
-    /// Collisions that started this tick between robots.
-    pub new_agent_agent: u32,
-    /// Collisions that started this tick against the static map.
-    pub new_agent_obstacle: u32,
+    /// The robot pairs `(a, b)`, `a < b`, whose collision started this tick, ascending: one
+    /// entry per new contact episode.
+    pub new_pairs: Vec<(u32, u32)>,
+    /// The robots whose collision with the static map started this tick, ascending.
+    pub new_walls: Vec<u32>,
     /// Smallest centre distance between any two discs this tick; metres (+inf for < 2 discs).
     pub min_separation_m: f32,
     /// Deepest overlap of a disc with the static map this tick; metres (0 when none).
     pub max_obstacle_penetration_m: f32,
+}
+
+impl ContactReport {
+    /// Collisions that started this tick between robots (`new_pairs.len()`).
+    pub fn new_agent_agent(&self) -> u32 {
+        self.new_pairs.len() as u32
+    }
+
+    /// Collisions that started this tick against the static map (`new_walls.len()`).
+    pub fn new_agent_obstacle(&self) -> u32 {
+        self.new_walls.len() as u32
+    }
 }
 
 /// Contact episodes in progress, carried from tick to tick.
@@ -99,7 +114,7 @@ impl ContactTracker {
                 }
             }
         }
-        report.new_agent_agent = now_pairs.difference(&self.pairs).count() as u32;
+        report.new_pairs = now_pairs.difference(&self.pairs).copied().collect();
         self.pairs = now_pairs;
 
         // --- robot–map ---
@@ -111,7 +126,7 @@ impl ContactTracker {
                 report.max_obstacle_penetration_m = report.max_obstacle_penetration_m.max(depth);
             }
         }
-        report.new_agent_obstacle = now_walls.difference(&self.walls).count() as u32;
+        report.new_walls = now_walls.difference(&self.walls).copied().collect();
         self.walls = now_walls;
         report
     }
@@ -190,13 +205,18 @@ mod tests {
         let mut t = ContactTracker::default();
         let apart = [disc(0, 2.0, 2.0), disc(1, 3.5, 2.0)];
         let touching = [disc(0, 2.0, 2.0), disc(1, 2.9, 2.0)];
-        assert_eq!(t.check(&apart, &map).new_agent_agent, 0);
+        assert_eq!(t.check(&apart, &map).new_agent_agent(), 0);
         let r = t.check(&touching, &map);
-        assert_eq!(r.new_agent_agent, 1);
+        assert_eq!(r.new_pairs, vec![(0, 1)]);
+        assert_eq!(r.new_agent_agent(), 1);
         assert!((r.min_separation_m - 0.9).abs() < 1e-5);
-        assert_eq!(t.check(&touching, &map).new_agent_agent, 0, "same episode");
-        assert_eq!(t.check(&apart, &map).new_agent_agent, 0);
-        assert_eq!(t.check(&touching, &map).new_agent_agent, 1, "new episode");
+        assert_eq!(
+            t.check(&touching, &map).new_agent_agent(),
+            0,
+            "same episode"
+        );
+        assert_eq!(t.check(&apart, &map).new_agent_agent(), 0);
+        assert_eq!(t.check(&touching, &map).new_agent_agent(), 1, "new episode");
     }
 
     #[test]
@@ -204,7 +224,7 @@ mod tests {
         let map = GridMap::empty(10, 10, 1.0);
         let mut t = ContactTracker::default();
         let r = t.check(&[disc(0, 2.0, 2.0), disc(1, 2.0, 2.0)], &map);
-        assert_eq!(r.new_agent_agent, 1);
+        assert_eq!(r.new_agent_agent(), 1);
         assert_eq!(r.min_separation_m, 0.0);
     }
 
@@ -214,7 +234,7 @@ mod tests {
         let mut t = ContactTracker::default();
         assert_eq!(
             t.check(&[disc(0, 2.0, 2.0), disc(1, 3.0, 2.0)], &map)
-                .new_agent_agent,
+                .new_agent_agent(),
             0
         );
     }
@@ -231,8 +251,29 @@ mod tests {
         assert!((d - 0.1).abs() < 1e-4, "{d}");
         let mut t = ContactTracker::default();
         let r = t.check(&[disc(3, 1.5, 0.6)], &map);
-        assert_eq!(r.new_agent_obstacle, 1);
-        assert_eq!(t.check(&[disc(3, 1.5, 0.6)], &map).new_agent_obstacle, 0);
+        assert_eq!(r.new_walls, vec![3]);
+        assert_eq!(r.new_agent_obstacle(), 1);
+        assert_eq!(t.check(&[disc(3, 1.5, 0.6)], &map).new_agent_obstacle(), 0);
+    }
+
+    #[test]
+    fn new_pairs_are_the_new_episodes_only_ascending() {
+        let map = GridMap::empty(10, 10, 1.0);
+        let mut t = ContactTracker::default();
+        // 5 touches 2 from the start; 7 joins them, and 0 touches 1 elsewhere.
+        let first = [disc(2, 5.0, 5.0), disc(5, 5.9, 5.0)];
+        assert_eq!(t.check(&first, &map).new_pairs, vec![(2, 5)]);
+        let second = [
+            disc(0, 2.0, 2.0),
+            disc(1, 2.9, 2.0),
+            disc(2, 5.0, 5.0),
+            disc(5, 5.9, 5.0),
+            disc(7, 5.45, 5.8),
+        ];
+        let r = t.check(&second, &map);
+        assert_eq!(r.new_pairs, vec![(0, 1), (2, 7), (5, 7)]);
+        assert_eq!(r.new_agent_agent(), 3);
+        assert!(r.new_walls.is_empty());
     }
 
     #[test]
@@ -243,7 +284,7 @@ mod tests {
             .collect();
         let mut t = ContactTracker::default();
         let r = t.check(&discs, &map);
-        assert_eq!(r.new_agent_agent, 0);
+        assert_eq!(r.new_agent_agent(), 0);
         assert!(r.min_separation_m >= 2.0 - 1e-4);
     }
 }

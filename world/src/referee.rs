@@ -448,8 +448,8 @@ impl World {
             })
             .collect();
         let report = self.contacts.check(&discs, &self.scenario.map);
-        self.metrics.collisions_agent_agent += report.new_agent_agent as u64;
-        self.metrics.collisions_agent_obstacle += report.new_agent_obstacle as u64;
+        self.metrics.collisions_agent_agent += report.new_agent_agent() as u64;
+        self.metrics.collisions_agent_obstacle += report.new_agent_obstacle() as u64;
         self.metrics.min_separation_m = self.metrics.min_separation_m.min(report.min_separation_m);
         self.metrics.max_obstacle_penetration_m = self
             .metrics
