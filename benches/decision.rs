@@ -8,7 +8,7 @@
 
 use allocator::policy::POLICY_NAMES;
 use allocator::rng::SplitMix64;
-use allocator::{Observation, PathTable, Reach, RobotView, TaskView, by_name};
+use allocator::{Observation, PathTable, RobotView, TaskView, by_name};
 
 fn main() {
     dcmrta::malloc::tune();
@@ -48,7 +48,6 @@ fn case(n_tasks: usize, n_robots: usize) -> (Vec<TaskView>, Vec<RobotView>) {
                 } else {
                     (i % 17) as f32 * 2.0
                 },
-                free_at: pos,
             }
         })
         .collect();
@@ -69,7 +68,7 @@ fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) 
     let (tasks, others) = case(n_tasks, n_robots);
     let mut policy = by_name(name).expect("policy");
     let me = RobotView::idle(0, [16.0, 16.0]);
-    // A policy that reaches along paths gets the host's table (here 1.3 × the straight lines;
+    // A policy that wants paths gets the host's table (here 1.3 × the straight lines;
     // the host's distance-field lookups are not part of the decision).
     let table: Vec<f32> = tasks
         .iter()
@@ -91,7 +90,9 @@ fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) 
         time_s: 10.0,
         tasks: &tasks,
         others: &others,
-        paths: (policy.reach() == Reach::AlongPath).then_some(&table as &dyn allocator::PathOracle),
+        paths: policy
+            .wants_paths()
+            .then_some(&table as &dyn allocator::PathOracle),
     };
     bencher.bench_local(|| policy.choose(divan::black_box(&obs)));
 }

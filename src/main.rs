@@ -250,30 +250,11 @@ struct TrainArgs {
     /// that would reach it sooner, and decide again later.
     #[arg(long)]
     wait_action: bool,
-    /// Estimate how soon another robot could reach a task from where it will be free (its
-    /// task's destination) instead of from where it is: the task→robot attention bias, the
-    /// yielding prior and the wait slot's test.
-    #[arg(long)]
-    reach_from_free_at: bool,
-    /// Estimate how soon any robot, the decider included, could reach a task along the map's
-    /// shortest path from where it is instead of the straight line: the same three terms.
-    #[arg(long, conflicts_with = "reach_from_free_at")]
-    reach_along_path: bool,
-    /// Open the wait slot only where an auction among the robots the decider knows sells every
-    /// available task to another robot first (with --wait-action or an --init model that has
-    /// the slot).
-    #[arg(long)]
-    wait_if_outbid: bool,
     /// Coupled reward with a wait slot: cost per second a robot waits by choice, in seconds of
     /// travel delay (0 would pay robots to wait for ever; 0.5 already games TTD with 100 robots,
-    /// docs/allocation.md).
+    /// docs/lab.md).
     #[arg(long, default_value_t = 1.0)]
     wait_cost: f64,
-    /// Credit each decision with the cost of the next this many seconds of simulated time,
-    /// against the greedy rollout's cost in the same window, instead of the whole episode's
-    /// (coupled reward only; default: the whole episode).
-    #[arg(long, value_name = "SECONDS")]
-    credit_horizon_s: Option<f64>,
     /// No progress lines.
     #[arg(long)]
     quiet: bool,
@@ -389,7 +370,7 @@ struct Common {
     /// Seed of every random draw; overrides `seed`.
     #[arg(long)]
     seed: Option<u64>,
-    /// Task-allocation policy: nearest, regret, auction, auction-line, lookahead, attention or defer; overrides `policy.name`.
+    /// Task-allocation policy: nearest, regret, auction, auction-line, lookahead or attention; overrides `policy.name`.
     #[arg(long)]
     policy: Option<String>,
     /// Folder for summary.json, tasks.csv, positions.csv, trajectory.bin, replay.html and logs
@@ -579,25 +560,11 @@ fn real_main() -> anyhow::Result<ExitCode> {
             };
             model.lookahead_prior |= a.lookahead_prior;
             model.wait_action |= a.wait_action;
-            model.reach_from_free_at |= a.reach_from_free_at;
-            model.reach_along_path |= a.reach_along_path;
-            model.wait_if_outbid |= a.wait_if_outbid;
             anyhow::ensure!(
                 a.wait_cost.is_finite() && a.wait_cost >= 0.0,
                 "--wait-cost: must be a finite number >= 0, got {}",
                 a.wait_cost
             );
-            if let Some(h) = a.credit_horizon_s {
-                anyhow::ensure!(
-                    h.is_finite() && h > 0.0,
-                    "--credit-horizon-s: must be a finite number of seconds > 0, got {h}"
-                );
-                anyhow::ensure!(
-                    a.reward == allocator::train::reinforce::Reward::Coupled,
-                    "--credit-horizon-s: only with the coupled reward (the decoupled one has no \
-                     cost in time to window)"
-                );
-            }
             let report = dcmrta::train::run(&dcmrta::train::TrainOptions {
                 scenarios: a.scenarios,
                 out: a.out,
@@ -616,7 +583,6 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     lr: a.lr,
                     reward: a.reward,
                     wait_cost: a.wait_cost,
-                    credit_horizon_s: a.credit_horizon_s,
                     validate_every: a.validate_every,
                     validate_instances: a.validate_instances,
                     ..Default::default()

@@ -272,13 +272,6 @@ impl Env for SimEnv {
                 .collect(),
             completed: t.makespan_s.is_some(),
             wait_s: std::mem::take(&mut actor.wait_s),
-            claims: world
-                .book()
-                .records()
-                .iter()
-                .filter_map(|r| Some((r.claim_s?, r.pickup_s? - r.claim_s?)))
-                .collect(),
-            waits: std::mem::take(&mut actor.waits),
         })
     }
 
@@ -549,7 +542,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn both_environments_spread_the_travel_delay_over_the_claims() {
+    fn both_environments_play_a_nearest_episode_to_its_end() {
         let s = load_scenario(Path::new("scenarios/quick.toml"), 12).unwrap();
         for mut env in [
             Box::new(FastEnv::new(std::slice::from_ref(&s))) as Box<dyn Env>,
@@ -557,15 +550,16 @@ mod tests {
         ] {
             let out = env.play(7, &mut Actor::nearest(32.0)).unwrap();
             assert!(out.completed, "{}: {out:?}", env.describe());
-            assert_eq!(out.claims.len(), 12, "{}: {out:?}", env.describe());
-            let spread: f64 = out.claims.iter().map(|c| c.1).sum();
+            assert_eq!(out.deliveries_s.len(), 12, "{}: {out:?}", env.describe());
+            assert!(out.ttd_s > 0.0, "{}: {out:?}", env.describe());
             assert!(
-                (spread - out.ttd_s).abs() < 1e-6 && out.ttd_s > 0.0,
+                out.deliveries_s
+                    .iter()
+                    .all(|&d| d > 0.0 && d <= out.makespan_s),
                 "{}: {out:?}",
                 env.describe()
             );
-            assert!(out.claims.iter().all(|&(t, d)| t >= 0.0 && d >= 0.0));
-            assert!(out.waits.is_empty(), "nearest never waits");
+            assert_eq!(out.wait_s, 0.0, "nearest never waits");
         }
     }
 }

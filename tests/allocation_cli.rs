@@ -19,7 +19,7 @@ fn sim(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn every_policy_completes_the_quick_episode() {
-    for policy in ["auction", "attention", "defer"] {
+    for policy in ["auction", "attention", "lookahead"] {
         let out = scratch(&format!("policy-{policy}"));
         let o = sim(&[
             "sim",
@@ -274,50 +274,4 @@ fn calibrate_wait_refuses_a_model_without_a_wait_slot_by_flag() {
         err.contains("--weights") && err.contains("wait_action"),
         "{err}"
     );
-}
-
-#[test]
-fn train_with_credit_by_window_runs_in_the_simulator_and_bad_horizons_name_the_flag() {
-    let out = scratch("train-credit");
-    let o = out.to_str().unwrap();
-    let base = |extra: &[&'static str]| {
-        let mut v = vec![
-            "train",
-            "scenarios/quick.toml",
-            "--out",
-            o,
-            "--steps",
-            "1",
-            "--batch",
-            "2",
-            "--episode-tasks",
-            "12",
-            "--validate-every",
-            "0",
-            "--env",
-            "sim",
-            "--wait-action",
-            "--quiet",
-        ];
-        v.extend_from_slice(extra);
-        v
-    };
-    let r = sim(&base(&["--credit-horizon-s", "30"]));
-    assert_ok(&r, "train --credit-horizon-s 30");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("train.json")).unwrap()).unwrap();
-    assert_eq!(report["train"]["credit_horizon_s"], 30.0, "{report}");
-    for (extra, says) in [
-        (&["--credit-horizon-s", "0"][..], "--credit-horizon-s"),
-        (&["--credit-horizon-s", "NaN"][..], "--credit-horizon-s"),
-        (
-            &["--credit-horizon-s", "30", "--reward", "decoupled"][..],
-            "coupled",
-        ),
-    ] {
-        let r = sim(&base(extra));
-        assert!(!r.status.success(), "{extra:?} was accepted");
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(err.contains(says), "{extra:?}: {err}");
-    }
 }

@@ -98,38 +98,19 @@ fn agents_and_world_agree_on_every_booking() {
     }
 }
 
-/// Every body in a snapshot says where the robot will be free: the destination of the task it
-/// works on (booked, else claimed), from the world's book; its own position without one.
+/// Every snapshot carries the digest of the world's scenario, the one each agent's hello must
+/// carry: the same scenario loaded again gives the same digest, another seed another one.
 #[test]
-fn bodies_say_where_the_robot_will_be_free() {
-    let (_, mut world, mut brains) = quick_episode(8, "nearest");
+fn snapshots_carry_the_scenario_digest() {
+    let (scenario, mut world, _) = quick_episode(8, "nearest");
     let mut snap = WorldSnapshot::boxed();
-    let (mut busy, mut idle) = (0, 0);
-    while world.outcome() == Outcome::Running {
-        world.write_snapshot(EpisodeState::Running, &mut snap);
-        for b in snap.bodies() {
-            let job = if b.task_id != NO_TASK {
-                b.task_id
-            } else {
-                b.claim_task
-            };
-            match world.book().get(job) {
-                Some(rec) => {
-                    busy += 1;
-                    assert_eq!(b.free_at, <[f32; 2]>::from(rec.spec.destination));
-                }
-                None => {
-                    idle += 1;
-                    assert_eq!(b.free_at, b.position);
-                }
-            }
-        }
-        for b in &mut brains {
-            let s = b.step(&snap);
-            world.receive(&s);
-        }
-        world.step();
-    }
-    assert_eq!(world.outcome(), Outcome::Completed);
-    assert!(busy > 0 && idle > 0, "busy {busy}, idle {idle}");
+    world.write_snapshot(EpisodeState::Running, &mut snap);
+    assert_eq!(snap.scenario_digest, scenario.digest());
+    assert_eq!(world.scenario_digest(), scenario.digest());
+    world.step();
+    world.write_snapshot(EpisodeState::Running, &mut snap);
+    assert_eq!(snap.scenario_digest, scenario.digest());
+    let mut other = scenario.clone();
+    other.file.seed += 1;
+    assert_ne!(other.digest(), scenario.digest());
 }

@@ -27,7 +27,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use allocator::refine::{Context, choose_refining};
-use allocator::{Claim, Policy, Reach, RobotView, TaskView, resolve};
+use allocator::{Claim, Policy, RobotView, TaskView, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, SCHEMA_VERSION, WorldSnapshot};
 use world::map::GridMap;
@@ -492,11 +492,10 @@ impl Brain {
                     id: b.id,
                     position: b.position,
                     busy_s: b.busy_s,
-                    free_at: b.free_at,
                 });
             }
         }
-        let along_path = self.policy.reach() == Reach::AlongPath;
+        let along_path = self.policy.wants_paths();
         if along_path {
             self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
         }
@@ -774,7 +773,7 @@ mod tests {
     /// crept north along it fast enough to count as progress and took 335 s for a 30 m delivery.
     /// Records the answers of every observation's path oracle, every pair asked; claims nothing.
     struct PathRecorder {
-        reach: Reach,
+        wants_paths: bool,
         seen: Arc<std::sync::Mutex<Vec<Option<Vec<f32>>>>>,
     }
 
@@ -798,13 +797,13 @@ mod tests {
             None
         }
 
-        fn reach(&self) -> Reach {
-            self.reach
+        fn wants_paths(&self) -> bool {
+            self.wants_paths
         }
     }
 
     #[test]
-    fn a_policy_that_reaches_along_paths_gets_every_robots_path_distance_to_every_origin() {
+    fn a_policy_that_wants_paths_gets_every_robots_path_distance_to_every_origin() {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tight-10.toml");
         let s = Scenario::load(&file, &Overrides::default()).unwrap();
         let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
@@ -827,7 +826,6 @@ mod tests {
                 id,
                 status: BodyStatus::Idle as u8,
                 position: p.into(),
-                free_at: p.into(),
                 radius: 0.125,
                 task_id: NO_TASK,
                 claim_task: NO_TASK,
@@ -845,10 +843,10 @@ mod tests {
                 reserved2: 0,
             };
         }
-        for (reach, want_table) in [(Reach::AlongPath, true), (Reach::FromPosition, false)] {
+        for want_table in [true, false] {
             let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
             let policy = Box::new(PathRecorder {
-                reach,
+                wants_paths: want_table,
                 seen: Arc::clone(&seen),
             });
             let mut brain = Brain::new(
@@ -862,10 +860,12 @@ mod tests {
             assert_eq!(seen.len(), 2);
             for table in seen.iter() {
                 if !want_table {
-                    assert!(table.is_none(), "{reach:?}: no table wanted");
+                    assert!(table.is_none(), "no table wanted");
                     continue;
                 }
-                let table = table.as_ref().expect("a table for the path reach");
+                let table = table
+                    .as_ref()
+                    .expect("a table for a policy that wants paths");
                 assert_eq!(table.len(), 2 * 2);
                 for (i, o) in origins.iter().enumerate() {
                     let mut field = DistanceField::new(grid, (*o).into()).unwrap();

@@ -10,10 +10,13 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
-use ipc_transport::{AgentPorts, Error, PidFd, RunSpace, Services, TickBell};
+use ipc_transport::{AgentPorts, PidFd, RunSpace, Services, TickBell};
 use world::scenario::Scenario;
 
 use crate::brain::{Brain, BrainConfig, NavContext};
+
+/// Any failure of the process, boxed (`ipc_transport::Error` converts into it with `?`).
+type Error = Box<dyn std::error::Error + Send + Sync>;
 
 /// How the agent process runs.
 #[derive(Clone, Debug)]
@@ -91,11 +94,13 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
     let policy = allocator::build(&f.policy.name, f.policy.weights_path())?;
     let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
     let pid = std::process::id();
+    let digest = scenario.digest();
     let hello = AgentState {
         schema_version: SCHEMA_VERSION,
         robot_id: opts.id,
         pid,
         status: BodyStatus::Waiting as u8,
+        scenario_digest: digest,
         ..AgentState::default()
     };
 
@@ -137,6 +142,14 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
                 return Err(format!(
                     "the world speaks schema version {}, this agent {SCHEMA_VERSION}",
                     snap.schema_version
+                )
+                .into());
+            }
+            if snap.scenario_digest != digest {
+                return Err(format!(
+                    "the world runs another scenario: its digest is {:016x}, this agent's {digest:016x} \
+                     (start every process with the same scenario file and flags)",
+                    snap.scenario_digest
                 )
                 .into());
             }

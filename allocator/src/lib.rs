@@ -28,5 +28,5 @@ pub mod rng;
 pub mod train;
 
 pub use claims::{Claim, resolve};
-pub use observation::{Observation, PathOracle, PathTable, Reach, RobotView, TaskView};
+pub use observation::{Observation, PathOracle, PathTable, RobotView, TaskView};
 pub use policy::{Policy, PolicyError, build, by_name};

@@ -34,9 +34,6 @@ pub struct RobotView {
     pub position: [f32; 2],
     /// Time until the robot is free again; seconds, 0 for an idle robot.
     pub busy_s: f32,
-    /// Where the robot will be free again: its task's destination, its position when idle;
-    /// metres, world frame.
-    pub free_at: [f32; 2],
 }
 
 impl RobotView {
@@ -46,35 +43,6 @@ impl RobotView {
             id,
             position,
             busy_s: 0.0,
-            free_at: position,
-        }
-    }
-}
-
-/// How a decider estimates when another robot could be at a task's origin (metres at max
-/// speed). Both count the robot's remaining busy time; they differ in where its empty drive to
-/// the origin starts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Reach {
-    /// From where the robot is now: `busy_s · v + |position − origin|` (the estimate of the
-    /// paper's regret baseline, and of `regret`, `lookahead` and `defer` here).
-    #[default]
-    FromPosition,
-    /// From where it will be free: `busy_s · v + |free_at − origin|`. For a busy robot this
-    /// is where its empty drive really starts, its task's destination.
-    FromFreeAt,
-    /// From where the robot is now, along the static map's shortest path rather than the
-    /// straight line: `busy_s · v + path(position, origin)`, for the decider too, from the
-    /// host's [`Observation::paths`] (the straight line where the host gave none).
-    AlongPath,
-}
-
-impl Reach {
-    /// Where robot `r`'s empty drive starts by this estimate.
-    pub fn start(self, r: &RobotView) -> [f32; 2] {
-        match self {
-            Reach::FromPosition | Reach::AlongPath => r.position,
-            Reach::FromFreeAt => r.free_at,
         }
     }
 }
@@ -93,7 +61,7 @@ pub struct Observation<'a> {
     /// Every other active robot the decider hears about, ascending by id.
     pub others: &'a [RobotView],
     /// Path distances over the static map from the robots' positions to the tasks' origins,
-    /// for policies that estimate reach [`Reach::AlongPath`] (`None` otherwise).
+    /// for policies that ask for them ([`crate::Policy::wants_paths`]; `None` otherwise).
     pub paths: Option<&'a dyn PathOracle>,
 }
 
@@ -133,60 +101,34 @@ impl Observation<'_> {
         self.tasks.iter().filter(|t| t.is_available())
     }
 
-    /// Metres (at max speed) until the soonest of the other robots could be at `origin`: the
-    /// straight line from its position plus its remaining busy time at max speed (+inf with no
-    /// other robot). The estimate `regret`, `lookahead` and `defer` share.
-    pub fn soonest_other_m(&self, origin: [f32; 2]) -> f32 {
-        self.soonest_m(origin, Reach::FromPosition)
-    }
-
-    /// Metres (at max speed) until robot `r` could be at `origin`, by the estimate `reach`.
-    /// A negative or NaN busy time counts as 0, an infinite one keeps it out of reach.
-    pub fn reach_m(&self, r: &RobotView, origin: [f32; 2], reach: Reach) -> f32 {
-        distance(reach.start(r), origin) + self.busy_m(r)
-    }
-
     /// Robot `r`'s remaining busy time as metres at max speed; a negative or NaN busy time
     /// counts as 0, an infinite one stays infinite.
     pub fn busy_m(&self, r: &RobotView) -> f32 {
         r.busy_s.max(0.0) * self.max_speed
     }
 
+    /// Metres (at max speed) until robot `r` could be at `origin`: the straight line from its
+    /// position plus its remaining busy time ([`Observation::busy_m`]). The reach estimate of
+    /// the paper's regret baseline, shared by `regret`, `lookahead` and the wait test.
+    pub fn reach_m(&self, r: &RobotView, origin: [f32; 2]) -> f32 {
+        distance(r.position, origin) + self.busy_m(r)
+    }
+
     /// The least [`Observation::reach_m`] over the other robots (+inf with none).
-    pub fn soonest_m(&self, origin: [f32; 2], reach: Reach) -> f32 {
+    pub fn soonest_other_m(&self, origin: [f32; 2]) -> f32 {
         self.others
             .iter()
-            .map(|r| self.reach_m(r, origin, reach))
+            .map(|r| self.reach_m(r, origin))
             .fold(f32::INFINITY, f32::min)
     }
 
-    /// Metres of empty drive from robot `who` (`None`: the decider, `Some(j)`: `others[j]`) to
-    /// the origin of `tasks[task]`, by the estimate `reach`: along the path of
-    /// [`Observation::paths`] for [`Reach::AlongPath`] when the host gave them, else the straight
-    /// line from [`Reach::start`].
-    pub fn drive_m(&self, task: usize, who: Option<usize>, reach: Reach) -> f32 {
-        if let (Reach::AlongPath, Some(paths)) = (reach, self.paths) {
-            return paths.path_m(task, who);
-        }
-        let start = match who {
-            None => self.me.position,
-            Some(j) => reach.start(&self.others[j]),
-        };
-        distance(start, self.tasks[task].origin)
-    }
-
-    /// Metres (at max speed) until `others[j]` could be at the origin of `tasks[task]`: its
-    /// [`Observation::drive_m`] plus its [`Observation::busy_m`]; the figure of
-    /// [`Observation::reach_m`] wherever the drive is a straight line.
-    pub fn reach_of(&self, task: usize, j: usize, reach: Reach) -> f32 {
-        self.drive_m(task, Some(j), reach) + self.busy_m(&self.others[j])
-    }
-
-    /// The least [`Observation::reach_of`] over the other robots (+inf with none).
-    pub fn soonest_of(&self, task: usize, reach: Reach) -> f32 {
-        (0..self.others.len())
-            .map(|j| self.reach_of(task, j, reach))
-            .fold(f32::INFINITY, f32::min)
+    /// The wait test for one task: true when some other robot would reach `t`'s origin sooner
+    /// than the decider's straight line to it ([`Observation::soonest_other_m`]). A policy may
+    /// claim nothing only while this holds for every available task
+    /// ([`crate::Policy::may_wait`]); for each task the soonest robot never passes it, so the
+    /// fleet cannot stall.
+    pub fn someone_sooner(&self, t: &TaskView) -> bool {
+        distance(self.me.position, t.origin) - self.soonest_other_m(t.origin) > 0.0
     }
 }
 
@@ -216,39 +158,45 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_free_at_reach_starts_the_empty_drive_where_the_robot_will_be_free() {
-        // Busy for 10 s more, 1 m from the origin now, but delivering 13 m away from it.
+    fn reach_counts_the_busy_time_and_the_wait_test_compares_with_the_soonest_other() {
+        // Busy for 10 s more, 1 m from the origin now.
         let busy = RobotView {
             id: 3,
             position: [1.0, 0.0],
             busy_s: 10.0,
-            free_at: [13.0, 0.0],
+        };
+        let origin = [0.0, 0.0];
+        let task = TaskView {
+            id: 1,
+            origin,
+            destination: [0.0, 4.0],
+            pickup_distance_m: 5.0,
+            length_m: 4.0,
+            claimed: false,
         };
         let others = [busy];
-        let o = Observation::for_test(0, [5.0, 5.0], 0.0, &[], &others);
-        let origin = [0.0, 0.0];
-        assert_eq!(o.reach_m(&busy, origin, Reach::FromPosition), 11.0);
-        assert_eq!(o.reach_m(&busy, origin, Reach::FromFreeAt), 23.0);
+        let o = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &others);
+        assert_eq!(o.reach_m(&busy, origin), 11.0);
         assert_eq!(o.soonest_other_m(origin), 11.0);
-        assert_eq!(o.soonest_m(origin, Reach::FromFreeAt), 23.0);
-        // An idle robot is free where it stands: both estimates agree.
-        let idle = RobotView::idle(4, [2.0, 0.0]);
-        for reach in [Reach::FromPosition, Reach::FromFreeAt] {
-            assert_eq!(o.reach_m(&idle, origin, reach), 2.0);
-        }
+        // 5 m away, the decider is sooner than a robot 11 m away by its busy time.
+        assert!(!o.someone_sooner(&task));
+        let idle = [RobotView::idle(4, [2.0, 0.0])];
+        let o = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &idle);
+        assert!(o.someone_sooner(&task));
         // A NaN busy time counts as 0, an infinite one keeps the robot out of reach.
         let nan = RobotView {
             busy_s: f32::NAN,
             ..busy
         };
-        assert_eq!(o.reach_m(&nan, origin, Reach::FromFreeAt), 13.0);
+        assert_eq!(o.reach_m(&nan, origin), 1.0);
         let inf = RobotView {
             busy_s: f32::INFINITY,
             ..busy
         };
-        assert_eq!(o.reach_m(&inf, origin, Reach::FromFreeAt), f32::INFINITY);
+        assert_eq!(o.reach_m(&inf, origin), f32::INFINITY);
         // Nobody else: nobody is sooner.
-        let alone = Observation::for_test(0, [5.0, 5.0], 0.0, &[], &[]);
-        assert_eq!(alone.soonest_m(origin, Reach::FromFreeAt), f32::INFINITY);
+        let alone = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &[]);
+        assert_eq!(alone.soonest_other_m(origin), f32::INFINITY);
+        assert!(!alone.someone_sooner(&task));
     }
 }

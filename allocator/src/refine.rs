@@ -108,7 +108,6 @@ mod tests {
                         id: 100 + id,
                         position: [rnd() * 30.0, rnd() * 30.0],
                         busy_s: rnd() * 10.0,
-                        free_at: [rnd() * 30.0, rnd() * 30.0],
                     })
                     .collect();
                 let ctx = Context {

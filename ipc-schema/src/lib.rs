@@ -1,13 +1,15 @@
 //! Message types and service names shared by every DC-MRTA process.
 //!
-//! The runtime has four iceoryx2 services per run, all below the prefix `dcmrta/<run-id>/`:
+//! The runtime has three iceoryx2 services per run, all below the prefix `dcmrta/<run-id>/`:
 //!
 //! | service    | pattern            | writers → readers  | payload / meaning                 |
 //! |------------|--------------------|--------------------|-----------------------------------|
-//! | `state`    | publish-subscribe  | each agent → world | [`AgentState`]                    |
+//! | `state-K`  | publish-subscribe  | each agent → world | [`AgentState`] (robot K on shard K mod 16) |
 //! | `snapshot` | publish-subscribe  | world → all agents | [`WorldSnapshot`]                 |
-//! | `tick`     | event              | world → agents     | "snapshot k is ready"             |
-//! | `ready`    | event              | agents → world     | "my command for tick k is out"    |
+//! | `ready`    | event              | agents → world     | "the answers you wait for may all be in" |
+//!
+//! "Snapshot k is out" is not an iceoryx2 event: the world rings a futex word in a shared page
+//! (`ipc_transport::TickBell`), which wakes every agent with one system call.
 //!
 //! Every payload is `#[repr(C)]`, fixed size, without heap or pointers, so that it can live in
 //! shared memory and be read in place by any process. Sizes are pinned by a test; a change of
@@ -20,7 +22,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the message layout; bumped on every change of any payload.
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
 pub const MAX_ROBOTS: usize = 1024;
@@ -118,7 +120,7 @@ impl EpisodeState {
 /// One agent's output for one tick (service [`service::STATE`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::AgentState::v3")]
+#[type_name("dcmrta::AgentState::v4")]
 pub struct AgentState {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -144,6 +146,9 @@ pub struct AgentState {
     pub decision_us: u32,
     /// Estimated time until this robot is free again (delivers its task); seconds, >= 0.
     pub busy_s: f32,
+    /// The digest of the scenario the agent loaded (map, values, starts, tasks); the world
+    /// refuses a hello whose digest differs from its own.
+    pub scenario_digest: u64,
 }
 
 impl Default for AgentState {
@@ -161,6 +166,7 @@ impl Default for AgentState {
             claim_tick: 0,
             decision_us: 0,
             busy_s: 0.0,
+            scenario_digest: 0,
         }
     }
 }
@@ -168,7 +174,7 @@ impl Default for AgentState {
 /// One robot's body as the world sees it.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::Body::v3")]
+#[type_name("dcmrta::Body::v4")]
 pub struct Body {
     /// Robot id; equals the index in [`WorldSnapshot::bodies`].
     pub id: u32,
@@ -192,10 +198,6 @@ pub struct Body {
     pub claim_tick: u64,
     /// The robot's relayed estimate of its time until free; seconds.
     pub busy_s: f32,
-    /// Where the robot will be free: the destination of its booked task, else of the task it
-    /// claims, else its position (filled in by the world from its task book, not relayed);
-    /// metres, world frame.
-    pub free_at: [f32; 2],
     /// Reserved, zero.
     pub reserved2: u32,
 }
@@ -214,7 +216,6 @@ impl Default for Body {
             claim_eta_s: 0.0,
             claim_tick: 0,
             busy_s: 0.0,
-            free_at: [0.0; 2],
             reserved2: 0,
         }
     }
@@ -223,7 +224,7 @@ impl Default for Body {
 /// One open (released, unbooked) task.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::TaskEntry::v3")]
+#[type_name("dcmrta::TaskEntry::v4")]
 pub struct TaskEntry {
     /// Task id, unique in the episode.
     pub id: u32,
@@ -256,7 +257,7 @@ impl Default for TaskEntry {
 /// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::GridIndex::v3")]
+#[type_name("dcmrta::GridIndex::v4")]
 pub struct GridIndex {
     /// Lower corner of cell (0, 0); metres, world frame.
     pub origin: [f32; 2],
@@ -277,7 +278,7 @@ pub struct GridIndex {
 /// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::WorldSnapshot::v3")]
+#[type_name("dcmrta::WorldSnapshot::v4")]
 pub struct WorldSnapshot {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -297,6 +298,9 @@ pub struct WorldSnapshot {
     pub n_tasks: u32,
     /// Process id of the world (agents watch it, so they leave the moment it dies).
     pub world_pid: u32,
+    /// The digest of the world's scenario; an agent whose own differs leaves with an error
+    /// naming both.
+    pub scenario_digest: u64,
     /// Every robot, indexed by id.
     pub bodies: [Body; MAX_ROBOTS],
     /// The open tasks, ascending by id.
@@ -306,7 +310,7 @@ pub struct WorldSnapshot {
 }
 
 impl WorldSnapshot {
-    /// A zeroed snapshot on the heap (it is ~60 KiB: never build one on the stack).
+    /// A zeroed snapshot on the heap (it is ~78 KiB: never build one on the stack).
     pub fn boxed() -> Box<Self> {
         // SAFETY: every field is an integer, float or array of them (or of such structs), for
         // which all-zero bytes are a valid value.
@@ -376,9 +380,9 @@ mod tests {
 
     #[test]
     fn layouts_are_pinned_for_the_schema_version() {
-        assert_eq!(SCHEMA_VERSION, 3);
-        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (56, 8));
-        assert_eq!((size_of::<Body>(), align_of::<Body>()), (64, 8));
+        assert_eq!(SCHEMA_VERSION, 4);
+        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (64, 8));
+        assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
         assert_eq!(
             size_of::<GridIndex>(),
@@ -387,7 +391,7 @@ mod tests {
         assert_eq!(align_of::<WorldSnapshot>(), 8);
         assert_eq!(
             size_of::<WorldSnapshot>(),
-            40 + 64 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+            48 + 56 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
         );
     }
 
@@ -395,8 +399,8 @@ mod tests {
     fn type_names_are_explicit_and_versioned() {
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v3");
-            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v3");
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v4");
+            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v4");
         }
     }
 

@@ -23,11 +23,14 @@ pub enum Violation {
     BadStatus,
     /// A message whose pid differs from the robot's registered process (spoofing).
     ForeignSender,
+    /// A hello whose scenario digest differs from the world's: the agent loaded another
+    /// scenario (map, values, starts or tasks) and is not admitted.
+    ScenarioMismatch,
 }
 
 impl Violation {
     /// Every kind, for reports.
-    pub const ALL: [Violation; 8] = [
+    pub const ALL: [Violation; 9] = [
         Violation::SchemaVersion,
         Violation::UnknownRobot,
         Violation::WrongTick,
@@ -36,6 +39,7 @@ impl Violation {
         Violation::BadClaim,
         Violation::BadStatus,
         Violation::ForeignSender,
+        Violation::ScenarioMismatch,
     ];
 
     /// Snake-case name used in result files.
@@ -49,6 +53,7 @@ impl Violation {
             Violation::BadClaim => "bad_claim",
             Violation::BadStatus => "bad_status",
             Violation::ForeignSender => "foreign_sender",
+            Violation::ScenarioMismatch => "scenario_mismatch",
         }
     }
 }

@@ -18,13 +18,16 @@ use ipc_schema::{AgentState, BodyStatus, EpisodeState};
 use ipc_transport::iceoryx2::identifiers::UniquePublisherId;
 use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
-use ipc_transport::{Error, PidWatch, RunSpace, Services, TickBell, WorldPorts};
+use ipc_transport::{PidWatch, RunSpace, Services, TickBell, WorldPorts};
 
 use crate::metrics::Violation;
 use crate::progress::EpisodeProgress;
 use crate::referee::{Outcome, Receipt, World};
 use crate::results::{RunInfo, Summary, write_all};
 use crate::scenario::{Mode, Scenario};
+
+/// Any failure of the process, boxed (`ipc_transport::Error` converts into it with `?`).
+type Error = Box<dyn std::error::Error + Send + Sync>;
 
 /// How the world process runs.
 #[derive(Clone, Debug)]
@@ -429,6 +432,16 @@ fn drain(
             // its zombie pid would pass the pidfd check, so it must not re-admit the failed robot.
             let hello = msg.status == BodyStatus::Waiting as u8;
             if waiting && hello && msg.schema_version == ipc_schema::SCHEMA_VERSION {
+                if msg.scenario_digest != world.scenario_digest() {
+                    world.record_violation(Violation::ScenarioMismatch);
+                    tracing::error!(
+                        "robot {id} (pid {}): refused, its scenario digest {:016x} differs from the world's {:016x} (another scenario file, map, seed or override)",
+                        msg.pid,
+                        msg.scenario_digest,
+                        world.scenario_digest()
+                    );
+                    continue;
+                }
                 if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
                     owners[id as usize] = Some(origin);
                 } else {

@@ -127,6 +127,8 @@ impl std::error::Error for NoRoom {}
 #[derive(Clone, Debug)]
 pub struct World {
     scenario: Scenario,
+    /// [`Scenario::digest`], computed once.
+    digest: u64,
     robots: Vec<RobotSlot>,
     answers: Vec<Option<AgentState>>,
     book: TaskBook,
@@ -175,6 +177,7 @@ impl World {
         book.refill(0.0);
         Ok(Self {
             scenario: scenario.clone(),
+            digest: scenario.digest(),
             answers: vec![None; robots.len()],
             robots,
             book,
@@ -189,6 +192,12 @@ impl World {
     /// The scenario this episode runs.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
+    }
+
+    /// The digest of the episode's scenario ([`Scenario::digest`]), which every agent's hello
+    /// must carry.
+    pub fn scenario_digest(&self) -> u64 {
+        self.digest
     }
 
     /// The current tick k (the snapshot being answered).

@@ -169,7 +169,7 @@ pub struct TasksSection {
 #[serde(default, deny_unknown_fields)]
 pub struct PolicySection {
     /// Task-allocation policy of every robot: `nearest`, `regret`, `auction`, `auction-line`,
-    /// `lookahead`, `attention` or `defer` (an experiment).
+    /// `lookahead` or `attention`.
     pub name: String,
     /// Weights of the `attention` policy: a `.safetensors` file with its `.json` config beside
     /// it; relative paths are relative to the scenario file. Empty (the default): the weights
@@ -477,6 +477,72 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// A 64-bit digest (FNV-1a) of everything that decides the episode: the checked values with
+    /// overrides applied, the map's cells, the start cells and the task list. File paths count
+    /// by their file name only, so processes started from other folders agree. Every agent
+    /// sends it and the world refuses an agent whose digest differs from its own.
+    pub fn digest(&self) -> u64 {
+        let mut file = self.file.clone();
+        for p in [
+            &mut file.map.path,
+            &mut file.policy.weights,
+            &mut file.robots.scen,
+            &mut file.tasks.file,
+        ] {
+            *p = p.file_name().map(PathBuf::from).unwrap_or_default();
+        }
+        let mut h = Fnv1a::default();
+        h.write(
+            serde_json::to_string(&file)
+                .expect("a scenario file serializes")
+                .as_bytes(),
+        );
+        let m = &self.map;
+        h.write_u64(m.width as u64);
+        h.write_u64(m.height as u64);
+        h.write(&m.cell_size.to_le_bytes());
+        for row in 0..m.height {
+            for col in 0..m.width {
+                h.write(&[m.is_free((col, row)) as u8]);
+            }
+        }
+        for &(c, r) in self.starts.iter().flatten() {
+            h.write_u64(c as u64);
+            h.write_u64(r as u64);
+        }
+        for t in self.task_list.iter().flatten() {
+            h.write_u64(t.id as u64);
+            for v in [t.origin.x, t.origin.y, t.destination.x, t.destination.y] {
+                h.write(&v.to_le_bytes());
+            }
+            h.write(&t.release_s.to_le_bytes());
+        }
+        h.0
+    }
+}
+
+/// FNV-1a, 64 bits: a stable digest (the same on every machine and build).
+struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.write(&v.to_le_bytes());
+    }
+}
+
 /// The start cells of `robots.scen` and the tasks of `tasks.file`, each `None` where not set.
 type Lists = (Option<Vec<Cell>>, Option<Vec<TaskSpec>>);
 
@@ -637,6 +703,34 @@ mod tests {
     fn load(text: &str) -> Result<Scenario, ScenarioError> {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/x.toml");
         Scenario::from_toml(text, &path, &Overrides::default())
+    }
+
+    #[test]
+    fn the_digest_follows_what_decides_the_episode_and_not_the_folder() {
+        let text = "[map]\npath = \"../maps/tight_64.map\"\n";
+        let a = load(text).unwrap();
+        assert_eq!(a.digest(), load(text).unwrap().digest());
+        // The same files reached from another folder: the same digest.
+        let other = Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps/y.toml");
+        let b = Scenario::from_toml(
+            "[map]\npath = \"tight_64.map\"\n",
+            &other,
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(a.digest(), b.digest());
+        // Another seed, another robot count or another map: another digest.
+        let seed = Overrides {
+            seed: Some(9),
+            ..Overrides::default()
+        };
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/x.toml");
+        let c = Scenario::from_toml(text, &path, &seed).unwrap();
+        assert_ne!(a.digest(), c.digest());
+        let d = load("[map]\npath = \"../maps/tight_64.map\"\n[robots]\ncount = 11\n").unwrap();
+        assert_ne!(a.digest(), d.digest());
+        let e = load("[map]\npath = \"../maps/open_64.map\"\n").unwrap();
+        assert_ne!(a.digest(), e.digest());
     }
 
     #[test]

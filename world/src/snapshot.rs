@@ -34,6 +34,7 @@ impl World {
         out.time_s = self.time_s();
         out.dt = f.sim.dt_s;
         out.world_pid = std::process::id();
+        out.scenario_digest = self.scenario_digest();
         let robots = self.robots();
         out.n_bodies = robots.len() as u32;
         for (id, (r, b)) in robots.iter().zip(out.bodies.iter_mut()).enumerate() {
@@ -41,17 +42,6 @@ impl World {
                 Some((t, c)) => (t, c.tick, c.eta_s),
                 None => (NO_TASK, 0, 0.0),
             };
-            // Where it will be free: the destination of the task it works on (booked, else
-            // claimed), from the world's own book, so no agent can misreport it.
-            let job = if r.task != NO_TASK {
-                r.task
-            } else {
-                claim_task
-            };
-            let free_at = self
-                .book()
-                .get(job)
-                .map_or(r.position, |rec| rec.spec.destination);
             *b = Body {
                 id: id as u32,
                 status: r.status as u8,
@@ -64,7 +54,6 @@ impl World {
                 claim_eta_s,
                 claim_tick,
                 busy_s: r.busy_s,
-                free_at: free_at.into(),
                 reserved2: 0,
             };
         }

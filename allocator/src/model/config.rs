@@ -28,58 +28,17 @@ pub struct AttentionConfig {
     #[serde(default)]
     pub lookahead_prior: bool,
     /// A "wait" slot after the tasks: the decider may claim nothing this time and decide again
-    /// later, where every available task has another robot that would reach it sooner (the
-    /// condition of the `defer` rule, so the fleet cannot stall). Its logit is the log-sum-exp
-    /// of the task logits plus a learned gate (`decoder` module). Configs written before this
-    /// field existed load as `false`.
+    /// later, where every available task has another robot that would reach it sooner
+    /// ([`crate::Observation::someone_sooner`], so the fleet cannot stall). Its logit is the
+    /// log-sum-exp of the task logits plus a learned gate (`decoder` module). Configs written
+    /// before this field existed load as `false`.
     #[serde(default)]
     pub wait_action: bool,
-    /// Estimate how soon another robot could reach a task from where it will be free (its
-    /// task's destination) instead of from where it is ([`crate::observation::Reach`]); this
-    /// feeds the task→robot attention bias, the yielding prior and the wait slot's test.
-    /// Configs written before this field existed load as `false`, and `false` is not written,
-    /// so the configs of earlier models come out byte-identical.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub reach_from_free_at: bool,
-    /// Estimate how soon a robot could reach a task along the static map's shortest path from
-    /// where it is, for the decider and every other robot alike, instead of the straight line
-    /// ([`crate::observation::Reach::AlongPath`]; the host supplies the distances). Feeds the
-    /// same three terms as `reach_from_free_at`, with which it cannot be combined. Configs
-    /// written before this field existed load as `false`, and `false` is not written.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub reach_along_path: bool,
-    /// Open the wait slot only where the decider is outbid: a sequential auction among it and
-    /// the robots it knows sells every available task to another robot before it wins one
-    /// ([`crate::policy::outbid`]), instead of wherever each task alone has a sooner robot.
-    /// Needs `wait_action`. Configs written before this field existed load as `false`, and
-    /// `false` is not written.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub wait_if_outbid: bool,
 }
 
 impl AttentionConfig {
     /// The current config format.
     pub const VERSION: u32 = 1;
-
-    /// The reach estimate the features use.
-    pub fn reach(&self) -> crate::observation::Reach {
-        if self.reach_along_path {
-            crate::observation::Reach::AlongPath
-        } else if self.reach_from_free_at {
-            crate::observation::Reach::FromFreeAt
-        } else {
-            crate::observation::Reach::FromPosition
-        }
-    }
-
-    /// The test that opens the wait slot.
-    pub fn wait_test(&self) -> crate::model::WaitTest {
-        if self.wait_if_outbid {
-            crate::model::WaitTest::Outbid
-        } else {
-            crate::model::WaitTest::EveryTaskSooner
-        }
-    }
 
     /// Checks every field; the message names the field.
     pub fn check(&self) -> Result<(), String> {
@@ -116,15 +75,6 @@ impl AttentionConfig {
                 self.distance_scale_m
             ));
         }
-        if self.reach_from_free_at && self.reach_along_path {
-            return Err(
-                "reach_along_path: cannot be combined with reach_from_free_at (choose one reach)"
-                    .into(),
-            );
-        }
-        if self.wait_if_outbid && !self.wait_action {
-            return Err("wait_if_outbid: needs wait_action (a wait slot to open)".into());
-        }
         Ok(())
     }
 }
@@ -140,9 +90,6 @@ impl Default for AttentionConfig {
             tanh_clip: 10.0,
             distance_scale_m: 32.0,
             lookahead_prior: false,
-            reach_from_free_at: false,
-            reach_along_path: false,
-            wait_if_outbid: false,
             wait_action: false,
         }
     }

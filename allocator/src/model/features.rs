@@ -13,20 +13,16 @@
 //! still has to cover before it could reach the task's origin (`|s_r − o_t| + busy_r · v`), and
 //! task→task, the distance from task i's destination to task j's origin (how well j chains
 //! after i). The drive's start `s_r` is the robot's position (the regret baseline's estimate,
-//! [`Reach::FromPosition`]) or, for models with `reach_from_free_at`, where it will be free,
-//! its task's destination ([`Reach::FromFreeAt`]).
+//! [`Observation::reach_m`]).
 //!
 //! Two more numbers serve the decoder's wait slot ([`super::AttentionConfig::wait_action`]):
 //! whether the decider may wait at all (every available task has another robot that would reach
-//! it sooner, the `defer` rule's test), and how long it would wait (the longest, over the
-//! available tasks, of the least busy distance among the robots sooner than it). With
-//! [`WaitTest::Outbid`] (models with `wait_if_outbid`) the decider may wait only where a
-//! sequential auction sells every available task to a sooner robot ([`crate::policy::outbid`]),
-//! and it would wait for the largest busy distance among the winners.
+//! it sooner, [`Observation::someone_sooner`]), and how long it would wait (the longest, over
+//! the available tasks, of the least busy distance among the robots sooner than it).
 
 use candle_core::{Device, Result, Tensor};
 
-use crate::observation::{Observation, Reach, distance};
+use crate::observation::{Observation, distance};
 
 /// Features per task.
 pub const TASK_FEATURES: usize = 9;
@@ -43,17 +39,6 @@ pub const MASKED: f32 = -1.0e4;
 /// the yielding prior and the wait test still count every robot. The network was trained
 /// with at most 99 others, so every fleet of up to 129 robots is encoded whole.
 pub const ATTENDED_ROBOTS: usize = 128;
-
-/// Which test opens the wait slot ([`Encoded::may_wait`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum WaitTest {
-    /// Every available task has another robot that would reach it sooner (the `defer` rule's
-    /// test, [`crate::policy::defer::someone_sooner_at`]).
-    #[default]
-    EveryTaskSooner,
-    /// The decider is outbid for every available task ([`crate::policy::outbid::outbid`]).
-    Outbid,
-}
 
 /// One observation as plain numbers, ready to be batched.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,12 +63,10 @@ pub struct Encoded {
     /// `ids.len() × ids.len()`: scaled distance from task i's destination to task j's origin.
     pub task_task: Vec<f32>,
     /// True when the decider may wait: every available task has another robot that would
-    /// reach it sooner ([`crate::policy::defer::someone_sooner`]), or, by
-    /// [`WaitTest::Outbid`], the decider is outbid for every one.
+    /// reach it sooner ([`Observation::someone_sooner`]).
     pub may_wait: bool,
     /// Scaled busy distance the decider would wait for: over the available tasks, the largest
-    /// of the least `busy_s · v` among the robots sooner than it (by [`WaitTest::Outbid`]: the
-    /// largest among the auction's winners); 0 when it may not wait.
+    /// of the least `busy_s · v` among the robots sooner than it; 0 when it may not wait.
     pub wait_for: f32,
 }
 
@@ -108,15 +91,8 @@ pub(crate) fn scaled(d: f32, scale: f32) -> f32 {
     }
 }
 
-/// The features of `obs`, distances divided by `scale_m` (> 0); how soon another robot could
-/// reach a task (the task→robot term and the wait test) is estimated by `reach`; the wait slot
-/// opens by [`WaitTest::EveryTaskSooner`].
-pub fn encode(obs: &Observation, scale_m: f32, reach: Reach) -> Encoded {
-    encode_with(obs, scale_m, reach, WaitTest::EveryTaskSooner)
-}
-
-/// [`encode`] with the wait slot opened by `wait_test`.
-pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: WaitTest) -> Encoded {
+/// The features of `obs`, distances divided by `scale_m` (> 0).
+pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
     let me = obs.me.position;
     let v = if obs.max_speed.is_finite() && obs.max_speed > 0.0 {
         obs.max_speed
@@ -159,14 +135,14 @@ pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: Wai
         ]);
     }
     let mut task_robot = Vec::with_capacity(nt * nr);
-    for t in 0..nt {
-        for (j, r) in obs.others.iter().enumerate() {
+    for t in obs.tasks {
+        for r in obs.others {
             let busy = if r.busy_s.is_finite() {
                 r.busy_s.max(0.0)
             } else {
                 0.0
             };
-            task_robot.push(scaled(obs.drive_m(t, Some(j), reach) + busy * v, scale_m));
+            task_robot.push(scaled(distance(r.position, t.origin) + busy * v, scale_m));
         }
     }
     let mut task_task = Vec::with_capacity(nt * nt);
@@ -175,10 +151,7 @@ pub fn encode_with(obs: &Observation, scale_m: f32, reach: Reach, wait_test: Wai
             task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
-    let (may_wait, wait_for) = match wait_test {
-        WaitTest::EveryTaskSooner => wait_features(obs, v, reach),
-        WaitTest::Outbid => outbid_features(obs, reach),
-    };
+    let (may_wait, wait_for) = wait_features(obs, v);
     let soonest: Vec<f32> = (0..nt)
         .map(|t| {
             task_robot[t * nr..(t + 1) * nr]
@@ -247,16 +220,8 @@ fn attend(
     (ATTENDED_ROBOTS, kept_robots, kept_pairs)
 }
 
-/// `(may_wait, wait_for)` by [`WaitTest::Outbid`], unscaled (metres at max speed).
-fn outbid_features(obs: &Observation, reach: Reach) -> (bool, f32) {
-    match crate::policy::outbid::outbid(obs, reach) {
-        Some(busy) => (true, busy),
-        None => (false, 0.0),
-    }
-}
-
 /// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`).
-fn wait_features(obs: &Observation, v: f32, reach: Reach) -> (bool, f32) {
+fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
     let busy = |r: &crate::observation::RobotView| {
         if r.busy_s.is_finite() {
             r.busy_s.max(0.0) * v
@@ -266,21 +231,17 @@ fn wait_features(obs: &Observation, v: f32, reach: Reach) -> (bool, f32) {
     };
     let mut any = false;
     let mut wait_for = 0.0f32;
-    for (i, t) in obs.tasks.iter().enumerate() {
-        if !t.is_available() {
-            continue;
-        }
+    for t in obs.available() {
         any = true;
-        if !crate::policy::defer::someone_sooner_at(obs, i, reach) {
+        if !obs.someone_sooner(t) {
             return (false, 0.0);
         }
-        let mine = obs.drive_m(i, None, reach);
+        let mine = distance(obs.me.position, t.origin);
         let least = obs
             .others
             .iter()
-            .enumerate()
-            .filter(|&(j, r)| obs.drive_m(i, Some(j), reach) + busy(r) < mine)
-            .map(|(_, r)| busy(r))
+            .filter(|r| distance(r.position, t.origin) + busy(r) < mine)
+            .map(busy)
             .fold(f32::INFINITY, f32::min);
         if least.is_finite() {
             wait_for = wait_for.max(least);

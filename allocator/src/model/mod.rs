@@ -31,7 +31,7 @@ pub mod features;
 mod wait_reach;
 
 pub use config::AttentionConfig;
-pub use features::{Batch, Encoded, WaitTest, batch, encode, encode_with};
+pub use features::{Batch, Encoded, batch, encode};
 pub use wait_reach::WaitReach;
 
 use std::path::{Path, PathBuf};

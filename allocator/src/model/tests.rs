@@ -1,5 +1,5 @@
 use super::*;
-use crate::observation::{Observation, Reach, RobotView, TaskView, distance};
+use crate::observation::{Observation, RobotView, TaskView};
 
 fn small_cfg() -> AttentionConfig {
     AttentionConfig {
@@ -29,7 +29,6 @@ fn case(n_tasks: usize, n_robots: usize, seed: u64) -> (Vec<TaskView>, Vec<Robot
             id: 100 + i as u32,
             position: [f(30.0), f(30.0)],
             busy_s: if i % 2 == 0 { 0.0 } else { f(20.0) },
-            free_at: [f(30.0), f(30.0)],
         })
         .collect();
     (tasks, robots)
@@ -69,7 +68,7 @@ fn every_variable_gets_a_finite_gradient_with(cfg: AttentionConfig) {
         .collect();
     let encs: Vec<Encoded> = cases
         .iter()
-        .map(|(t, r)| encode(&obs(t, r), cfg.distance_scale_m, Reach::FromPosition))
+        .map(|(t, r)| encode(&obs(t, r), cfg.distance_scale_m))
         .collect();
     let refs: Vec<&Encoded> = encs.iter().collect();
     let b = batch(&refs, &Device::Cpu).unwrap();
@@ -105,8 +104,8 @@ fn masked_and_padded_tasks_get_no_probability() {
     let (_, model) = AttentionModel::init(&cfg, 1).unwrap();
     let (t1, r1) = case(5, 3, 1);
     let (t2, r2) = case(8, 0, 2);
-    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m, Reach::FromPosition);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
     let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
     let p: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
         .unwrap()
@@ -127,8 +126,8 @@ fn batching_does_not_change_a_decision() {
     let (_, model) = AttentionModel::init(&cfg, 2).unwrap();
     let (t1, r1) = case(4, 2, 5);
     let (t2, r2) = case(10, 7, 6);
-    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m, Reach::FromPosition);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
+    let e1 = encode(&obs(&t1, &r1), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
     let alone: Vec<f32> = model
         .forward(&batch(&[&e1], &Device::Cpu).unwrap())
         .unwrap()
@@ -155,7 +154,7 @@ fn same_seed_same_weights_and_save_load_round_trip() {
     let (_, b) = AttentionModel::init(&cfg, 42).unwrap();
     let (_, c) = AttentionModel::init(&cfg, 43).unwrap();
     let (t, r) = case(7, 4, 9);
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
     let bt = batch(&[&e], &Device::Cpu).unwrap();
     let out = |m: &AttentionModel| -> Vec<f32> {
         m.forward(&bt)
@@ -192,7 +191,7 @@ fn large_window_and_many_robots() {
     let cfg = AttentionConfig::default();
     let (_, model) = AttentionModel::init(&cfg, 4).unwrap();
     let (t, r) = case(64, 1000, 3);
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
     let l: Vec<f32> = model
         .forward(&batch(&[&e], &Device::Cpu).unwrap())
         .unwrap()
@@ -219,7 +218,6 @@ fn a_case_where_the_decider_may_wait() -> (Vec<TaskView>, Vec<RobotView>) {
         id,
         position: [x, 24.0],
         busy_s,
-        free_at: [x, 24.0],
     };
     (
         vec![task(1, 5.0), task(2, 9.0)],
@@ -240,10 +238,10 @@ fn wait_cfg() -> AttentionConfig {
 }
 
 #[test]
-fn wait_features_follow_the_defer_rule() {
+fn wait_features_follow_the_wait_test() {
     let (t, r) = a_case_where_the_decider_may_wait();
     let o = obs(&t, &r);
-    let e = encode(&o, 32.0, Reach::FromPosition);
+    let e = encode(&o, 32.0);
     assert!(e.may_wait);
     // Both tasks have an idle robot 1 m away: the decider would wait for nobody busy.
     assert_eq!(e.wait_for, 0.0);
@@ -252,137 +250,15 @@ fn wait_features_follow_the_defer_rule() {
         position: [7.0, 24.5],
         ..r[2]
     }];
-    let e2 = encode(&obs(&t, &r2), 32.0, Reach::FromPosition);
+    let e2 = encode(&obs(&t, &r2), 32.0);
     assert!(e2.may_wait);
     assert!((e2.wait_for - 4.0 / 32.0).abs() < 1e-6, "{}", e2.wait_for);
     // Against the rule itself on random cases.
     for seed in 0..200 {
         let (t, r) = case(6, 5, seed);
         let o = obs(&t, &r);
-        let rule = o.available().next().is_some()
-            && o.available()
-                .all(|t| crate::policy::defer::someone_sooner(&o, t));
-        assert_eq!(
-            encode(&o, 32.0, Reach::FromPosition).may_wait,
-            rule,
-            "seed {seed}"
-        );
-    }
-}
-
-#[test]
-fn the_free_at_reach_judges_a_busy_robot_from_where_it_will_be_free() {
-    let (t, mut r) = a_case_where_the_decider_may_wait();
-    assert_eq!(r[1].position, [9.0, 24.0]);
-    // Every robot is now busy, the two beside the origins too, and all deliver far away: from
-    // where they stand they are sooner, from where they will be free they are not.
-    for robot in &mut r {
-        robot.busy_s = 4.0;
-        robot.free_at = [60.0, 60.0];
-    }
-    let o = obs(&t, &r);
-    let near = encode(&o, 32.0, Reach::FromPosition);
-    let far = encode(&o, 32.0, Reach::FromFreeAt);
-    assert!(near.may_wait);
-    assert!(!far.may_wait, "nobody is sooner from (60, 60)");
-    // The task→robot bias of that robot moves from its position to its free-at point.
-    let nr = r.len();
-    let (want_near, want_far) = (
-        (1.0 + 4.0) / 32.0,
-        (distance([60.0, 60.0], t[1].origin) + 4.0) / 32.0,
-    );
-    assert!((near.task_robot[nr + 1] - want_near).abs() < 1e-6);
-    assert!((far.task_robot[nr + 1] - want_far.min(features::FAR)).abs() < 1e-6);
-    // Both estimates match the defer rule's test under the same estimate.
-    for seed in 0..200 {
-        let (t, r) = case(6, 5, seed);
-        let o = obs(&t, &r);
-        for reach in [Reach::FromPosition, Reach::FromFreeAt] {
-            let rule = o.available().next().is_some()
-                && o.available()
-                    .all(|t| crate::policy::defer::someone_sooner_by(&o, t, reach));
-            assert_eq!(encode(&o, 32.0, reach).may_wait, rule, "seed {seed}");
-        }
-    }
-}
-
-#[test]
-fn the_path_reach_reads_the_hosts_table_for_the_decider_and_every_other_robot() {
-    let (t, r) = a_case_where_the_decider_may_wait();
-    // Straight lines: the idle robots beside the origins are sooner, the decider may wait.
-    let o = obs(&t, &r);
-    assert!(encode(&o, 32.0, Reach::FromPosition).may_wait);
-    // Along the paths a shelf stands between those two robots and the origins (30 m each),
-    // while the decider's own path is 21 m: nobody is sooner, and the bias follows the table.
-    let row = 1 + r.len();
-    let mut table = vec![0f32; t.len() * row];
-    for i in 0..t.len() {
-        table[i * row] = 21.0;
-        table[i * row + 1] = 30.0;
-        table[i * row + 2] = 30.0;
-        table[i * row + 3] = distance(r[2].position, t[i].origin) + 2.0;
-    }
-    let pt = crate::PathTable {
-        others: r.len(),
-        metres: &table,
-    };
-    let o = Observation {
-        paths: Some(&pt),
-        ..obs(&t, &r)
-    };
-    let along = encode(&o, 32.0, Reach::AlongPath);
-    assert!(
-        !along.may_wait,
-        "the decider is the soonest along the paths"
-    );
-    for i in 0..t.len() {
-        for j in 0..r.len() {
-            let want = (table[i * row + 1 + j] + r[j].busy_s * o.max_speed) / 32.0;
-            let got = along.task_robot[i * r.len() + j];
-            assert!(
-                (got - want.min(features::FAR)).abs() < 1e-6,
-                "task {i} robot {j}"
-            );
-        }
-    }
-    // The other estimates ignore the table: their features are those without it.
-    for reach in [Reach::FromPosition, Reach::FromFreeAt] {
-        assert_eq!(encode(&o, 32.0, reach), encode(&obs(&t, &r), 32.0, reach));
-    }
-    // Without a table the path reach is the straight line.
-    assert_eq!(
-        encode(&obs(&t, &r), 32.0, Reach::AlongPath),
-        encode(&obs(&t, &r), 32.0, Reach::FromPosition)
-    );
-    // With the table it agrees with the defer rule's test under the same estimate, on random
-    // cases whose path distances are the straight lines stretched by random detours.
-    for seed in 0..200 {
-        let (t, r) = case(6, 5, seed);
-        let row = 1 + r.len();
-        let mut table = Vec::with_capacity(t.len() * row);
-        for (i, task) in t.iter().enumerate() {
-            table.push(distance([5.0, 5.0], task.origin) * 1.4);
-            for (j, robot) in r.iter().enumerate() {
-                let detour = 1.0 + ((i * 7 + j * 3 + seed as usize) % 5) as f32 * 0.2;
-                table.push(distance(robot.position, task.origin) * detour);
-            }
-        }
-        let pt = crate::PathTable {
-            others: r.len(),
-            metres: &table,
-        };
-        let o = Observation {
-            paths: Some(&pt),
-            ..obs(&t, &r)
-        };
-        let rule = o.available().next().is_some()
-            && o.available()
-                .all(|t| crate::policy::defer::someone_sooner_by(&o, t, Reach::AlongPath));
-        assert_eq!(
-            encode(&o, 32.0, Reach::AlongPath).may_wait,
-            rule,
-            "seed {seed}"
-        );
+        let rule = o.available().next().is_some() && o.available().all(|t| o.someone_sooner(t));
+        assert_eq!(encode(&o, 32.0).may_wait, rule, "seed {seed}");
     }
 }
 
@@ -405,8 +281,8 @@ fn the_wait_slot_takes_sigma_of_the_gate_and_the_tasks_keep_their_proportions() 
         ..t[0]
     });
     let r2 = r.clone();
-    let e1 = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
-    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m, Reach::FromPosition);
+    let e1 = encode(&obs(&t, &r), cfg.distance_scale_m);
+    let e2 = encode(&obs(&t2, &r2), cfg.distance_scale_m);
     assert!(e1.may_wait && !e2.may_wait);
     let b = batch(&[&e1, &e2], &Device::Cpu).unwrap();
     let with: Vec<Vec<f32>> = candle_nn::ops::softmax(&model.forward(&b).unwrap(), 1)
@@ -450,7 +326,7 @@ fn the_wait_gate_gets_a_finite_gradient_too() {
     let (t, mut r) = a_case_where_the_decider_may_wait();
     assert_eq!(r[1].position, [9.0, 24.0]);
     r[0].busy_s = 0.3; // a busy robot to wait for, so the busy distance enters
-    let e = encode(&obs(&t, &r), cfg.distance_scale_m, Reach::FromPosition);
+    let e = encode(&obs(&t, &r), cfg.distance_scale_m);
     let b = batch(&[&e], &Device::Cpu).unwrap();
     let logp = model.log_probs(&b).unwrap();
     // Claiming task 0 rather than waiting: d/dg log(1 − σ(g)) = −σ(g), large with the gate open.
@@ -477,107 +353,23 @@ fn the_wait_gate_gets_a_finite_gradient_too() {
 }
 
 #[test]
-fn configs_without_the_newer_fields_load_as_before() {
-    // The shape of a config written before `lookahead_prior`, `wait_action` and
-    // `reach_from_free_at` existed.
+fn configs_without_the_newer_fields_load_as_before_and_retired_fields_are_named() {
+    // The shape of a config written before `lookahead_prior` and `wait_action` existed.
     let old = r#"{"version": 1, "d_model": 32, "heads": 4, "layers": 2, "ff_hidden": 64,
         "tanh_clip": 10.0, "distance_scale_m": 32.0}"#;
     let cfg: AttentionConfig = serde_json::from_str(old).unwrap();
-    // The old config with one of the newer flags set.
-    let with = |field: &str| -> AttentionConfig {
-        serde_json::from_str(&old.replace(
+    assert!(!cfg.lookahead_prior && !cfg.wait_action);
+    assert_eq!(cfg.check(), Ok(()));
+    // A field that no shipped model uses any more is refused, and the error names it.
+    for retired in ["reach_from_free_at", "reach_along_path", "wait_if_outbid"] {
+        let err = serde_json::from_str::<AttentionConfig>(&old.replace(
             "\"distance_scale_m\": 32.0",
-            &format!("\"distance_scale_m\": 32.0, \"{field}\": true"),
+            &format!("\"distance_scale_m\": 32.0, \"{retired}\": true"),
         ))
-        .unwrap()
-    };
-    assert!(!cfg.lookahead_prior && !cfg.wait_action && !cfg.reach_from_free_at);
-    assert_eq!(cfg.reach(), Reach::FromPosition);
-    let new = with("reach_from_free_at");
-    assert_eq!(new.reach(), Reach::FromFreeAt);
-    // `false` is not written, so an earlier model's config is written back as it was.
-    let written = serde_json::to_string(&cfg).unwrap();
-    assert!(!written.contains("reach_from_free_at"), "{written}");
-    assert!(
-        serde_json::to_string(&new)
-            .unwrap()
-            .contains("\"reach_from_free_at\":true")
-    );
-    assert!(!written.contains("reach_along_path"), "{written}");
-    let along = with("reach_along_path");
-    assert_eq!(along.reach(), Reach::AlongPath);
-    assert_eq!(along.check(), Ok(()));
-    // The two reaches exclude each other, and the message names the field.
-    let both = AttentionConfig {
-        reach_from_free_at: true,
-        ..along
-    };
-    assert!(both.check().unwrap_err().contains("reach_along_path"));
-    // The auction's wait test: read, not written when false, and only with a wait slot.
-    assert!(!written.contains("wait_if_outbid"), "{written}");
-    assert_eq!(cfg.wait_test(), WaitTest::EveryTaskSooner);
-    let outbid = with("wait_if_outbid");
-    assert_eq!(outbid.wait_test(), WaitTest::Outbid);
-    assert!(outbid.check().unwrap_err().contains("wait_if_outbid"));
-    let with_slot = AttentionConfig {
-        wait_action: true,
-        ..outbid
-    };
-    assert_eq!(with_slot.check(), Ok(()));
-}
-
-#[test]
-fn the_outbid_wait_test_opens_the_slot_only_where_the_auction_sells_every_task_first() {
-    // One busy robot between two tasks is sooner for both: the defer test opens the slot,
-    // the auction gives it one task and the decider the other.
-    let t = [
-        TaskView {
-            id: 1,
-            origin: [10.0, 0.0],
-            destination: [15.0, 0.0],
-            pickup_distance_m: 10.0,
-            length_m: 5.0,
-            claimed: false,
-        },
-        TaskView {
-            id: 2,
-            origin: [10.0, 1.0],
-            destination: [15.0, 1.0],
-            pickup_distance_m: 10.05,
-            length_m: 5.0,
-            claimed: false,
-        },
-    ];
-    let one = RobotView {
-        id: 7,
-        position: [10.0, 0.5],
-        busy_s: 1.0,
-        free_at: [10.0, 0.5],
-    };
-    let r = [one];
-    let o = Observation::for_test(0, [0.0, 0.0], 0.0, &t, &r);
-    assert!(encode(&o, 32.0, Reach::FromPosition).may_wait);
-    let e = encode_with(&o, 32.0, Reach::FromPosition, WaitTest::Outbid);
-    assert!(!e.may_wait);
-    assert_eq!(e.wait_for, 0.0);
-    // A second sooner robot takes the other task: now the decider is outbid, and it would
-    // wait for the longer busy distance (3 m at 1 m/s), scaled.
-    let r2 = [
-        one,
-        RobotView {
-            id: 8,
-            position: [11.0, 1.0],
-            busy_s: 3.0,
-            free_at: [11.0, 1.0],
-        },
-    ];
-    let o2 = Observation::for_test(0, [0.0, 0.0], 0.0, &t, &r2);
-    let e2 = encode_with(&o2, 32.0, Reach::FromPosition, WaitTest::Outbid);
-    assert!(e2.may_wait);
-    assert!((e2.wait_for - 3.0 / 32.0).abs() < 1e-6, "{}", e2.wait_for);
-    // Everything else is encoded as by the default test.
-    let d2 = encode(&o2, 32.0, Reach::FromPosition);
-    assert_eq!((e2.tasks, e2.task_robot), (d2.tasks, d2.task_robot));
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains(retired), "{err}");
+    }
 }
 
 #[test]
@@ -585,7 +377,7 @@ fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
     use features::ATTENDED_ROBOTS;
     // Up to the bound every robot is encoded.
     let (t, r) = case(8, ATTENDED_ROBOTS, 5);
-    let whole = encode(&obs(&t, &r), 32.0, Reach::FromPosition);
+    let whole = encode(&obs(&t, &r), 32.0);
     assert_eq!(whole.n_robots, ATTENDED_ROBOTS);
     assert_eq!(
         whole.robots.len(),
@@ -594,7 +386,7 @@ fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
     // 300 robots: 128 attended, the others only counted.
     let (t, r) = case(8, 300, 5);
     let o = obs(&t, &r);
-    let e = encode(&o, 32.0, Reach::FromPosition);
+    let e = encode(&o, 32.0);
     assert_eq!(e.n_robots, ATTENDED_ROBOTS);
     assert_eq!(e.robots.len(), ATTENDED_ROBOTS * features::ROBOT_FEATURES);
     assert_eq!(e.task_robot.len(), t.len() * ATTENDED_ROBOTS);
@@ -605,7 +397,7 @@ fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
     // The kept robots are those with the least reach over the tasks, in their order.
     let reach = |j: usize| {
         (0..t.len())
-            .map(|i| o.reach_of(i, j, Reach::FromPosition))
+            .map(|i| o.reach_m(&r[j], t[i].origin))
             .fold(f32::INFINITY, f32::min)
     };
     let mut order: Vec<usize> = (0..r.len()).collect();
@@ -614,7 +406,7 @@ fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
     keep.sort_unstable();
     for (k, &j) in keep.iter().enumerate() {
         let alone = [r[j]];
-        let one = encode(&obs(&t, &alone), 32.0, Reach::FromPosition);
+        let one = encode(&obs(&t, &alone), 32.0);
         assert_eq!(
             e.robots[k * features::ROBOT_FEATURES..(k + 1) * features::ROBOT_FEATURES],
             one.robots[..],
@@ -627,13 +419,11 @@ fn beyond_the_attended_robots_the_tasks_attend_to_those_soonest_at_some_task() {
     // The yielding prior's soonest robot and the wait test still see every robot.
     for (i, s) in e.soonest.iter().enumerate() {
         let least = (0..r.len())
-            .map(|j| features::scaled(o.reach_of(i, j, Reach::FromPosition), 32.0))
+            .map(|j| features::scaled(o.reach_m(&r[j], t[i].origin), 32.0))
             .fold(f32::INFINITY, f32::min);
         assert_eq!(*s, least, "task {i}");
     }
-    let rule = o.available().next().is_some()
-        && o.available()
-            .all(|t| crate::policy::defer::someone_sooner(&o, t));
+    let rule = o.available().next().is_some() && o.available().all(|t| o.someone_sooner(t));
     assert_eq!(e.may_wait, rule);
     // And the network decides on it.
     let cfg = wait_cfg();

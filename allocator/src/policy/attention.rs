@@ -4,7 +4,7 @@
 //!
 //! With a wait slot ([`crate::model::AttentionConfig::wait_action`]) the network may also
 //! choose to claim nothing this time, only where every available task has another robot that
-//! would reach it sooner ([`Policy::may_defer`]); the robot then decides again on its next step.
+//! would reach it sooner ([`Policy::may_wait`]); the robot then decides again on its next step.
 //!
 //! Guards: no available task → `None` without running the network; one available task and no
 //! wait open → that task; a network error (which would be a bug) falls back to the nearest
@@ -16,7 +16,7 @@ use std::sync::Arc;
 use candle_core::Device;
 
 use super::{Policy, PolicyError, argmin_by_key};
-use crate::model::{AttentionModel, Encoded, WAIT, batch, encode_with};
+use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
 use crate::observation::Observation;
 use crate::rng::{SplitMix64, sample_index};
 
@@ -106,18 +106,14 @@ impl Policy for Attention {
         "attention"
     }
 
-    fn may_defer(&self) -> bool {
+    fn may_wait(&self) -> bool {
         self.model.has_wait()
-    }
-
-    fn reach(&self) -> crate::observation::Reach {
-        self.model.config().reach()
     }
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
         let cfg = self.model.config();
-        let enc = encode_with(obs, cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
+        let enc = encode(obs, cfg.distance_scale_m);
         match self.pick(&enc) {
             Some(WAIT) => None,
             Some(i) => Some(enc.ids[i]),

@@ -8,7 +8,7 @@
 //! when every robot prices every robot the same way, so that the robots that hear about the same
 //! idle robots compute the same assignment without talking. So the bid is the path distance
 //! over the static map from the bidder's position to the task's origin, for every bidder alike:
-//! the policy reaches [`Reach::AlongPath`], and the host answers from one distance field per
+//! the policy asks for paths ([`Policy::wants_paths`]), and the host answers from one distance field per
 //! origin ([`crate::Observation::paths`]). Without them (a host that gives none, or the
 //! `auction-line` variant, which asks for none) the bids are straight lines. A bidder that
 //! cannot reach an item does not bid on it. Ties: lower bid, then lower robot id, then lower
@@ -22,7 +22,7 @@
 //! near each origin are ever asked about.
 
 use super::{Policy, argmin_by_key};
-use crate::observation::{Observation, Reach, distance};
+use crate::observation::{Observation, distance};
 
 /// Straight lines are shrunk by this factor to bound the host's path distances from below
 /// despite rounding (the host's distances are at least the straight line, computed another way).
@@ -58,12 +58,8 @@ impl Policy for Auction {
         true
     }
 
-    fn reach(&self) -> Reach {
-        if self.path_bids {
-            Reach::AlongPath
-        } else {
-            Reach::FromPosition
-        }
+    fn wants_paths(&self) -> bool {
+        self.path_bids
     }
 
     fn choose(&mut self, obs: &Observation) -> Option<u32> {

@@ -39,7 +39,6 @@ fn random_case(seed: u64) -> (Vec<TaskView>, Vec<RobotView>) {
             } else {
                 rng(&mut s) * 20.0
             },
-            free_at: [rng(&mut s) * 30.0, rng(&mut s) * 30.0],
         })
         .collect();
     (tasks, others)
@@ -50,7 +49,7 @@ fn obs<'a>(tasks: &'a [TaskView], others: &'a [RobotView]) -> Observation<'a> {
 }
 
 /// Asserts what every policy's choice on `o` must satisfy: the same choice twice, an
-/// available task, or none only where nothing is available or the policy may defer it all.
+/// available task, or none only where nothing is available or the policy may wait.
 fn assert_conforms(name: &str, seed: u64, o: &Observation) {
     let a = by_name(name).unwrap().choose(o);
     assert_eq!(
@@ -67,10 +66,7 @@ fn assert_conforms(name: &str, seed: u64, o: &Observation) {
             let policy = by_name(name).unwrap();
             assert!(
                 o.available().next().is_none()
-                    || policy.may_defer()
-                        && o.available().all(|t| {
-                            crate::policy::defer::someone_sooner_by(o, t, policy.reach())
-                        }),
+                    || policy.may_wait() && o.available().all(|t| o.someone_sooner(t)),
                 "{name} seed {seed}: stayed idle with tasks available"
             )
         }
@@ -264,7 +260,6 @@ fn every_policy_handles_many_robots_and_a_large_window() {
             id: id + 10,
             position: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
             busy_s: if id % 3 == 0 { 0.0 } else { rng(&mut s) * 30.0 },
-            free_at: [rng(&mut s) * 60.0, rng(&mut s) * 60.0],
         })
         .collect();
     let o = obs(&tasks, &others);
@@ -276,9 +271,7 @@ fn every_policy_handles_many_robots_and_a_large_window() {
                 "{name}"
             ),
             None => assert!(
-                policy.may_defer()
-                    && o.available()
-                        .all(|t| crate::policy::defer::someone_sooner_by(&o, t, policy.reach())),
+                policy.may_wait() && o.available().all(|t| o.someone_sooner(t)),
                 "{name} stayed idle with tasks available"
             ),
         }
@@ -304,7 +297,6 @@ fn hostile_numbers_never_make_a_policy_choose_badly() {
         id: 8,
         position: [f32::NAN, 2.0],
         busy_s: f32::INFINITY,
-        free_at: [f32::NAN, 2.0],
     }];
     let o = obs(&tasks, &others);
     for name in POLICY_NAMES {
@@ -342,7 +334,7 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
     );
     // Along the map's paths a shelf parts robot 8 from task 1 (9 m round it), and the path
     // table the host gives prices both robots that way: now I win task 1.
-    assert_eq!(by_name("auction").unwrap().reach(), crate::Reach::AlongPath);
+    assert!(by_name("auction").unwrap().wants_paths());
     let paths = [
         2.0, 9.0, // task 1: me, robot 8
         2.5, 5.0, // task 2
@@ -358,7 +350,7 @@ fn auction_leaves_a_task_to_the_idle_robot_that_is_closer() {
     assert_eq!(by_name("auction").unwrap().choose(&along), Some(1));
     // `auction-line` asks for no paths and keeps the straight-line bids, table or not.
     let line = by_name("auction-line").unwrap();
-    assert_eq!(line.reach(), crate::Reach::FromPosition);
+    assert!(!line.wants_paths());
     assert_eq!(by_name("auction-line").unwrap().choose(&along), Some(2));
     // A robot that cannot reach a task does not bid on it: robot 8 is walled off from both,
     // task 2 is not reachable for me either, and I take task 1.

@@ -11,19 +11,15 @@
 //! | `auction-line` | the same auction with straight-line bids (no distance fields: cheaper with 1000 agents) |
 //! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
 //! | `attention` | the learned attention network ([`crate::model`]), greedy decoding; with a wait slot it may also claim nothing while another robot is sooner for every task |
-//! | `defer` | an experiment: `lookahead` that claims nothing while another robot is sooner for every task |
 
 pub mod attention;
 mod auction;
-pub mod defer;
 pub mod lookahead;
 mod nearest;
-pub mod outbid;
 mod regret;
 
 pub use attention::{Attention, Decoding, default_weights};
 pub use auction::Auction;
-pub use defer::Defer;
 pub use lookahead::Lookahead;
 pub use nearest::Nearest;
 pub use regret::Regret;
@@ -50,19 +46,18 @@ pub trait Policy: Send {
         false
     }
 
-    /// True when the policy may return `None` while tasks are available (it defers them to
-    /// robots that would reach them sooner, `defer`). Default: false (`None` only when nothing
-    /// is available).
-    fn may_defer(&self) -> bool {
+    /// True when the policy may return `None` while tasks are available: it waits where
+    /// another robot would reach every available task sooner
+    /// ([`Observation::someone_sooner`]), and decides again later. Default: false (`None`
+    /// only when nothing is available).
+    fn may_wait(&self) -> bool {
         false
     }
 
-    /// How the policy estimates when a robot could reach a task, for a deferring policy's
-    /// test that another robot would be sooner ([`crate::policy::defer::someone_sooner_by`]).
-    /// For [`crate::Reach::AlongPath`] the host supplies [`Observation::paths`]. Default: the
-    /// straight line from the robots' positions.
-    fn reach(&self) -> crate::observation::Reach {
-        crate::observation::Reach::FromPosition
+    /// True when the policy wants the host's path distances from every robot it hears about
+    /// to every open origin ([`Observation::paths`], asked for on demand). Default: false.
+    fn wants_paths(&self) -> bool {
+        false
     }
 }
 
@@ -74,7 +69,6 @@ pub const POLICY_NAMES: &[&str] = &[
     "auction-line",
     "lookahead",
     "attention",
-    "defer",
 ];
 
 /// Why a policy could not be built.
@@ -126,7 +120,6 @@ pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, Poli
         "auction" => Ok(Box::new(Auction::default())),
         "auction-line" => Ok(Box::new(Auction { path_bids: false })),
         "lookahead" => Ok(Box::new(Lookahead)),
-        "defer" => Ok(Box::new(Defer)),
         "attention" => {
             let path = weights.map_or_else(default_weights, Path::to_path_buf);
             Ok(Box::new(Attention::load(&path)?))

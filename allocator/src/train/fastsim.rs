@@ -14,7 +14,7 @@
 //! and detours from ORCA avoidance, the one-tick delay of a lost claim, acceleration.
 
 use crate::model::WAIT;
-use crate::observation::{Observation, PathTable, Reach, RobotView, TaskView};
+use crate::observation::{Observation, RobotView, TaskView};
 
 use super::{Actor, Outcome};
 
@@ -101,7 +101,6 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
     let mut t = 0.0f64;
     let mut views: Vec<TaskView> = Vec::new();
     let mut others: Vec<RobotView> = Vec::new();
-    let mut table: Vec<f32> = Vec::new();
     loop {
         // Decision rounds at time t.
         let mut deciding: Vec<usize> = (0..robots.len())
@@ -129,31 +128,14 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                     id: o as u32,
                     position: positions[o],
                     busy_s: (robots[o].t_free - t).max(0.0) as f32,
-                    free_at: if robots[o].t_free > t {
-                        robots[o].destination
-                    } else {
-                        positions[o]
-                    },
                 }));
-                table.clear();
-                if actor.reach() == Reach::AlongPath {
-                    for &task in &open {
-                        table.push(paths.to_origin(task, positions[r]));
-                        table.extend(others.iter().map(|o| paths.to_origin(task, o.position)));
-                    }
-                }
-                let table = PathTable {
-                    others: others.len(),
-                    metres: &table,
-                };
                 let obs = Observation {
                     me: RobotView::idle(r as u32, positions[r]),
                     max_speed: inst.max_speed,
                     time_s: t,
                     tasks: &views,
                     others: &others,
-                    paths: (actor.reach() == Reach::AlongPath)
-                        .then_some(&table as &dyn crate::observation::PathOracle),
+                    paths: None,
                 };
                 ks.push(views.iter().map(|v| v.pickup_distance_m).collect());
                 encs.push(actor.encode(&obs));
@@ -193,10 +175,8 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
                     t_free: t + to_pickup + l,
                 };
                 out.ttd_s += to_pickup;
-                out.claims.push((t, to_pickup));
                 if let Some(since) = waiting_since[r].take() {
                     out.wait_s += t - since;
-                    out.waits.push((since, t));
                 }
                 out.deliveries_s.push(t + to_pickup + l);
                 won[n] = true;
@@ -320,13 +300,7 @@ mod tests {
         let k1 = (0.5f64 * 0.5 + 1.0).sqrt();
         assert!((out.wait_s - 1.1).abs() < 1e-4, "{out:?}");
         assert!((out.ttd_s - (0.1 + k1 + 8.0)).abs() < 1e-3, "{out:?}");
-        // The same figures spread over time, for credit by window: one wait, three claims.
-        assert_eq!(out.waits.len(), 1, "{out:?}");
-        assert!(out.waits[0].0 == 0.0 && (out.waits[0].1 - 1.1).abs() < 1e-4);
-        let claimed: f64 = out.claims.iter().map(|c| c.1).sum();
-        assert_eq!(out.claims.len(), 3);
-        assert!((claimed - out.ttd_s).abs() < 1e-9, "{out:?}");
-        assert!(out.claims.iter().all(|c| c.0 <= out.makespan_s));
+        assert_eq!(out.deliveries_s.len(), 3, "{out:?}");
         // Nearest never waits: robot 0 takes task 1 at t = 0 (8.5 m).
         let near = play(&inst, &mut Euclid(&inst), &mut Actor::nearest(32.0));
         assert_eq!(near.wait_s, 0.0);

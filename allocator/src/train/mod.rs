@@ -16,8 +16,8 @@ use std::sync::{Arc, Mutex};
 
 use candle_core::Device;
 
-use crate::model::{AttentionModel, Encoded, WAIT, WaitTest, batch, encode_with};
-use crate::observation::{Observation, Reach};
+use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
+use crate::observation::Observation;
 use crate::policy::Policy;
 use crate::policy::attention::{Decoding, decide};
 use crate::rng::SplitMix64;
@@ -36,7 +36,7 @@ pub struct Step {
 
 /// Who decides.
 #[derive(Clone, Debug)]
-enum Brain {
+enum Decider {
     /// The `nearest` rule on the encoded `k` (the reference every result is compared with).
     Nearest,
     /// The network, greedy.
@@ -49,10 +49,8 @@ enum Brain {
 /// Takes decisions for batches of observations.
 #[derive(Clone, Debug)]
 pub struct Actor {
-    brain: Brain,
+    decider: Decider,
     scale_m: f32,
-    reach: Reach,
-    wait_test: WaitTest,
     /// Decisions recorded while sampling (only those with at least two available tasks: a
     /// forced choice has log-probability 0 and no gradient).
     pub steps: Vec<Step>,
@@ -61,58 +59,37 @@ pub struct Actor {
     /// Seconds robots waited by choice before claiming, summed (filled by the driver that
     /// knows the clock: [`RecordingPolicy`]).
     pub wait_s: f64,
-    /// Every wait by choice that ended in a claim, as (start, end) in seconds (filled by
-    /// [`RecordingPolicy`], like [`Self::wait_s`]).
-    pub waits: Vec<(f64, f64)>,
 }
 
 impl Actor {
     /// The nearest-task rule; `scale_m` only scales features.
     pub fn nearest(scale_m: f32) -> Self {
-        Self::with(
-            Brain::Nearest,
-            scale_m,
-            Reach::FromPosition,
-            WaitTest::default(),
-        )
+        Self::with(Decider::Nearest, scale_m)
     }
 
     /// The network, greedy decoding.
     pub fn greedy(model: Arc<AttentionModel>) -> Self {
-        let cfg = model.config();
-        let (s, reach, test) = (cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
-        Self::with(Brain::Greedy(model), s, reach, test)
+        let s = model.config().distance_scale_m;
+        Self::with(Decider::Greedy(model), s)
     }
 
     /// The network, sampled from its distribution with an RNG seeded by `seed`.
     pub fn sampling(model: Arc<AttentionModel>, seed: u64) -> Self {
-        let cfg = model.config();
-        let (s, reach, test) = (cfg.distance_scale_m, cfg.reach(), cfg.wait_test());
+        let s = model.config().distance_scale_m;
         Self::with(
-            Brain::Sample(model, Decoding::Sample(SplitMix64::new(seed))),
+            Decider::Sample(model, Decoding::Sample(SplitMix64::new(seed))),
             s,
-            reach,
-            test,
         )
     }
 
-    fn with(brain: Brain, scale_m: f32, reach: Reach, wait_test: WaitTest) -> Self {
+    fn with(decider: Decider, scale_m: f32) -> Self {
         Self {
-            brain,
+            decider,
             scale_m,
-            reach,
-            wait_test,
             steps: Vec::new(),
             decisions: 0,
             wait_s: 0.0,
-            waits: Vec::new(),
         }
-    }
-
-    /// How this actor estimates reach (the host supplies path distances for
-    /// [`Reach::AlongPath`]).
-    pub fn reach(&self) -> Reach {
-        self.reach
     }
 
     /// The distance scale of the features this actor expects.
@@ -122,7 +99,7 @@ impl Actor {
 
     /// Features of `obs` as this actor encodes them.
     pub fn encode(&self, obs: &Observation) -> Encoded {
-        encode_with(obs, self.scale_m, self.reach, self.wait_test)
+        encode(obs, self.scale_m)
     }
 
     /// One decision per observation, all taken at simulated time `time_s`: index into its
@@ -132,9 +109,9 @@ impl Actor {
     pub fn act(&mut self, encs: &[Encoded], time_s: f64) -> Vec<Option<usize>> {
         /// Marks an observation that needs the network (never a task index, and not [`WAIT`]).
         const UNDECIDED: usize = usize::MAX - 1;
-        let can_wait = match &self.brain {
-            Brain::Nearest => false,
-            Brain::Greedy(m) | Brain::Sample(m, _) => m.has_wait(),
+        let can_wait = match &self.decider {
+            Decider::Nearest => false,
+            Decider::Greedy(m) | Decider::Sample(m, _) => m.has_wait(),
         };
         let mut out: Vec<Option<usize>> = encs
             .iter()
@@ -154,14 +131,14 @@ impl Actor {
         if open.is_empty() {
             return out;
         }
-        let model = match &self.brain {
-            Brain::Nearest => {
+        let model = match &self.decider {
+            Decider::Nearest => {
                 for &i in &open {
                     out[i] = nearest_index(&encs[i]);
                 }
                 return out;
             }
-            Brain::Greedy(m) | Brain::Sample(m, _) => Arc::clone(m),
+            Decider::Greedy(m) | Decider::Sample(m, _) => Arc::clone(m),
         };
         let items: Vec<&Encoded> = open.iter().map(|&i| &encs[i]).collect();
         let logits = batch(&items, &Device::Cpu)
@@ -176,10 +153,10 @@ impl Actor {
         for (row, &i) in open.iter().enumerate() {
             let e = &encs[i];
             let choices = model.choices(e, &logits[row]);
-            let choice = match &mut self.brain {
-                Brain::Nearest => unreachable!(),
-                Brain::Greedy(_) => decide(&choices, &e.ids, &mut Decoding::Greedy),
-                Brain::Sample(_, sampling) => {
+            let choice = match &mut self.decider {
+                Decider::Nearest => unreachable!(),
+                Decider::Greedy(_) => decide(&choices, &e.ids, &mut Decoding::Greedy),
+                Decider::Sample(_, sampling) => {
                     let c = decide(&choices, &e.ids, sampling);
                     if let Some(a) = c {
                         self.steps.push(Step {
@@ -222,13 +199,6 @@ pub struct Outcome {
     pub completed: bool,
     /// Seconds robots waited by choice (the wait slot) before their next claim, summed.
     pub wait_s: f64,
-    /// Every claim that led to a pickup, as (claim time, pickup − claim) in seconds: the
-    /// travel delay of [`Self::ttd_s`] spread over time, for credit by time window
-    /// ([`reinforce::TrainConfig::credit_horizon_s`]).
-    pub claims: Vec<(f64, f64)>,
-    /// Every wait by choice that ended in a claim, as (start, end) in seconds: [`Self::wait_s`]
-    /// spread over time.
-    pub waits: Vec<(f64, f64)>,
 }
 
 /// Something that can play an episode of instance `instance` (a seed) with an actor.
@@ -263,7 +233,7 @@ impl Policy for RecordingPolicy {
         "attention"
     }
 
-    fn may_defer(&self) -> bool {
+    fn may_wait(&self) -> bool {
         true
     }
 
@@ -278,7 +248,6 @@ impl Policy for RecordingPolicy {
         }
         if let Some(since) = self.waiting_since.take() {
             actor.wait_s += (obs.time_s - since).max(0.0);
-            actor.waits.push((since, obs.time_s.max(since)));
         }
         Some(enc.ids[i])
     }

@@ -6,16 +6,6 @@
 //! alike), and the loss is `−Σ A · log π(a | s) / (number of decisions)`. Gradients are clipped
 //! to a global norm and applied with AdamW.
 //!
-//! **Credit by time window** ([`TrainConfig::credit_horizon_s`] = `H`, coupled reward only):
-//! instead of the whole episode's cost, a decision taken at time `τ` is credited with the cost
-//! the sampled rollout incurs in `[τ, τ + H)` (travel delays of the claims made then, waiting
-//! inside the window), against the greedy rollout's cost in the same window of its own run:
-//! `A_τ = (b[τ, τ+H) − c[τ, τ+H)) / (|b| · H / makespan_b + 1)`. The baseline does not depend on
-//! the sampled action, so this is REINFORCE with a truncated reward-to-go: it no longer charges
-//! a decision with what happened long before it or long after, which with hundreds of
-//! decisions an episode is most of the noise. The denominator is the greedy rollout's expected
-//! cost in a window, so `A` keeps the whole-episode form's scale.
-//!
 //! Costs (`--reward`): **coupled** is the episode's total travel delay, i.e. the sum of the
 //! per-decision rewards `−Time(p_i, o_i)` (travel time from the claim to the pickup);
 //! **decoupled** is minus the number of tasks delivered before a horizon (a fixed fraction of
@@ -69,11 +59,6 @@ pub struct TrainConfig {
     /// Coupled reward with a wait slot: seconds of cost per second a robot waits by choice
     /// before claiming (TTD alone would pay a robot to wait for ever); >= 0.
     pub wait_cost: f64,
-    /// Credit each decision with the cost of the window of this many seconds that starts at
-    /// it, instead of the whole episode's (see the module docs); `None`: the whole episode.
-    /// Coupled reward only; > 0.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub credit_horizon_s: Option<f64>,
     /// Validation every this many steps (0: never).
     pub validate_every: usize,
     /// Validation instances.
@@ -94,7 +79,6 @@ impl Default for TrainConfig {
             reward: Reward::Coupled,
             decoupled_horizon: 0.5,
             wait_cost: 1.0,
-            credit_horizon_s: None,
             validate_every: 10,
             validate_instances: 8,
             model: AttentionConfig::default(),
@@ -198,51 +182,6 @@ fn cost(reward: Reward, o: &Outcome, horizon_s: f64, wait_cost: f64) -> f64 {
     match reward {
         Reward::Coupled => o.ttd_s + wait_cost * o.wait_s,
         Reward::Decoupled => -(o.deliveries_s.iter().filter(|&&d| d <= horizon_s).count() as f64),
-    }
-}
-
-/// The coupled cost `o` incurred in the window `[from_s, from_s + len_s)`: the travel delay of
-/// every claim made in it, plus `wait_cost` × the part of every wait by choice that lies in it.
-pub fn window_cost(o: &Outcome, from_s: f64, len_s: f64, wait_cost: f64) -> f64 {
-    let to_s = from_s + len_s;
-    let travel: f64 = o
-        .claims
-        .iter()
-        .filter(|(t, _)| (from_s..to_s).contains(t))
-        .map(|(_, d)| d)
-        .sum();
-    let waited: f64 = o
-        .waits
-        .iter()
-        .map(|&(a, b)| (b.min(to_s) - a.max(from_s)).max(0.0))
-        .sum();
-    travel + wait_cost * waited
-}
-
-/// The advantage of every step of the sampled rollout `sampled` (cost `c`) against the greedy
-/// one `greedy` (cost `b`): the whole episode's `(b − c) / (|b| + 1)` for every step, or, with
-/// a credit horizon, the window form of the module docs.
-fn advantages(
-    cfg: &TrainConfig,
-    steps: &[Step],
-    greedy: &Outcome,
-    sampled: &Outcome,
-    b: f64,
-    c: f64,
-) -> Vec<f64> {
-    match (cfg.credit_horizon_s, cfg.reward) {
-        (Some(h), Reward::Coupled) => {
-            let norm = b.abs() * h / greedy.makespan_s.max(h) + 1.0;
-            steps
-                .iter()
-                .map(|st| {
-                    let bw = window_cost(greedy, st.time_s, h, cfg.wait_cost);
-                    let cw = window_cost(sampled, st.time_s, h, cfg.wait_cost);
-                    (bw - cw) / norm
-                })
-                .collect()
-        }
-        _ => vec![(b - c) / (b.abs() + 1.0); steps.len()],
     }
 }
 
@@ -428,17 +367,14 @@ impl Trainer {
             let h = self.cfg.decoupled_horizon * g.makespan_s;
             let b = cost(self.cfg.reward, g, h, self.cfg.wait_cost);
             let c = cost(self.cfg.reward, &s, h, self.cfg.wait_cost);
-            let adv = advantages(&self.cfg, &actor.steps, g, &s, b, c);
+            let adv = (b - c) / (b.abs() + 1.0);
             stats.cost_greedy += b / n;
             stats.cost_sample += c / n;
             stats.ttd_greedy_s += g.ttd_s / n;
             stats.wait_greedy_s += g.wait_s / n;
             stats.makespan_greedy_s += g.makespan_s / n;
-            stats.advantage += match self.cfg.credit_horizon_s {
-                Some(_) if !adv.is_empty() => adv.iter().sum::<f64>() / adv.len() as f64,
-                _ => (b - c) / (b.abs() + 1.0),
-            } / n;
-            weighted.extend(actor.steps.into_iter().zip(adv));
+            stats.advantage += adv / n;
+            weighted.extend(actor.steps.into_iter().map(|st| (st, adv)));
         }
         stats.decisions = weighted.len();
         if !weighted.is_empty() {

@@ -39,17 +39,15 @@ fn envs() -> Vec<Box<dyn Env>> {
     vec![Box::new(Small), Box::new(Small)]
 }
 
-/// 40 steps of a small model from random weights on [`Small`] (credit by window when
-/// `credit_horizon_s` is set); asserts they close most of the gap to `nearest` and returns
-/// the trainer.
-fn short_run_beats_the_random_policy(credit_horizon_s: Option<f64>) -> Trainer {
+/// 40 steps of a small model from random weights on [`Small`]; asserts they close most of the
+/// gap to `nearest` and returns the trainer.
+fn short_run_beats_the_random_policy() -> Trainer {
     let cfg = TrainConfig {
         seed: 3,
         steps: 40,
         batch: 16,
         lr: 3e-3,
         validate_instances: 32,
-        credit_horizon_s,
         model: AttentionConfig {
             d_model: 16,
             heads: 2,
@@ -82,7 +80,7 @@ fn short_run_beats_the_random_policy(credit_horizon_s: Option<f64>) -> Trainer {
 
 #[test]
 fn a_short_run_beats_the_random_policy() {
-    let t = short_run_beats_the_random_policy(None);
+    let t = short_run_beats_the_random_policy();
     assert!(t.distance_prior() > 0.0, "β = {}", t.distance_prior());
 }
 
@@ -194,70 +192,4 @@ fn the_wait_cost_steers_the_wait_gate() {
         free > 0.0 && free > costly,
         "bias {free} (free) vs {costly} (costly)"
     );
-}
-
-#[test]
-fn window_cost_counts_claims_made_in_the_window_and_the_waiting_inside_it() {
-    let o = Outcome {
-        claims: vec![(0.0, 3.0), (5.0, 2.0), (10.0, 7.0)],
-        waits: vec![(1.0, 5.0), (8.0, 10.0)],
-        ..Outcome::default()
-    };
-    // [0, 10): claims at 0 and 5; waits 4 s and 2 s, charged at 0.5.
-    assert_eq!(window_cost(&o, 0.0, 10.0, 0.5), 3.0 + 2.0 + 0.5 * 6.0);
-    // [4, 9): the claim at 5; 1 s of the first wait and 1 s of the second.
-    assert_eq!(window_cost(&o, 4.0, 5.0, 1.0), 2.0 + 2.0);
-    // The window is half-open: a claim at its end belongs to the next one.
-    assert_eq!(window_cost(&o, 5.0, 5.0, 0.0), 2.0);
-    assert_eq!(window_cost(&o, 20.0, 5.0, 1.0), 0.0);
-}
-
-#[test]
-fn a_window_as_long_as_the_episode_credits_the_first_decision_like_the_whole_episode() {
-    let greedy = Outcome {
-        ttd_s: 10.0,
-        makespan_s: 50.0,
-        claims: vec![(0.0, 4.0), (20.0, 6.0)],
-        ..Outcome::default()
-    };
-    let sampled = Outcome {
-        ttd_s: 14.0,
-        makespan_s: 55.0,
-        claims: vec![(0.0, 5.0), (30.0, 9.0)],
-        ..Outcome::default()
-    };
-    let step = |time_s| Step {
-        enc: crate::model::encode(
-            &crate::Observation::for_test(0, [0.0, 0.0], time_s, &[], &[]),
-            32.0,
-            crate::Reach::FromPosition,
-        ),
-        action: 0,
-        time_s,
-    };
-    let steps = [step(0.0), step(25.0)];
-    let whole = TrainConfig::default();
-    let windowed = TrainConfig {
-        credit_horizon_s: Some(100.0),
-        ..TrainConfig::default()
-    };
-    let (b, c) = (greedy.ttd_s, sampled.ttd_s);
-    let a = advantages(&whole, &steps, &greedy, &sampled, b, c);
-    assert_eq!(a, vec![(b - c) / (b + 1.0); 2]);
-    let w = advantages(&windowed, &steps, &greedy, &sampled, b, c);
-    assert_eq!(w[0], a[0]);
-    // From t = 25 on, the sampled run spent 9 s and the greedy one nothing: only that counts.
-    assert_eq!(w[1], -9.0 / (b + 1.0));
-    // A short window charges the first decision with its own claim only.
-    let short = TrainConfig {
-        credit_horizon_s: Some(10.0),
-        ..TrainConfig::default()
-    };
-    let s = advantages(&short, &steps, &greedy, &sampled, b, c);
-    assert_eq!(s[0], (4.0 - 5.0) / (b * 10.0 / 50.0 + 1.0));
-}
-
-#[test]
-fn a_short_run_with_credit_by_window_beats_the_random_policy() {
-    short_run_beats_the_random_policy(Some(10.0));
 }
