@@ -14,8 +14,8 @@ use agent::nav::grid::PlanningGrid;
 use dcmrta::goal_sim::crowd_config;
 use divan::Bencher;
 use divan::counter::ItemsCount;
-use world::goals::GoalScenario;
-use world::map::GridMap;
+use scenario::goals::GoalScenario;
+use scenario::map::GridMap;
 
 fn main() {
     divan::main();

@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use serde::{Deserialize, Serialize};
-use world::scenario::{Overrides, Scenario};
+use scenario::{Overrides, Scenario};
 
 use crate::plot::throughput::Series;
 use crate::progress::{Display, Reporter, Status};

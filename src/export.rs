@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use glam::Vec2;
-use world::map::{Cell, GridMap};
+use scenario::map::{Cell, GridMap};
 use world::trajectory::{FILE_NAME, Frame, Header, TrajectoryReader};
 
 /// The map file written into the results folder.

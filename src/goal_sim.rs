@@ -1,4 +1,4 @@
-//! `dcmrta sim` on a goal scenario (`world::goals`: RVO2's Circle and Blocks): the crowd
+//! `dcmrta sim` on a goal scenario (`scenario::goals`: RVO2's Circle and Blocks): the crowd
 //! stepper `agent::crowd::Crowd` runs until every agent is at its goal, and `summary.json` gets
 //! the steps taken (`ticks`), the minimum centre distance over the run, the deepest obstacle
 //! penetration and the speed in agent-steps per CPU-second.
@@ -11,7 +11,7 @@ use agent::crowd::{Crowd, CrowdConfig};
 use agent::orca::OrcaParams;
 use anyhow::{Context as _, Result};
 use serde::{Deserialize, Serialize};
-use world::goals::GoalScenario;
+use scenario::goals::GoalScenario;
 
 use crate::progress::{Display, Reporter, Status};
 

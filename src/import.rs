@@ -1,6 +1,6 @@
 //! `dcmrta import lorr`: a League of Robot Runners problem becomes a DC-MRTA scenario.
 //!
-//! The problem is read and checked by `world::import::lorr`; this writes three files side by
+//! The problem is read and checked by `scenario::import::lorr`; this writes three files side by
 //! side and loads the result back as a scenario, so an import that succeeds is a scenario that
 //! loads:
 //!
@@ -9,7 +9,7 @@
 //!   `robots.scen`, `tasks.count`, `tasks.window` and `tasks.file`; every other key keeps its
 //!   default (`docs/scenario.md`);
 //! - `OUT.scen`: the first `teamSize` agent locations as a MovingAI `.scen` (goal = start);
-//! - `OUT.tasks.csv`: the tasks as an explicit list (`world::task_list`), all released at 0 s:
+//! - `OUT.tasks.csv`: the tasks as an explicit list (`scenario::task_list`), all released at 0 s:
 //!   errands `e0, …, ek` become pickup `e0` → delivery `ek`; single-location (2023) tasks
 //!   become visits or pairs (`--single`).
 //!
@@ -19,9 +19,9 @@
 use std::path::{Component, Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use world::import::lorr::{Problem, SingleLocation};
-use world::import::scen;
-use world::scenario::{Overrides, Scenario};
+use scenario::import::lorr::{Problem, SingleLocation};
+use scenario::import::scen;
+use scenario::{Overrides, Scenario};
 
 /// Most tasks a scenario may hold (`tasks.count`).
 pub const MAX_TASKS: usize = 100_000;
@@ -98,7 +98,7 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
             opts.out.display()
         );
     }
-    let defaults = world::scenario::ScenarioFile::default();
+    let defaults = scenario::ScenarioFile::default();
     let problem = Problem::load(&opts.problem, defaults.map.cell_size_m)?;
     let mut notes = Vec::new();
     let mut pairs = problem.pickup_delivery(opts.single);
@@ -198,7 +198,7 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
         problem.task_path.display(),
         map.width
     );
-    write(&tasks_path, &world::task_list::render(&comment, &listed))?;
+    write(&tasks_path, &scenario::task_list::render(&comment, &listed))?;
     let toml = format!(
         "# Imported by `dcmrta import lorr` from the League of Robot Runners problem\n\
          # {problem} (see docs/interop.md). Every key not set here keeps its default\n\

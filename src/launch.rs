@@ -18,7 +18,7 @@ use anyhow::{Context, Result, bail};
 use ipc_transport::RunSpace;
 use world::progress::EpisodeProgress;
 use world::results::Summary;
-use world::scenario::{Overrides, Scenario};
+use scenario::{Overrides, Scenario};
 
 use crate::progress::{Display, Reporter, episode_status};
 

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
-use world::scenario::{Mode, Overrides, Scenario};
+use scenario::{Mode, Overrides, Scenario};
 
 #[derive(Parser)]
 #[command(
@@ -128,7 +128,7 @@ enum ImportCmd {
         /// A single-location (2023-format) task becomes a `visit` (pickup and delivery at its
         /// cell) or consecutive ones are paired (`pair`: pickup at task 2j, delivery at 2j+1).
         #[arg(long, default_value = "visit", value_parser = parse_single)]
-        single: world::import::lorr::SingleLocation,
+        single: scenario::import::lorr::SingleLocation,
         /// Copy the map beside the scenario as OUT.map instead of referencing it.
         #[arg(long)]
         copy_map: bool,
@@ -150,10 +150,10 @@ enum ExportCmd {
     },
 }
 
-fn parse_single(s: &str) -> Result<world::import::lorr::SingleLocation, String> {
+fn parse_single(s: &str) -> Result<scenario::import::lorr::SingleLocation, String> {
     match s {
-        "visit" => Ok(world::import::lorr::SingleLocation::Visit),
-        "pair" => Ok(world::import::lorr::SingleLocation::Pair),
+        "visit" => Ok(scenario::import::lorr::SingleLocation::Visit),
+        "pair" => Ok(scenario::import::lorr::SingleLocation::Pair),
         _ => Err(format!("`{s}`: expected visit or pair")),
     }
 }
@@ -423,7 +423,7 @@ fn sim_goals(common: &Common, threads: usize, text: &str) -> anyhow::Result<Exit
         );
     }
     let scenario =
-        world::goals::GoalScenario::from_toml(text, &common.scenario, common.agents, common.seed)?;
+        scenario::goals::GoalScenario::from_toml(text, &common.scenario, common.agents, common.seed)?;
     let out = common
         .out
         .clone()
@@ -489,7 +489,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
         Cmd::Sim { common, threads } => {
             let text = std::fs::read_to_string(&common.scenario)
                 .with_context(|| format!("{}: cannot read", common.scenario.display()))?;
-            if world::goals::is_goal_scenario(&text) {
+            if scenario::goals::is_goal_scenario(&text) {
                 return sim_goals(&common, threads as usize, &text);
             }
             let (scenario, out) = common.load(None)?;

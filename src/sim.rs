@@ -12,7 +12,7 @@ use ipc_schema::{EpisodeState, WorldSnapshot};
 use world::progress::EpisodeProgress;
 use world::referee::{Outcome, World};
 use world::results::{RunInfo, Summary};
-use world::scenario::Scenario;
+use scenario::Scenario;
 use world::trajectory::Recorder;
 
 use crate::progress::{Display, Reporter, episode_status};

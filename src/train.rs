@@ -35,7 +35,7 @@ use anyhow::{Context as _, Result, bail};
 use ipc_schema::{EpisodeState, WorldSnapshot};
 use serde::{Deserialize, Serialize};
 use world::referee::{Outcome as WorldOutcome, World};
-use world::scenario::{Overrides, Scenario};
+use scenario::{Overrides, Scenario};
 
 use crate::progress::{Display, Reporter, Status};
 

@@ -9,8 +9,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use common::*;
-use world::map::{Cell, GridMap};
-use world::scenario::{Overrides, Scenario};
+use scenario::map::{Cell, GridMap};
+use scenario::{Overrides, Scenario};
 use world::trajectory::{Frame, TrajectoryReader};
 
 const WATCHDOG: Duration = Duration::from_secs(120);

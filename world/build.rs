@@ -4,12 +4,13 @@
 use std::process::Command;
 
 /// What a result depends on, relative to the workspace root.
-const CODE: [&str; 10] = [
+const CODE: [&str; 11] = [
     "src",
     "agent",
     "allocator",
     "ipc-schema",
     "ipc-transport",
+    "scenario",
     "world",
     "models",
     "scenarios",

@@ -30,8 +30,8 @@ use allocator::refine::{Context, choose_refining};
 use allocator::{Claim, Policy, RobotView, TaskView, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, SCHEMA_VERSION, WorldSnapshot};
-use world::map::GridMap;
-use world::scenario::ScenarioFile;
+use scenario::map::GridMap;
+use scenario::ScenarioFile;
 
 use crate::nav::astar::AStar;
 use crate::nav::field::DistanceField;
@@ -222,7 +222,7 @@ pub struct Brain {
     claimed_ids: Vec<u32>,
     /// Exact pickup distances `task -> (robot cell, k)`, valid while the robot stays in that
     /// cell (idle robots decide every tick from the same spot).
-    pickup_cache: BTreeMap<u32, (world::map::Cell, f32)>,
+    pickup_cache: BTreeMap<u32, (scenario::map::Cell, f32)>,
     exact: Vec<bool>,
     origins: Vec<Vec2>,
     best_dist: f32,
@@ -684,7 +684,7 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use world::scenario::{Overrides, Scenario};
+    use scenario::{Overrides, Scenario};
 
     /// Robot 0 idle at an open spot of the quick scenario's map, robot 1 standing still 0.05 m
     /// (surface to surface) east of it with status `other`; both in one grid cell.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
 use ipc_transport::{AgentPorts, PidFd, RunSpace, Services, TickBell};
-use world::scenario::Scenario;
+use scenario::Scenario;
 
 use crate::brain::{Brain, BrainConfig, NavContext};
 

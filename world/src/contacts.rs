@@ -16,7 +16,7 @@ use parry2d::math::Pose;
 use parry2d::query;
 use parry2d::shape::{Ball, Cuboid};
 
-use crate::map::GridMap;
+use scenario::map::GridMap;
 
 /// Overlap below this depth is not a contact; metres.
 pub const CONTACT_EPS: f32 = 1e-4;

@@ -1,10 +1,8 @@
 //! The DC-MRTA world: the referee of an episode, and the process that plays it.
 //!
-//! - [`map`] and [`scenario`] read and check the inputs (MovingAI maps, TOML scenarios);
-//!   [`goals`] the goal scenarios of the navigation benchmarks (RVO2's Circle and Blocks);
-//!   [`import`] reads other tools' instances (MovingAI `.scen` starts, League of Robot Runners
-//!   problems) and [`task_list`] an explicit task list (`tasks.file`).
-//! - [`tasks`] draws the lifelong task stream and books every task's fate.
+//! - The inputs (map, scenario, task stream, importers) are the `scenario` crate's, shared with
+//!   the robots.
+//! - [`tasks`] books every task's fate in the lifelong stream.
 //! - [`referee`] is the simulation loop, written once: validate answers → book claims with the
 //!   shared rule (`allocator::claims`) → integrate → [`contacts`] → pickups/deliveries →
 //!   [`metrics`]. [`snapshot`] publishes the state, with a grid index of bodies.
@@ -19,27 +17,11 @@
 //! identical trajectories for the same seed in lockstep mode.
 
 pub mod contacts;
-pub mod goals;
-pub mod import;
-pub mod map;
 pub mod metrics;
 pub mod process;
 pub mod progress;
 pub mod referee;
 pub mod results;
-pub mod scenario;
 pub mod snapshot;
-pub mod task_list;
 pub mod tasks;
 pub mod trajectory;
-
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-
-/// The episode's RNG for one purpose: ChaCha8 seeded with the scenario seed, on its own stream so
-/// that adding draws for one purpose never shifts another's.
-pub fn rng_for(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}

@@ -24,7 +24,7 @@ use crate::metrics::Violation;
 use crate::progress::EpisodeProgress;
 use crate::referee::{Outcome, Receipt, World};
 use crate::results::{RunInfo, Summary, write_all};
-use crate::scenario::{Mode, Scenario};
+use scenario::{Mode, Scenario};
 
 /// Any failure of the process, boxed (`ipc_transport::Error` converts into it with `?`).
 type Error = Box<dyn std::error::Error + Send + Sync>;

@@ -14,12 +14,13 @@ use rand::seq::SliceRandom;
 use allocator::{Claim, resolve};
 
 use crate::contacts::{ContactReport, ContactTracker, Disc};
-use crate::map::Cell;
+use scenario::map::Cell;
 use crate::metrics::{Metrics, TaskFigures, Violation};
-use crate::scenario::{DeadBody, Scenario};
-use crate::tasks::{TaskBook, TaskPhase, generate};
+use scenario::{DeadBody, Scenario};
+use crate::tasks::{TaskBook, TaskPhase};
+use scenario::task_stream::generate;
 
-/// RNG stream of spawn points (see [`crate::rng_for`]).
+/// RNG stream of spawn points (see [`scenario::rng::rng_for`]).
 pub const SPAWN_STREAM: u64 = 2;
 
 /// Relative tolerance on the max speed before a command counts as over speed.
@@ -551,7 +552,7 @@ fn spawn_points(scenario: &Scenario, reachable: &[Cell]) -> Vec<Vec2> {
             .collect();
     }
     let mut cells = reachable.to_vec();
-    let mut rng = crate::rng_for(f.seed, SPAWN_STREAM);
+    let mut rng = scenario::rng::rng_for(f.seed, SPAWN_STREAM);
     cells.shuffle(&mut rng);
     let min_d = 2.0 * f.robots.radius_m + 0.05;
     let mut out: Vec<Vec2> = Vec::with_capacity(n);
@@ -570,8 +571,8 @@ fn spawn_points(scenario: &Scenario, reachable: &[Cell]) -> Vec<Vec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::map::GridMap;
-    use crate::scenario::{Generator, Scenario, ScenarioFile};
+    use scenario::map::GridMap;
+    use scenario::{Generator, Scenario, ScenarioFile};
 
     fn world_of_two() -> World {
         let mut f = ScenarioFile {

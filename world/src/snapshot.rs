@@ -7,7 +7,7 @@ use ipc_schema::{
 };
 
 use crate::referee::World;
-use crate::scenario::DeadBody;
+use scenario::DeadBody;
 
 /// Grid geometry for a map of `size` metres and agents sensing `sensing_radius` metres: cells at
 /// least one sensing radius wide (so a query touches at most 3×3 cells), at most

@@ -1,6 +1,6 @@
 //! The crowd stepper: many agents with fixed goals, each running the robot's own ORCA
 //! ([`crate::orca`]) against the neighbours found by a [`SpatialGrid`] rebuilt every step. It
-//! plays the reference ORCA experiments (RVO2's Circle and Blocks, `world::goals`) for
+//! plays the reference ORCA experiments (RVO2's Circle and Blocks, `scenario::goals`) for
 //! `dcmrta sim` and the navigation benchmarks.
 //!
 //! One step has two phases, as a multi-process fleet has: every agent computes its new velocity

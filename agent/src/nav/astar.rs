@@ -16,7 +16,7 @@
 use std::collections::BinaryHeap;
 use std::f32::consts::SQRT_2;
 
-use world::map::Cell;
+use scenario::map::Cell;
 
 use super::grid::{NEIGHBOURS_8, PlanningGrid};
 
@@ -185,7 +185,7 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use world::map::GridMap;
+    use scenario::map::GridMap;
 
     fn grid(rows: &[&str]) -> PlanningGrid {
         PlanningGrid::new(&GridMap::from_rows(rows, 1.0).unwrap(), 0.0)

@@ -133,7 +133,7 @@ mod tests {
     use super::*;
     use crate::nav::{AStar, path_distance};
     use glam::Vec2;
-    use world::map::GridMap;
+    use scenario::map::GridMap;
 
     fn grid(rows: &[&str]) -> PlanningGrid {
         PlanningGrid::new(&GridMap::from_rows(rows, 1.0).unwrap(), 0.3)

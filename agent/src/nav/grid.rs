@@ -8,7 +8,7 @@
 //! free, so a robot whose diameter equals the cell size still fits a one-cell corridor.
 
 use glam::Vec2;
-use world::map::{Cell, GridMap};
+use scenario::map::{Cell, GridMap};
 
 /// Slack for the planner's clearance comparisons, as a fraction of the cell size. Exact geometry
 /// (a centre exactly `radius` from a wall) is free; rounding of `f32` coordinates must not flip

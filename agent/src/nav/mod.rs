@@ -2,7 +2,7 @@
 //! yields a robot's preferred velocity. ORCA ([`crate::orca`]) turns that preferred velocity into a
 //! safe one; nothing here looks at other robots.
 //!
-//! Frame: metres, the map's frame (`world::map`): cell `(col, row)` covers
+//! Frame: metres, the map's frame (`scenario::map`): cell `(col, row)` covers
 //! `[col·s, (col+1)·s] × [row·s, (row+1)·s]`.
 
 pub mod astar;

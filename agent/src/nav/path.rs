@@ -147,7 +147,7 @@ pub fn path_distance(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use world::map::GridMap;
+    use scenario::map::GridMap;
 
     fn grid(rows: &[&str], r: f32) -> PlanningGrid {
         PlanningGrid::new(&GridMap::from_rows(rows, 1.0).unwrap(), r)

@@ -12,7 +12,7 @@
 //! this test, so smoothing never breaks a path that A* found.
 
 use glam::Vec2;
-use world::map::Cell;
+use scenario::map::Cell;
 
 use super::grid::{GEOMETRY_EPSILON, PlanningGrid};
 
@@ -171,7 +171,7 @@ pub fn smooth_path(grid: &PlanningGrid, start: Vec2, cells: &[Cell], goal: Vec2)
 mod tests {
     use super::*;
     use crate::nav::astar::AStar;
-    use world::map::GridMap;
+    use scenario::map::GridMap;
 
     fn grid(rows: &[&str], r: f32) -> PlanningGrid {
         PlanningGrid::new(&GridMap::from_rows(rows, 1.0).unwrap(), r)

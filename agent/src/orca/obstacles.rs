@@ -18,7 +18,7 @@
 //! touches itself.
 
 use glam::Vec2;
-use world::map::GridMap;
+use scenario::map::GridMap;
 
 use super::lines::det;
 

@@ -5,7 +5,7 @@ use super::lp::linear_program_2;
 use super::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use world::map::GridMap;
+use scenario::map::GridMap;
 
 fn params() -> OrcaParams {
     OrcaParams {

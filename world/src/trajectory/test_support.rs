@@ -7,9 +7,9 @@ use glam::Vec2;
 use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION};
 
 use super::{Frame, Header, TrajectoryReader};
-use crate::map::GridMap;
+use scenario::map::GridMap;
 use crate::referee::World;
-use crate::scenario::{Generator, Scenario, ScenarioFile};
+use scenario::{Generator, Scenario, ScenarioFile};
 
 /// An empty folder of its own for the test `name`.
 pub fn scratch(name: &str) -> PathBuf {

@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::ScenarioError;
+use crate::config::ScenarioError;
 
 /// The goal scenario file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

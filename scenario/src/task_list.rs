@@ -1,5 +1,5 @@
 //! An explicit task list, the scenario key `tasks.file`: a CSV file of pickup-and-delivery tasks
-//! given as map cells, used instead of the generated stream (`crate::tasks::generate`).
+//! given as map cells, used instead of the generated stream (`crate::task_stream::generate`).
 //!
 //! ```text
 //! # comments and blank lines are skipped
@@ -15,14 +15,14 @@
 //! tasks. Origin and destination may be the same cell (a single visit: the task is delivered the
 //! tick after its pickup). Release times are seconds of simulated time, ≥ 0 and non-decreasing
 //! in id order: the window releases tasks in id order, a task no earlier than the first tick
-//! whose time is ≥ its `release_s` (see [`crate::tasks::TaskBook::refill`]).
+//! whose time is ≥ its `release_s` (the world's task book releases it then).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::import::FileError;
 use crate::map::{Cell, GridMap};
-use crate::tasks::TaskSpec;
+use crate::task_stream::TaskSpec;
 
 /// The kind named in errors.
 const KIND: &str = "tasks";

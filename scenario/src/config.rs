@@ -14,7 +14,7 @@ use crate::import::FileError;
 use crate::import::scen::Scen;
 use crate::map::{Cell, GridMap, MapError};
 use crate::task_list::TaskList;
-use crate::tasks::TaskSpec;
+use crate::task_stream::TaskSpec;
 
 /// The scenario file as written by the user.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
