@@ -5,7 +5,7 @@
 //! and a window of 10 it cannot see what a wait costs the fleet, and training there learns to
 //! wait too long (docs/allocation.md, "Calibrating the reach"). This command keeps the trained
 //! network and the reach for `keep_robots` robots, and tries each candidate reach for the
-//! scenarios' fleet size (the law `D(n)` through both points, [`allocator::model::WaitReach`]).
+//! scenarios' fleet size (the law `D(n)` through both points, [`attention::model::WaitReach`]).
 //! It runs every candidate and the `nearest` and `regret` baselines through `dcmrta eval` on
 //! the given seeds, which should be training seeds: 101–110 by default, never the evaluation
 //! seeds 1–10. The rule: **the largest mean TTD cut among the candidates whose makespan is
@@ -15,8 +15,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use allocator::model::WaitReach;
 use anyhow::{Context, Result, bail};
+use attention::model::WaitReach;
 use serde::{Deserialize, Serialize};
 
 use crate::eval::{self, EvalOptions, RunRow, SummaryRow};
@@ -166,7 +166,7 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     // A best.* of an earlier run in this folder must not outlive a run that chooses nothing.
     let best = opts.out.join("best.safetensors");
-    for stale in [best.clone(), allocator::model::config_path(&best)] {
+    for stale in [best.clone(), attention::model::config_path(&best)] {
         if stale.exists() {
             std::fs::remove_file(&stale)
                 .with_context(|| format!("cannot remove {}", stale.display()))?;
@@ -272,7 +272,7 @@ fn cells(summary: &[SummaryRow], policy: &str) -> Vec<Cell> {
 
 /// Copies a weights file and its config.
 fn copy_model(from: &Path, to: &Path) -> Result<()> {
-    use allocator::model::config_path;
+    use attention::model::config_path;
     std::fs::copy(from, to).with_context(|| format!("cannot write {}", to.display()))?;
     std::fs::copy(config_path(from), config_path(to))
         .with_context(|| format!("cannot write {}", config_path(to).display()))?;

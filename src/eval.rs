@@ -20,8 +20,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
-use serde::{Deserialize, Serialize};
 use scenario::{Overrides, Scenario};
+use serde::{Deserialize, Serialize};
 
 use crate::plot::throughput::Series;
 use crate::progress::{Display, Reporter, Status};
@@ -354,7 +354,7 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         ..Overrides::default()
     };
     // Its errors name the scenario, or the map or task file at fault.
-    let loaded = Scenario::load(&job.scenario, &overrides)?;
+    let loaded = crate::load_scenario(&job.scenario, &overrides)?;
     let mut file = loaded.file.clone();
     if let Some(t) = opts.tasks {
         file.tasks.count = t;
@@ -461,7 +461,7 @@ pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
         bail!("eval: needs at least one scenario, policy and seed");
     }
     for p in &opts.policies {
-        allocator::build(p, opts.weights.as_deref())
+        attention::build(p, opts.weights.as_deref())
             .map_err(|e| anyhow::anyhow!("--policies: {e}"))?;
     }
     let agents: Vec<Option<usize>> = if opts.agents.is_empty() {

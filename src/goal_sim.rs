@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 use agent::crowd::{Crowd, CrowdConfig};
 use agent::orca::OrcaParams;
 use anyhow::{Context as _, Result};
-use serde::{Deserialize, Serialize};
 use scenario::goals::GoalScenario;
+use serde::{Deserialize, Serialize};
 
 use crate::progress::{Display, Reporter, Status};
 

@@ -16,9 +16,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use ipc_transport::RunSpace;
+use scenario::Overrides;
 use world::progress::EpisodeProgress;
 use world::results::Summary;
-use scenario::{Overrides, Scenario};
 
 use crate::progress::{Display, Reporter, episode_status};
 
@@ -127,7 +127,7 @@ pub fn run(
     out: &Path,
     quiet: bool,
 ) -> Result<RunReport> {
-    let scenario = Scenario::load(scenario_path, overrides)?;
+    let scenario = crate::load_scenario(scenario_path, overrides)?;
     let n = scenario.file.robots.count;
     let run_id = RunSpace::fresh_id();
     let space = RunSpace::new(&run_id).map_err(|e| anyhow::anyhow!("{e}"))?;

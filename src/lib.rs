@@ -20,7 +20,10 @@ pub mod logging;
 pub mod malloc;
 pub mod outdir;
 pub mod plot;
+pub mod policies;
 pub mod progress;
 pub mod replay;
 pub mod sim;
 pub mod train;
+
+pub use policies::load_scenario;

@@ -216,7 +216,7 @@ struct TrainArgs {
     /// `coupled` (-Time(p_i, o_i): total travel delay) or `decoupled` (1 per task delivered
     /// before the horizon).
     #[arg(long, default_value = "coupled", value_parser = parse_reward)]
-    reward: allocator::train::reinforce::Reward,
+    reward: attention::train::reinforce::Reward,
     /// `fast` (travel time = path length / speed) or `sim` (full ORCA simulator).
     #[arg(long, default_value = "fast", value_parser = parse_env)]
     env: dcmrta::train::EnvKind,
@@ -343,10 +343,10 @@ fn parse_seeds(s: &str) -> Result<SeedList, String> {
         .map(SeedList)
 }
 
-fn parse_reward(s: &str) -> Result<allocator::train::reinforce::Reward, String> {
+fn parse_reward(s: &str) -> Result<attention::train::reinforce::Reward, String> {
     match s {
-        "coupled" => Ok(allocator::train::reinforce::Reward::Coupled),
-        "decoupled" => Ok(allocator::train::reinforce::Reward::Decoupled),
+        "coupled" => Ok(attention::train::reinforce::Reward::Coupled),
+        "decoupled" => Ok(attention::train::reinforce::Reward::Decoupled),
         _ => Err(format!("`{s}`: expected coupled or decoupled")),
     }
 }
@@ -402,7 +402,7 @@ impl Common {
     }
 
     fn load(&self, mode: Option<Mode>) -> anyhow::Result<(Scenario, PathBuf)> {
-        let scenario = Scenario::load(&self.scenario, &self.overrides(mode))?;
+        let scenario = dcmrta::load_scenario(&self.scenario, &self.overrides(mode))?;
         let out = self.out.clone().unwrap_or_else(|| {
             dcmrta::outdir::default_out(&scenario.file.name, scenario.file.seed)
         });
@@ -422,8 +422,12 @@ fn sim_goals(common: &Common, threads: usize, text: &str) -> anyhow::Result<Exit
             common.scenario.display()
         );
     }
-    let scenario =
-        scenario::goals::GoalScenario::from_toml(text, &common.scenario, common.agents, common.seed)?;
+    let scenario = scenario::goals::GoalScenario::from_toml(
+        text,
+        &common.scenario,
+        common.agents,
+        common.seed,
+    )?;
     let out = common
         .out
         .clone()
@@ -530,8 +534,11 @@ fn real_main() -> anyhow::Result<ExitCode> {
             world_timeout_s,
         } => {
             let (scenario, _) = common.load(mode)?;
+            let f = &scenario.file;
+            let policy = attention::build(&f.policy.name, f.policy.weights_path())?;
             let exit = agent::process::run_agent(
                 &scenario,
+                policy,
                 &agent::process::AgentOptions {
                     run_id,
                     id,
@@ -550,13 +557,13 @@ fn real_main() -> anyhow::Result<ExitCode> {
             // The model's shape: the --init file's config, else the default one.
             let mut model = match &a.init {
                 Some(w) => {
-                    let path = allocator::model::config_path(w);
+                    let path = attention::model::config_path(w);
                     let text = std::fs::read_to_string(&path)
                         .with_context(|| format!("--init: cannot read {}", path.display()))?;
-                    serde_json::from_str::<allocator::model::AttentionConfig>(&text)
+                    serde_json::from_str::<attention::model::AttentionConfig>(&text)
                         .with_context(|| format!("--init: {}", path.display()))?
                 }
-                None => allocator::model::AttentionConfig::default(),
+                None => attention::model::AttentionConfig::default(),
             };
             model.lookahead_prior |= a.lookahead_prior;
             model.wait_action |= a.wait_action;
@@ -575,7 +582,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 resume: a.resume,
                 init: a.init,
                 quiet: a.quiet,
-                train: allocator::train::reinforce::TrainConfig {
+                train: attention::train::reinforce::TrainConfig {
                     model,
                     seed: a.seed,
                     steps: a.steps,

@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 use agent::brain::{Brain, BrainConfig, NavContext};
 use anyhow::Result;
 use ipc_schema::{EpisodeState, WorldSnapshot};
+use scenario::Scenario;
 use world::progress::EpisodeProgress;
 use world::referee::{Outcome, World};
 use world::results::{RunInfo, Summary};
-use scenario::Scenario;
 use world::trajectory::Recorder;
 
 use crate::progress::{Display, Reporter, episode_status};
@@ -40,7 +40,7 @@ pub fn simulate_logged(
         brains.push(Brain::new(
             BrainConfig::from_scenario(f, id),
             Arc::clone(&nav),
-            allocator::build(&f.policy.name, f.policy.weights_path())?,
+            attention::build(&f.policy.name, f.policy.weights_path())?,
         ));
     }
     let mut snap: Box<WorldSnapshot> = WorldSnapshot::boxed();

@@ -1,11 +1,11 @@
 //! `dcmrta train`: trains the attention policy by REINFORCE with a greedy-rollout baseline
-//! (`allocator::train::reinforce`) on the instances of one or more scenario files.
+//! (`attention::train::reinforce`) on the instances of one or more scenario files.
 //!
 //! An instance is a scenario with a training seed (spawn points and task stream drawn from it;
 //! training seeds have the top bit set, evaluation uses small seeds, so they never meet) and
 //! `episode_tasks` tasks. Two environments play it:
 //!
-//! - **fast** (default): the event-driven travel-time model (`allocator::train::fastsim`), with
+//! - **fast** (default): the event-driven travel-time model (`attention::train::fastsim`), with
 //!   path lengths from the same inflated planning grid and distance fields the robots use;
 //!   travel time = path length / speed, no other robots in the way.
 //! - **sim**: the full in-process simulator — the same referee and brains as `dcmrta sim`,
@@ -26,16 +26,16 @@ use std::time::Instant;
 
 use agent::brain::{Brain, BrainConfig, NavContext};
 use agent::nav::{DistanceField, PlanningGrid};
-use allocator::train::fastsim::{self, Instance, PathLengths};
-use allocator::train::reinforce::{
+use anyhow::{Context as _, Result, bail};
+use attention::train::fastsim::{self, Instance, PathLengths};
+use attention::train::reinforce::{
     Reward, StepStats, TrainConfig, TrainState, Trainer, Validation,
 };
-use allocator::train::{Actor, Env, Outcome, RecordingPolicy};
-use anyhow::{Context as _, Result, bail};
+use attention::train::{Actor, Env, Outcome, RecordingPolicy};
 use ipc_schema::{EpisodeState, WorldSnapshot};
+use scenario::{Overrides, Scenario};
 use serde::{Deserialize, Serialize};
 use world::referee::{Outcome as WorldOutcome, World};
-use scenario::{Overrides, Scenario};
 
 use crate::progress::{Display, Reporter, Status};
 

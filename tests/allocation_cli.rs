@@ -207,13 +207,13 @@ fn calibrate_wait_tries_each_reach_and_keeps_the_rule_s_choice() {
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    let (_, shipped) = allocator::model::WaitReach::read(&repo("models/attention.safetensors"))
+    let (_, shipped) = attention::model::WaitReach::read(&repo("models/attention.safetensors"))
         .expect("shipped weights have a wait slot");
     for (file, reach) in [
         ("reach-0.5m.safetensors", 0.5),
         ("reach-40m.safetensors", 40.0),
     ] {
-        let (cfg, law) = allocator::model::WaitReach::read(&out.join(file)).unwrap();
+        let (cfg, law) = attention::model::WaitReach::read(&out.join(file)).unwrap();
         let scale = cfg.distance_scale_m as f64;
         assert!(
             (law.metres(10, scale) - reach).abs() < 1e-3 * reach,
@@ -242,7 +242,7 @@ fn calibrate_wait_tries_each_reach_and_keeps_the_rule_s_choice() {
     // (exit 1, said so, nothing written): the rule's verdict, whichever it is, is consistent.
     let best = out.join("best.safetensors");
     if r.status.success() {
-        allocator::model::WaitReach::read(&best).expect("best.* is a chosen candidate");
+        attention::model::WaitReach::read(&best).expect("best.* is a chosen candidate");
         assert!(md.contains("(chosen)"), "{md}");
         assert!(String::from_utf8_lossy(&r.stdout).contains("chosen:"));
     } else {

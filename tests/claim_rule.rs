@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use agent::brain::{Brain, BrainConfig, NavContext};
 use ipc_schema::{EpisodeState, NO_TASK, WorldSnapshot};
-use world::referee::{Outcome, World};
 use scenario::{Overrides, Scenario};
+use world::referee::{Outcome, World};
 
 /// `scenarios/quick.toml` with `agents` robots running `policy`, every robot joined, and one
 /// brain per robot.

@@ -14,8 +14,8 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION};
-use world::referee::World;
 use scenario::{Overrides, Scenario};
+use world::referee::World;
 use world::trajectory::{
     EVENT_BYTES, FILE_NAME, FRAME_HEAD_BYTES, ROBOT_BYTES, TrajectoryWriter, default_stride,
 };

@@ -56,8 +56,13 @@ pub enum AgentExit {
 /// How often a not-yet-admitted agent repeats its hello.
 const HELLO_PERIOD: Duration = Duration::from_millis(100);
 
-/// Runs robot `opts.id` of `scenario` until the episode ends.
-pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, Error> {
+/// Runs robot `opts.id` of `scenario`, deciding with `policy` (built by the caller from the
+/// scenario's `[policy]`), until the episode ends.
+pub fn run_agent(
+    scenario: &Scenario,
+    policy: Box<dyn allocator::Policy>,
+    opts: &AgentOptions,
+) -> Result<AgentExit, Error> {
     ipc_transport::quiet_logs();
     ipc_transport::install_stop_handler();
     let f = &scenario.file;
@@ -91,7 +96,6 @@ pub fn run_agent(scenario: &Scenario, opts: &AgentOptions) -> Result<AgentExit, 
         }
     };
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let policy = allocator::build(&f.policy.name, f.policy.weights_path())?;
     let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
     let pid = std::process::id();
     let digest = scenario.digest();

@@ -1,11 +1,17 @@
 //! The claim rule: who gets a task when several robots claim it.
 //!
+//! Who takes part ([`competes`]): a claim on the task by an active robot that is free or
+//! already booked to that very task. The world books with this rule and every agent settles
+//! its pending claim with it, from the same relayed claims, so both name the same winner.
+//!
 //! Priority is lexicographic: the **earliest claim tick** wins (a booked robot keeps its task,
 //! since its claim is older than any new one), then the **lowest estimated travel time** to the
 //! origin, then the **lowest robot id**. The order is total even for hostile input: travel times
 //! are compared with `f32::total_cmp` after non-finite or negative values are mapped to +inf.
 
 use std::cmp::Ordering;
+
+use ipc_schema::NO_TASK;
 
 /// One robot's claim on one task, as relayed in a snapshot.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,6 +42,14 @@ impl Claim {
     }
 }
 
+/// Whether a robot's claim on `claimed` takes part in the claim rule for `task`: the robot is
+/// `active`, `claimed` is `task`, and the robot is free (`booked` is [`NO_TASK`]) or booked to
+/// `task` itself (the holder of a booked task goes on claiming it; a robot booked to another task
+/// competes for nothing). Failed or waiting robots never compete.
+pub fn competes(task: u32, claimed: u32, booked: u32, active: bool) -> bool {
+    active && claimed == task && (booked == NO_TASK || booked == task)
+}
+
 /// The winning claim among `claims`, or `None` when there are none. Independent of the order in
 /// which the claims are given.
 pub fn resolve(claims: impl IntoIterator<Item = Claim>) -> Option<Claim> {
@@ -56,6 +70,19 @@ mod tests {
         assert_eq!(resolve([c(5, 3, 1.0), c(1, 3, 2.0)]).unwrap().robot, 5);
         assert_eq!(resolve([c(5, 3, 1.0), c(1, 3, 1.0)]).unwrap().robot, 1);
         assert_eq!(resolve([]), None);
+    }
+
+    #[test]
+    fn only_active_free_or_own_task_holders_compete() {
+        let task = 7;
+        // A free active robot claiming the task, and the robot the task is booked to.
+        assert!(competes(task, task, NO_TASK, true));
+        assert!(competes(task, task, task, true));
+        // Another task claimed, a robot booked elsewhere, an inactive robot, no claim at all.
+        assert!(!competes(task, 8, NO_TASK, true));
+        assert!(!competes(task, task, 8, true));
+        assert!(!competes(task, task, NO_TASK, false));
+        assert!(!competes(task, NO_TASK, NO_TASK, true));
     }
 
     #[test]

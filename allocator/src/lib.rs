@@ -3,13 +3,12 @@
 //!
 //! - [`observation`] is the decider's view: the open tasks with the path distance `k` from the
 //!   robot to each origin and the task length `l`, the other robots it hears about, itself.
-//! - [`policy`] holds the [`Policy`] trait and every policy: `nearest` (MPDM in the DC-MRTA paper),
-//!   `regret` (RBTS), `auction` (a sequential single-item auction) and `attention` (learned). A
-//!   policy only *proposes* a task.
-//! - [`model`] is the attention network in candle (Kool et al. 2019 style encoder and pointer
-//!   decoder) and its features; [`train`] trains it by REINFORCE with a greedy-rollout baseline,
-//!   in any environment that can play an episode (the fast travel-time model in
-//!   [`train::fastsim`], or the full simulator, which lives above this crate).
+//! - [`policy`] holds the [`Policy`] trait and the hand-written policies: `nearest` (MPDM in the
+//!   DC-MRTA paper), `regret` (RBTS), `auction` (a sequential single-item auction) and
+//!   `lookahead`. A policy only *proposes* a task. The learned `attention` policy, its network
+//!   and its training are the `attention` crate's, the one crate that links candle.
+//! - [`conformance`] is the suite every policy passes, run here on the hand-written ones and
+//!   by the `attention` crate on the learned one.
 //! - [`refine`] lets monotone policies decide on straight-line lower bounds, refining only the
 //!   chosen task's path distance (same choice, far fewer path queries).
 //! - [`claims`] is the one deterministic rule that settles competing proposals. Every agent and
@@ -20,13 +19,12 @@
 //! tested, trained and run without any process, map or transport.
 
 pub mod claims;
-pub mod model;
+pub mod conformance;
 pub mod observation;
 pub mod policy;
 pub mod refine;
 pub mod rng;
-pub mod train;
 
 pub use claims::{Claim, resolve};
 pub use observation::{Observation, PathOracle, PathTable, RobotView, TaskView};
-pub use policy::{Policy, PolicyError, build, by_name};
+pub use policy::{Policy, PolicyError, by_name};

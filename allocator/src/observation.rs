@@ -132,10 +132,10 @@ impl Observation<'_> {
     }
 }
 
-#[cfg(test)]
 impl<'a> Observation<'a> {
-    /// A test observation: idle robot `id` at `position`, max speed 1 m/s, at `time_s`.
-    pub(crate) fn for_test(
+    /// An observation for tests and examples: idle robot `id` at `position`, max speed 1 m/s,
+    /// at `time_s`, no path table.
+    pub fn for_test(
         id: u32,
         position: [f32; 2],
         time_s: f64,

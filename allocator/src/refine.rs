@@ -177,7 +177,7 @@ mod tests {
             others: &[],
             paths: None,
         };
-        for name in crate::policy::POLICY_NAMES {
+        for name in crate::policy::HAND_WRITTEN {
             let (mut v, mut exact) = (views.clone(), vec![false; views.len()]);
             let mut refined = 0;
             let mut policy = by_name(name).unwrap();
@@ -192,16 +192,20 @@ mod tests {
         v[2].claimed = false;
         let mut exact = vec![false; v.len()];
         let mut refined = 0;
-        let got = choose_refining(
-            by_name("attention").unwrap().as_mut(),
-            ctx,
-            &mut v,
-            &mut exact,
-            |_| {
-                refined += 1;
-                3.0
-            },
-        );
+        /// A policy that reads every distance: the first available task.
+        struct Exact;
+        impl crate::Policy for Exact {
+            fn name(&self) -> &'static str {
+                "exact"
+            }
+            fn choose(&mut self, obs: &Observation) -> Option<u32> {
+                obs.available().next().map(|t| t.id)
+            }
+        }
+        let got = choose_refining(&mut Exact, ctx, &mut v, &mut exact, |_| {
+            refined += 1;
+            3.0
+        });
         assert_eq!((got, refined), (Some(2), 5));
     }
 }

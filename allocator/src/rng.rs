@@ -1,8 +1,23 @@
-//! A small seeded RNG (SplitMix64), owned by the caller and passed in explicitly.
+//! SplitMix64, the workspace's one seeded random source: a small generator owned by the caller
+//! and passed in explicitly ([`SplitMix64`]), and its output function as a stateless hash
+//! ([`mix`]).
 //!
 //! candle's CPU RNG cannot be seeded (`Device::Cpu.set_seed` errors), so weight initialisation
 //! and action sampling draw from this generator instead: the same seed gives the same weights
-//! and the same sampled actions on every machine.
+//! and the same sampled actions on every machine. The robots' deterministic perturbations (the
+//! brain's stuck recovery, the crowd stepper's noise) hash (seed, robot, tick) with [`mix`], so
+//! they depend on the snapshot alone.
+
+/// The SplitMix64 increment: 2^64 / φ, odd.
+pub const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// The SplitMix64 output function (a bijective finaliser): close inputs give unrelated outputs.
+/// `SplitMix64::new(s).next_u64()` is `mix(s.wrapping_add(GAMMA))`.
+pub fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
 
 /// SplitMix64 (Steele, Lea, Flood 2014): 64-bit state, passes BigCrush, one add and two
 /// multiply-xorshifts per draw.
@@ -19,11 +34,8 @@ impl SplitMix64 {
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.state = self.state.wrapping_add(GAMMA);
+        mix(self.state)
     }
 
     /// Uniform in `[0, 1)` with 53 bits of precision.
@@ -85,6 +97,19 @@ mod tests {
             assert!((0.0..1.0).contains(&x));
         }
         assert_ne!(SplitMix64::new(7).fork(1), SplitMix64::new(7).fork(2));
+    }
+
+    #[test]
+    fn the_stream_is_splitmix64_and_mix_its_finaliser() {
+        // Reference outputs of SplitMix64 seeded with 0 (Vigna's splitmix64.c).
+        let mut r = SplitMix64::new(0);
+        assert_eq!(r.next_u64(), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(r.next_u64(), 0x6e78_9e6a_a1b9_65f4);
+        assert_eq!(mix(GAMMA), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(
+            SplitMix64::new(41).next_u64(),
+            mix(41u64.wrapping_add(GAMMA))
+        );
     }
 
     #[test]

@@ -172,8 +172,8 @@ pub struct PolicySection {
     /// `lookahead` or `attention`.
     pub name: String,
     /// Weights of the `attention` policy: a `.safetensors` file with its `.json` config beside
-    /// it; relative paths are relative to the scenario file. Empty (the default): the weights
-    /// shipped in the repository's `models/attention.safetensors`. Ignored by other policies.
+    /// it; relative paths are relative to the scenario file. Empty (the default): the shipped
+    /// model (`models/attention.*`), built into the binary. Ignored by other policies.
     pub weights: PathBuf,
 }
 
@@ -477,7 +477,31 @@ impl Scenario {
     }
 }
 
+/// What a policy registry says against a `[policy]` section ([`Scenario::check_policy`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PolicyProblem {
+    /// No policy has this name; the message lists the known ones.
+    Name(String),
+    /// The weights (or their config) could not be loaded; the message names the file.
+    Weights(String),
+}
+
 impl Scenario {
+    /// Asks `registry` whether it can build the policy of `[policy]` (name and weights) and
+    /// names the key it refuses (`policy.name` or `policy.weights`) with this scenario's file.
+    /// The scenario does not know the policies itself: the binary passes its registry.
+    pub fn check_policy(
+        &self,
+        registry: impl FnOnce(&str, Option<&Path>) -> Result<(), PolicyProblem>,
+    ) -> Result<(), ScenarioError> {
+        let p = &self.file.policy;
+        match registry(&p.name, p.weights_path()) {
+            Ok(()) => Ok(()),
+            Err(PolicyProblem::Name(m)) => Err(invalid(&self.source, "policy.name", m)),
+            Err(PolicyProblem::Weights(m)) => Err(invalid(&self.source, "policy.weights", m)),
+        }
+    }
+
     /// A 64-bit digest (FNV-1a) of everything that decides the episode: the checked values with
     /// overrides applied, the map's cells, the start cells and the task list. File paths count
     /// by their file name only, so processes started from other folders agree. Every agent
@@ -686,13 +710,6 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             "the hotspots generator needs at least one hotspot".into(),
         ));
     }
-    match allocator::build(&f.policy.name, f.policy.weights_path()) {
-        Err(e @ allocator::PolicyError::Weights { .. }) => {
-            return Err(invalid(path, "policy.weights", e.to_string()));
-        }
-        Err(e) => return Err(invalid(path, "policy.name", e.to_string())),
-        Ok(_) => {}
-    }
     Ok(())
 }
 
@@ -764,10 +781,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("tasks.window"), "{e}");
-        let e = load("[map]\npath = \"../maps/tight_64.map\"\n[policy]\nname = \"magic\"\n")
+        let magic =
+            load("[map]\npath = \"../maps/tight_64.map\"\n[policy]\nname = \"magic\"\n").unwrap();
+        let e = magic
+            .check_policy(|name, _| Err(PolicyProblem::Name(format!("unknown policy {name:?}"))))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("policy.name") && e.contains("nearest"), "{e}");
+        assert!(
+            e.contains("policy.name") && e.contains("magic") && e.contains("x.toml"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -806,26 +829,31 @@ mod tests {
     }
 
     #[test]
-    fn a_weights_override_is_what_the_policy_check_loads() {
+    fn a_weights_override_is_what_the_policy_check_sees() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/x.toml");
         let text = "[map]\npath = \"../maps/open_64.map\"\n\
                     [policy]\nname = \"attention\"\nweights = \"missing.safetensors\"\n";
-        let e = Scenario::from_toml(text, &path, &Overrides::default()).unwrap_err();
-        assert!(e.to_string().contains("missing.json"), "{e}");
-        let shipped = Overrides {
-            weights: Some(allocator::policy::default_weights()),
-            ..Overrides::default()
-        };
-        let s = Scenario::from_toml(text, &path, &shipped).unwrap();
-        assert_eq!(s.file.policy.weights, allocator::policy::default_weights());
+        let s = Scenario::from_toml(text, &path, &Overrides::default()).unwrap();
+        assert_eq!(
+            s.file.policy.weights,
+            path.parent().unwrap().join("missing.safetensors")
+        );
         let other = Overrides {
             weights: Some("/nonexistent/w.safetensors".into()),
             ..Overrides::default()
         };
-        let e = Scenario::from_toml(text, &path, &other).unwrap_err();
-        let e = e.to_string();
+        let s = Scenario::from_toml(text, &path, &other).unwrap();
+        let e = s
+            .check_policy(|_, w| {
+                Err(PolicyProblem::Weights(format!(
+                    "{}: missing",
+                    w.unwrap().display()
+                )))
+            })
+            .unwrap_err()
+            .to_string();
         assert!(
-            e.contains("/nonexistent/w.json") && e.contains("policy.weights"),
+            e.contains("/nonexistent/w.safetensors") && e.contains("policy.weights"),
             "{e}"
         );
     }

@@ -189,7 +189,6 @@ mod tests {
     use scenario::task_stream::generate;
     use scenario::{Generator, TasksSection};
 
-
     #[test]
     fn window_refills_and_reopened_tasks_are_not_lost() {
         let map = GridMap::empty(8, 8, 1.0);

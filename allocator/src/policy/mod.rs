@@ -10,15 +10,13 @@
 //! | `auction` | a sequential single-item auction among the idle robots the decider knows, bids by path distance |
 //! | `auction-line` | the same auction with straight-line bids (no distance fields: cheaper with 1000 agents) |
 //! | `lookahead` | nearest plus two one-step look-aheads: chaining to waiting work, yielding to a sooner robot |
-//! | `attention` | the learned attention network ([`crate::model`]), greedy decoding; with a wait slot it may also claim nothing while another robot is sooner for every task |
+//! | `attention` | the learned attention network (the `attention` crate, which builds it), greedy decoding; with a wait slot it may also claim nothing while another robot is sooner for every task |
 
-pub mod attention;
 mod auction;
 pub mod lookahead;
 mod nearest;
 mod regret;
 
-pub use attention::{Attention, Decoding, default_weights};
 pub use auction::Auction;
 pub use lookahead::Lookahead;
 pub use nearest::Nearest;
@@ -26,7 +24,7 @@ pub use regret::Regret;
 
 use crate::observation::Observation;
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A task-allocation policy, evaluated by each robot for itself.
 pub trait Policy: Send {
@@ -61,7 +59,11 @@ pub trait Policy: Send {
     }
 }
 
-/// Names accepted by [`by_name`].
+/// The hand-written policies, which [`build`] makes.
+pub const HAND_WRITTEN: &[&str] = &["nearest", "regret", "auction", "auction-line", "lookahead"];
+
+/// Every policy of the runtime: the hand-written ones and `attention`, which the `attention`
+/// crate builds (its `build` accepts every name here).
 pub const POLICY_NAMES: &[&str] = &[
     "nearest",
     "regret",
@@ -105,31 +107,22 @@ impl fmt::Display for PolicyError {
 
 impl std::error::Error for PolicyError {}
 
-/// Builds the policy called `name`; `attention` gets the shipped weights
-/// ([`default_weights`]). Same as [`build`]`(name, None)`.
+/// Builds the hand-written policy called `name` ([`HAND_WRITTEN`]); `attention` and unknown
+/// names are [`PolicyError::Unknown`] here (the `attention` crate builds every policy).
 pub fn by_name(name: &str) -> Result<Box<dyn Policy>, PolicyError> {
-    build(name, None)
-}
-
-/// Builds the policy called `name`; `weights` (a `.safetensors` file with its `.json` config
-/// beside it) replaces the shipped attention weights and is ignored by the other policies.
-pub fn build(name: &str, weights: Option<&Path>) -> Result<Box<dyn Policy>, PolicyError> {
     match name {
         "nearest" => Ok(Box::new(Nearest)),
         "regret" => Ok(Box::new(Regret)),
         "auction" => Ok(Box::new(Auction::default())),
         "auction-line" => Ok(Box::new(Auction { path_bids: false })),
         "lookahead" => Ok(Box::new(Lookahead)),
-        "attention" => {
-            let path = weights.map_or_else(default_weights, Path::to_path_buf);
-            Ok(Box::new(Attention::load(&path)?))
-        }
         _ => Err(PolicyError::Unknown { name: name.into() }),
     }
 }
 
-/// Lowest `key`, ties broken by lowest task id (deterministic).
-pub(crate) fn argmin_by_key(
+/// The available task of lowest `key`, ties broken by lowest task id (deterministic); NaN keys
+/// are skipped.
+pub fn argmin_by_key(
     obs: &Observation,
     mut key: impl FnMut(&crate::observation::TaskView) -> f32,
 ) -> Option<u32> {
@@ -139,6 +132,3 @@ pub(crate) fn argmin_by_key(
         .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
         .map(|(_, id)| id)
 }
-
-#[cfg(test)]
-mod conformance;

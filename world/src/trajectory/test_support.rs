@@ -7,8 +7,8 @@ use glam::Vec2;
 use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION};
 
 use super::{Frame, Header, TrajectoryReader};
-use scenario::map::GridMap;
 use crate::referee::World;
+use scenario::map::GridMap;
 use scenario::{Generator, Scenario, ScenarioFile};
 
 /// An empty folder of its own for the test `name`.

@@ -14,7 +14,7 @@
 //! and detours from ORCA avoidance, the one-tick delay of a lost claim, acceleration.
 
 use crate::model::WAIT;
-use crate::observation::{Observation, RobotView, TaskView};
+use allocator::observation::{Observation, RobotView, TaskView};
 
 use super::{Actor, Outcome};
 

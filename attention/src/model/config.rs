@@ -29,7 +29,7 @@ pub struct AttentionConfig {
     pub lookahead_prior: bool,
     /// A "wait" slot after the tasks: the decider may claim nothing this time and decide again
     /// later, where every available task has another robot that would reach it sooner
-    /// ([`crate::Observation::someone_sooner`], so the fleet cannot stall). Its logit is the
+    /// ([`allocator::Observation::someone_sooner`], so the fleet cannot stall). Its logit is the
     /// log-sum-exp of the task logits plus a learned gate (`decoder` module). Configs written
     /// before this field existed load as `false`.
     #[serde(default)]

@@ -1,6 +1,7 @@
 //! `attention`: the learned policy — the [`AttentionModel`] scores every open task and the robot
-//! claims the best available one (greedy decoding). Weights and config are loaded from disk
-//! (memory-mapped safetensors); nothing is downloaded.
+//! claims the best available one (greedy decoding). The shipped weights are built into the
+//! binary ([`Attention::shipped`]); others are loaded from disk (memory-mapped safetensors).
+//! Nothing is downloaded.
 //!
 //! With a wait slot ([`crate::model::AttentionConfig::wait_action`]) the network may also
 //! choose to claim nothing this time, only where every available task has another robot that
@@ -10,20 +11,16 @@
 //! wait open → that task; a network error (which would be a bug) falls back to the nearest
 //! available task, since a robot must never stop because of its policy.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 use candle_core::Device;
 
-use super::{Policy, PolicyError, argmin_by_key};
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
-use crate::observation::Observation;
-use crate::rng::{SplitMix64, sample_index};
-
-/// The weights shipped in the repository (`models/attention.safetensors`, config beside it).
-pub fn default_weights() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/attention.safetensors")
-}
+use allocator::observation::Observation;
+use allocator::policy::argmin_by_key;
+use allocator::rng::{SplitMix64, sample_index};
+use allocator::{Policy, PolicyError};
 
 /// How a task is picked from the network's distribution.
 #[derive(Clone, Debug)]
@@ -49,6 +46,16 @@ impl Attention {
             message,
         })?;
         Ok(Self::new(Arc::new(model), Decoding::Greedy))
+    }
+
+    /// Greedy policy with the shipped model, built into the binary
+    /// ([`AttentionModel::shipped`]); parsed once per process and shared.
+    pub fn shipped() -> Self {
+        static SHIPPED: OnceLock<Arc<AttentionModel>> = OnceLock::new();
+        let model = SHIPPED.get_or_init(|| {
+            Arc::new(AttentionModel::shipped().expect("the built-in model loads (tested)"))
+        });
+        Self::new(Arc::clone(model), Decoding::Greedy)
     }
 
     /// A policy around an existing model.

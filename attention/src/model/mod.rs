@@ -39,7 +39,7 @@ use std::path::{Path, PathBuf};
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 
-use crate::rng::SplitMix64;
+use allocator::rng::SplitMix64;
 use decoder::PointerDecoder;
 use encoder::{Context, EncoderLayer};
 use features::{ROBOT_FEATURES, TASK_FEATURES};
@@ -54,6 +54,11 @@ pub struct AttentionModel {
     layers: Vec<EncoderLayer>,
     decoder: PointerDecoder,
 }
+
+/// The shipped weights, `models/attention.safetensors`, built into the binary.
+pub const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../models/attention.safetensors");
+/// The shipped model's config, `models/attention.json`, built into the binary.
+pub const SHIPPED_CONFIG: &str = include_str!("../../../models/attention.json");
 
 /// The index of the wait slot in a decision (see [`AttentionModel::choices`]).
 pub const WAIT: usize = usize::MAX;
@@ -131,6 +136,18 @@ impl AttentionModel {
         }
         drop(data);
         Ok((varmap, model))
+    }
+
+    /// The shipped model (`models/attention.*`), from the bytes built into the binary, so a
+    /// binary copied anywhere still has it.
+    pub fn shipped() -> std::result::Result<Self, String> {
+        let cfg: AttentionConfig = serde_json::from_str(SHIPPED_CONFIG)
+            .map_err(|e| format!("the built-in model's config: {e}"))?;
+        cfg.check()
+            .map_err(|e| format!("the built-in model's config: {e}"))?;
+        let vb = VarBuilder::from_slice_safetensors(SHIPPED_WEIGHTS, DType::F32, &Device::Cpu)
+            .map_err(|e| format!("the built-in model: {e}"))?;
+        Self::new(&cfg, vb).map_err(|e| format!("the built-in model: {e}"))
     }
 
     /// Loads `weights` (safetensors, memory-mapped, no autograd) and its config beside it.

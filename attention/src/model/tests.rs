@@ -1,5 +1,5 @@
 use super::*;
-use crate::observation::{Observation, RobotView, TaskView};
+use allocator::observation::{Observation, RobotView, TaskView};
 
 fn small_cfg() -> AttentionConfig {
     AttentionConfig {

@@ -17,10 +17,10 @@ use std::sync::{Arc, Mutex};
 use candle_core::Device;
 
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
-use crate::observation::Observation;
-use crate::policy::Policy;
-use crate::policy::attention::{Decoding, decide};
-use crate::rng::SplitMix64;
+use crate::policy::{Decoding, decide};
+use allocator::Policy;
+use allocator::observation::Observation;
+use allocator::rng::SplitMix64;
 
 /// One sampled decision: what the robot saw, when, and which task (index into `enc.ids`) it
 /// took.

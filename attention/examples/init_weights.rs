@@ -9,9 +9,9 @@ fn main() {
     let seed = args
         .next()
         .map_or(1, |s| s.parse().expect("SEED: an integer"));
-    let cfg = allocator::model::AttentionConfig::default();
-    let (varmap, _) = allocator::model::AttentionModel::init(&cfg, seed).expect("init");
-    allocator::model::AttentionModel::save(&varmap, &cfg, std::path::Path::new(&out))
+    let cfg = attention::model::AttentionConfig::default();
+    let (varmap, _) = attention::model::AttentionModel::init(&cfg, seed).expect("init");
+    attention::model::AttentionModel::save(&varmap, &cfg, std::path::Path::new(&out))
         .expect("save");
     println!("wrote {out}");
 }

@@ -22,7 +22,7 @@
 
 use candle_core::{Device, Result, Tensor};
 
-use crate::observation::{Observation, distance};
+use allocator::observation::{Observation, distance};
 
 /// Features per task.
 pub const TASK_FEATURES: usize = 9;
@@ -222,7 +222,7 @@ fn attend(
 
 /// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`).
 fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
-    let busy = |r: &crate::observation::RobotView| {
+    let busy = |r: &allocator::observation::RobotView| {
         if r.busy_s.is_finite() {
             r.busy_s.max(0.0) * v
         } else {

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Actor, Env, Outcome, Step};
 use crate::model::{AttentionConfig, AttentionModel, WAIT, batch};
-use crate::rng::SplitMix64;
+use allocator::rng::SplitMix64;
 
 /// What a training episode is scored by.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -234,9 +234,12 @@ impl Trainer {
         let starts = [
             (
                 "decoder.chain_prior",
-                crate::policy::lookahead::CHAIN_WEIGHT,
+                allocator::policy::lookahead::CHAIN_WEIGHT,
             ),
-            ("decoder.late_prior", crate::policy::lookahead::YIELD_WEIGHT),
+            (
+                "decoder.late_prior",
+                allocator::policy::lookahead::YIELD_WEIGHT,
+            ),
         ];
         for (name, weight) in starts {
             if let (Some(var), false) = (data.get(name), loaded.contains_key(name)) {
