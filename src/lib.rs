@@ -7,10 +7,12 @@
 //! `train` and `eval` write CSVs (and `calibrate-wait` places the wait gate's reach with `eval`) and draw them ([`plot`], also the `plot` command); long
 //! commands show [`progress`] on stderr, and every process logs through [`logging`].
 //!
-//! `main.rs` only parses flags and maps errors to exit codes; everything else is here.
+//! `main.rs` only calls [`cli::main`] and maps errors to exit codes; [`cli`] holds the clap
+//! table and one file per command; everything else is here.
 
 pub mod calibrate;
 pub mod clean;
+pub mod cli;
 pub mod eval;
 pub mod export;
 pub mod goal_sim;

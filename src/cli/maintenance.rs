@@ -1,0 +1,35 @@
+//! `dcmrta replay` and `dcmrta clean`: what is done to a run after it ended.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Rebuilds `dir/replay.html` and prints what it holds.
+pub fn replay(dir: PathBuf) -> anyhow::Result<ExitCode> {
+    let r = crate::replay::build(&dir)?;
+    println!(
+        "{}: {} of {} logged frames, {} KiB{}",
+        r.path.display(),
+        r.frames,
+        r.log_frames,
+        r.bytes.div_ceil(1024),
+        if r.truncated { " (log truncated)" } else { "" }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Removes the shared memory of crashed runs (all, or `run_id`) and prints each run.
+pub fn clean(run_id: Option<String>) -> anyhow::Result<ExitCode> {
+    let report = crate::clean::clean(run_id.as_deref())?;
+    for (id, what) in &report {
+        match what {
+            crate::clean::Cleaned::Removed(n) => println!("run {id}: removed {n} files"),
+            crate::clean::Cleaned::Alive(n) => println!("run {id}: {n} live processes, skipped"),
+        }
+    }
+    let removed = report
+        .iter()
+        .filter(|(_, w)| matches!(w, crate::clean::Cleaned::Removed(_)))
+        .count();
+    println!("cleaned {removed} runs");
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,87 @@
+//! The two process roles that `run` and `scripts/launch` start: `dcmrta world` and
+//! `dcmrta agent`.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Args;
+use scenario::Mode;
+
+use super::common::{Common, finished, parse_mode};
+
+/// `dcmrta world`.
+#[derive(Args)]
+pub struct WorldArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Tick pacing, as for `run`.
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<Mode>,
+    /// The run id shared by the world and its agents (a-z, 0-9, '-'; at most 24).
+    #[arg(long)]
+    run_id: String,
+    /// Machine-readable progress lines on stderr, for `run`'s progress bar.
+    #[arg(long, hide = true)]
+    progress_lines: bool,
+}
+
+/// `dcmrta agent`.
+#[derive(Args)]
+pub struct AgentArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Tick pacing, as for `run` (must match the world's).
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<Mode>,
+    /// The run id of the world to join.
+    #[arg(long)]
+    run_id: String,
+    /// This robot's id, 0..robots.count.
+    #[arg(long)]
+    id: u32,
+    /// Leave when the world has been silent this long; seconds.
+    #[arg(long, default_value_t = 3.0)]
+    world_timeout_s: f64,
+}
+
+/// Plays the episode as the world process.
+pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
+    let (scenario, out) = a.common.load(a.mode)?;
+    let report = world::process::run_world(
+        &scenario,
+        &world::process::WorldOptions {
+            run_id: a.run_id,
+            out: out.clone(),
+            progress_every_s: a.common.progress(),
+            progress_lines: a.progress_lines,
+        },
+    )
+    .map_err(anyhow::Error::from_boxed)?;
+    crate::replay::build_or_warn(&out);
+    println!("{}", report.summary.human());
+    Ok(finished(&report.summary.outcome))
+}
+
+/// Drives robot `id` as an agent process; exit code 3 when the world fell silent.
+pub fn agent(a: AgentArgs) -> anyhow::Result<ExitCode> {
+    let (scenario, _) = a.common.load(a.mode)?;
+    let f = &scenario.file;
+    let policy = attention::build(&f.policy.name, f.policy.weights_path())?;
+    let id = a.id;
+    let exit = agent::process::run_agent(
+        &scenario,
+        policy,
+        &agent::process::AgentOptions {
+            run_id: a.run_id,
+            id,
+            world_timeout: Duration::from_secs_f64(a.world_timeout_s.max(0.1)),
+            transport_only: std::env::var(agent::process::TRANSPORT_ONLY_ENV)
+                .is_ok_and(|v| v == "1"),
+        },
+    )
+    .map_err(|e| anyhow::Error::from_boxed(e).context(format!("agent {id}")))?;
+    match exit {
+        agent::process::AgentExit::WorldGone => Ok(ExitCode::from(3)),
+        _ => Ok(ExitCode::SUCCESS),
+    }
+}

@@ -1,0 +1,49 @@
+//! `dcmrta run`: one world process and N agent processes over iceoryx2.
+
+use std::process::ExitCode;
+
+use clap::Args;
+use scenario::Mode;
+
+use super::common::{Common, finished, parse_mode};
+
+/// `dcmrta run`.
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Tick pacing: `lockstep` (deterministic, as fast as possible) or `realtime` (one tick
+    /// per dt of wall-clock time; late agents keep their last command).
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<Mode>,
+}
+
+/// Runs the episode, prints its summary and warnings about what had to be cleaned up.
+pub fn command(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let RunArgs { common, mode } = a;
+    // Loading here checks the scenario before any process starts and names the default
+    // results folder.
+    let (_, out) = common.load(mode)?;
+    let report = crate::launch::run(
+        &common.scenario,
+        &common.overrides(mode),
+        &out,
+        common.quiet,
+    )?;
+    println!("{}", report.summary.human());
+    println!("  results   {}", out.display());
+    if report.agents_killed > 0 {
+        eprintln!(
+            "dcmrta: warning: {} agents did not leave on their own and were killed",
+            report.agents_killed
+        );
+    }
+    if !report.leftovers.is_empty() {
+        eprintln!(
+            "dcmrta: warning: {} shared-memory files of run {} were left behind (removed)",
+            report.leftovers.len(),
+            report.run_id
+        );
+    }
+    Ok(finished(&report.summary.outcome))
+}
