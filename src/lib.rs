@@ -16,6 +16,7 @@ pub mod cli;
 pub mod eval;
 pub mod export;
 pub mod goal_sim;
+pub mod host;
 pub mod import;
 pub mod launch;
 pub mod logging;

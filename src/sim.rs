@@ -3,18 +3,16 @@
 //! instead of over shared memory. Lockstep by construction.
 
 use std::path::Path;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use agent::brain::{Brain, BrainConfig, NavContext};
 use anyhow::Result;
-use ipc_schema::{EpisodeState, WorldSnapshot};
 use scenario::Scenario;
 use world::progress::EpisodeProgress;
-use world::referee::{Outcome, World};
+use world::referee::World;
 use world::results::{RunInfo, Summary};
 use world::trajectory::Recorder;
 
+use crate::host::InProcess;
 use crate::progress::{Display, Reporter, episode_status};
 
 /// Runs `scenario` to its end in this process; progress on stderr when `progress_every_s` is
@@ -30,50 +28,33 @@ pub fn simulate_logged(
     log_dir: Option<&Path>,
 ) -> Result<(World, Summary)> {
     let f = &scenario.file;
-    let mut world = World::new(scenario)?;
-    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let mut brains = Vec::with_capacity(f.robots.count);
-    for id in 0..f.robots.count as u32 {
-        world
-            .join(id, 0)
-            .map_err(|e| anyhow::anyhow!("robot {id} cannot join: {e:?}"))?;
-        brains.push(Brain::new(
-            BrainConfig::from_scenario(f, id),
-            Arc::clone(&nav),
-            attention::build(&f.policy.name, f.policy.weights_path())?,
-        ));
-    }
-    let mut snap: Box<WorldSnapshot> = WorldSnapshot::boxed();
+    let mut episode = InProcess::new(scenario, None, |_| {
+        attention::build(&f.policy.name, f.policy.weights_path())
+    })?;
     let started = Instant::now();
     let mut progress = progress_every_s.map(|every| {
-        let total = world.book().total() as u64;
+        let total = episode.world.book().total() as u64;
         Reporter::new(Display::choose(false), "sim", "tasks", total, 0)
             .lines_every(Duration::from_secs_f64(every.max(0.0)))
     });
     let mut tick_ms = Vec::new();
-    let mut log = Recorder::open(log_dir, &world, "sim");
-    while world.outcome() == Outcome::Running {
+    let mut log = Recorder::open(log_dir, &episode.world, "sim");
+    while episode.running() {
         let tick_start = Instant::now();
-        world.write_snapshot(EpisodeState::Running, &mut snap);
-        // Phase 1: every brain computes from the same immutable snapshot; phase 2: the referee
-        // commits. Results cannot depend on the order robots are processed in.
-        for brain in &mut brains {
-            let state = brain.step(&snap);
-            world.receive(&state);
-        }
-        world.step();
+        episode.tick();
         tick_ms.push(tick_start.elapsed().as_secs_f64() * 1e3);
-        log.record(&world);
+        log.record(&episode.world);
         if let Some(progress) = &mut progress {
             progress.update(false, || {
                 episode_status(
                     "sim",
-                    &EpisodeProgress::of(&world, started.elapsed().as_secs_f64()),
+                    &EpisodeProgress::of(&episode.world, started.elapsed().as_secs_f64()),
                 )
             });
         }
     }
     drop(progress);
+    let world = episode.world;
     log.finish(&world);
     let summary = Summary::of(
         &world,

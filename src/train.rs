@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use agent::brain::{Brain, BrainConfig, NavContext};
+use agent::brain::NavContext;
 use agent::nav::{DistanceField, PlanningGrid};
 use anyhow::{Context as _, Result, bail};
 use attention::train::fastsim::{self, Instance, PathLengths};
@@ -32,12 +32,12 @@ use attention::train::reinforce::{
     Reward, StepStats, TrainConfig, TrainState, Trainer, Validation,
 };
 use attention::train::{Actor, Env, Outcome, RecordingPolicy};
-use ipc_schema::{EpisodeState, WorldSnapshot};
 use scenario::{Overrides, Scenario};
 use serde::{Deserialize, Serialize};
-use world::referee::{Outcome as WorldOutcome, World};
 
+use crate::host::InProcess;
 use crate::progress::{Display, Reporter, Status};
+use world::referee::World;
 
 /// Which environment plays the training episodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -231,30 +231,18 @@ impl Env for SimEnv {
     fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String> {
         let (s, nav) = &self.scenarios[(instance % self.scenarios.len() as u64) as usize];
         let scenario = with_seed(s, instance);
-        let f = &scenario.file;
-        let mut world = World::new(&scenario).map_err(|e| e.to_string())?;
         let shared = Arc::new(Mutex::new(std::mem::replace(
             actor,
             Actor::nearest(actor.scale_m()),
         )));
-        let mut brains = Vec::with_capacity(f.robots.count);
-        for id in 0..f.robots.count as u32 {
-            world.join(id, 0).map_err(|e| format!("join {id}: {e:?}"))?;
-            brains.push(Brain::new(
-                BrainConfig::from_scenario(f, id),
-                Arc::clone(nav),
-                Box::new(RecordingPolicy::new(Arc::clone(&shared))),
-            ));
+        let mut episode = InProcess::new(&scenario, Some(Arc::clone(nav)), |_| {
+            Ok::<_, anyhow::Error>(Box::new(RecordingPolicy::new(Arc::clone(&shared))) as _)
+        })
+        .map_err(|e| format!("{e:#}"))?;
+        while episode.running() {
+            episode.tick();
         }
-        let mut snap = WorldSnapshot::boxed();
-        while world.outcome() == WorldOutcome::Running {
-            world.write_snapshot(EpisodeState::Running, &mut snap);
-            for brain in &mut brains {
-                let state = brain.step(&snap);
-                world.receive(&state);
-            }
-            world.step();
-        }
+        let InProcess { world, brains, .. } = episode;
         drop(brains);
         *actor = Arc::try_unwrap(shared)
             .map_err(|_| "actor still shared".to_string())?

@@ -3,16 +3,16 @@
 //! in the snapshot) is the robot the world booked it to.
 
 use std::path::Path;
-use std::sync::Arc;
 
-use agent::brain::{Brain, BrainConfig, NavContext};
+use agent::brain::Brain;
+use dcmrta::host::InProcess;
 use ipc_schema::{EpisodeState, NO_TASK, WorldSnapshot};
 use scenario::{Overrides, Scenario};
-use world::referee::{Outcome, World};
+use world::referee::Outcome;
 
-/// `scenarios/quick.toml` with `agents` robots running `policy`, every robot joined, and one
-/// brain per robot.
-fn quick_episode(agents: usize, policy: &str) -> (Scenario, World, Vec<Brain>) {
+/// `scenarios/quick.toml` with `agents` robots running `policy`, every robot joined, in the
+/// in-process host.
+fn quick_episode(agents: usize, policy: &str) -> (Scenario, InProcess) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quick.toml");
     let overrides = Overrides {
         agents: Some(agents),
@@ -20,38 +20,21 @@ fn quick_episode(agents: usize, policy: &str) -> (Scenario, World, Vec<Brain>) {
         ..Overrides::default()
     };
     let scenario = Scenario::load(&path, &overrides).unwrap();
-    let f = &scenario.file;
-    let mut world = World::new(&scenario).unwrap();
-    let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let brains = (0..f.robots.count as u32)
-        .map(|id| {
-            world.join(id, 0).unwrap();
-            Brain::new(
-                BrainConfig::from_scenario(f, id),
-                Arc::clone(&nav),
-                allocator::by_name(policy).unwrap(),
-            )
-        })
-        .collect();
-    (scenario, world, brains)
+    let episode = InProcess::new(&scenario, None, |_| attention::by_name(policy)).unwrap();
+    (scenario, episode)
 }
 
 #[test]
 fn agents_and_world_agree_on_every_booking() {
     for policy in allocator::policy::POLICY_NAMES.iter().copied() {
-        let (scenario, mut world, mut brains) = quick_episode(16, policy);
+        let (scenario, mut episode) = quick_episode(16, policy);
         let f = &scenario.file;
         let mut snap = WorldSnapshot::boxed();
         let mut contested = 0;
         let mut booked = 0;
-        while world.outcome() == Outcome::Running {
-            world.write_snapshot(EpisodeState::Running, &mut snap);
-            let open_before: Vec<u32> = snap.tasks().iter().map(|t| t.id).collect();
-            for b in &mut brains {
-                let s = b.step(&snap);
-                world.receive(&s);
-            }
-            world.step();
+        while episode.running() {
+            let open_before: Vec<u32> = episode.tick().tasks().iter().map(|t| t.id).collect();
+            let world = &episode.world;
             world.write_snapshot(EpisodeState::Running, &mut snap);
             for &task in &open_before {
                 let holder = snap
@@ -87,13 +70,13 @@ fn agents_and_world_agree_on_every_booking() {
             assert!(snap.bodies().iter().all(|b| b.task_id == NO_TASK
                 || world.book().get(b.task_id).unwrap().robot == Some(b.id)));
         }
-        assert_eq!(world.outcome(), Outcome::Completed, "{policy}");
+        assert_eq!(episode.world.outcome(), Outcome::Completed, "{policy}");
         assert!(booked >= f.tasks.count, "{policy}: {booked} bookings");
         assert!(
             contested > 0,
             "{policy}: the test never saw two robots claim one task"
         );
-        let lost: u64 = brains.iter().map(|b| b.claims_lost()).sum();
+        let lost: u64 = episode.brains.iter().map(|b| b.claims_lost()).sum();
         assert!(lost > 0, "{policy}: no robot ever lost a claim");
     }
 }
@@ -102,14 +85,10 @@ fn agents_and_world_agree_on_every_booking() {
 /// carry: the same scenario loaded again gives the same digest, another seed another one.
 #[test]
 fn snapshots_carry_the_scenario_digest() {
-    let (scenario, mut world, _) = quick_episode(8, "nearest");
-    let mut snap = WorldSnapshot::boxed();
-    world.write_snapshot(EpisodeState::Running, &mut snap);
-    assert_eq!(snap.scenario_digest, scenario.digest());
-    assert_eq!(world.scenario_digest(), scenario.digest());
-    world.step();
-    world.write_snapshot(EpisodeState::Running, &mut snap);
-    assert_eq!(snap.scenario_digest, scenario.digest());
+    let (scenario, mut episode) = quick_episode(8, "nearest");
+    assert_eq!(episode.tick().scenario_digest, scenario.digest());
+    assert_eq!(episode.world.scenario_digest(), scenario.digest());
+    assert_eq!(episode.tick().scenario_digest, scenario.digest());
     let mut other = scenario.clone();
     other.file.seed += 1;
     assert_ne!(other.digest(), scenario.digest());
