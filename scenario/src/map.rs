@@ -18,6 +18,26 @@ const FREE_CHARS: &[char] = &['.', 'G', 'S', 'E'];
 /// Characters that the MovingAI format treats as blocked.
 const BLOCKED_CHARS: &[char] = &['@', 'O', 'T', 'W'];
 
+/// Centre of `cell` on a grid of `cell_size`-metre cells whose cell (0, 0) starts at the
+/// origin; metres. The one cell geometry of the runtime (the map, the robots' planning grid).
+pub fn cell_center(cell_size: f32, cell: Cell) -> Vec2 {
+    Vec2::new(
+        (cell.0 as f32 + 0.5) * cell_size,
+        (cell.1 as f32 + 0.5) * cell_size,
+    )
+}
+
+/// The cell containing point `p` on a `width` × `height` grid of `cell_size`-metre cells, or
+/// `None` outside it or for NaN.
+pub fn cell_of(cell_size: f32, width: usize, height: usize, p: Vec2) -> Option<Cell> {
+    let c = (p.x / cell_size).floor();
+    let r = (p.y / cell_size).floor();
+    if !(c >= 0.0 && r >= 0.0) || c as usize >= width || r as usize >= height {
+        return None;
+    }
+    Some((c as usize, r as usize))
+}
+
 /// A parsed, validated grid map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridMap {
@@ -206,20 +226,12 @@ impl GridMap {
 
     /// Centre of `cell`; metres, world frame.
     pub fn cell_center(&self, cell: Cell) -> Vec2 {
-        Vec2::new(
-            (cell.0 as f32 + 0.5) * self.cell_size,
-            (cell.1 as f32 + 0.5) * self.cell_size,
-        )
+        cell_center(self.cell_size, cell)
     }
 
     /// The cell containing point `p`, or `None` outside the map.
     pub fn cell_of(&self, p: Vec2) -> Option<Cell> {
-        let c = (p.x / self.cell_size).floor();
-        let r = (p.y / self.cell_size).floor();
-        if !(c >= 0.0 && r >= 0.0) || c as usize >= self.width || r as usize >= self.height {
-            return None;
-        }
-        Some((c as usize, r as usize))
+        cell_of(self.cell_size, self.width, self.height, p)
     }
 
     /// World extent; metres.

@@ -20,7 +20,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::import::FileError;
+use crate::import::{FileError, LineReader};
 use crate::map::{Cell, GridMap};
 use crate::task_stream::TaskSpec;
 
@@ -60,15 +60,14 @@ pub struct TaskList {
 impl TaskList {
     /// Reads and parses the file at `path`.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let text = FileError::read(KIND, path)?;
-        Self::parse(&text, path)
+        LineReader::new(KIND, path).load(Self::parse)
     }
 
     /// Parses task-list text; `path` names the file in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
-        let err = |line: usize, field: Option<&str>, message: String| {
-            FileError::at(KIND, path, line, field, message)
-        };
+        let reader = LineReader::new(KIND, path);
+        let err =
+            |line: usize, field: Option<&str>, message: String| reader.err(line, field, message);
         let mut columns = None;
         let mut entries = Vec::new();
         for (i, raw) in text.lines().enumerate() {
@@ -102,15 +101,7 @@ impl TaskList {
                     ),
                 ));
             }
-            let whole = |k: usize| -> Result<usize, FileError> {
-                fields[k].parse::<usize>().map_err(|_| {
-                    err(
-                        n,
-                        Some(COLUMNS[k]),
-                        format!("not a whole number: {:?}", fields[k]),
-                    )
-                })
-            };
+            let whole = |k: usize| reader.whole(n, COLUMNS[k], fields[k]);
             let release_s = match fields.get(4) {
                 None | Some(&"") => 0.0,
                 Some(v) => match v.parse::<f64>() {

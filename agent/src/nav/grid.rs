@@ -148,22 +148,14 @@ impl PlanningGrid {
         self.map_blocked[row as usize * self.width + col as usize]
     }
 
-    /// Centre of `cell`; metres, world frame.
+    /// Centre of `cell`; metres, world frame (the map's cell geometry, [`scenario::map::cell_center`]).
     pub fn cell_center(&self, cell: Cell) -> Vec2 {
-        Vec2::new(
-            (cell.0 as f32 + 0.5) * self.cell_size,
-            (cell.1 as f32 + 0.5) * self.cell_size,
-        )
+        scenario::map::cell_center(self.cell_size, cell)
     }
 
     /// The cell containing point `p` (metres), or `None` outside the grid or for NaN.
     pub fn cell_of(&self, p: Vec2) -> Option<Cell> {
-        let c = (p.x / self.cell_size).floor();
-        let r = (p.y / self.cell_size).floor();
-        if !(c >= 0.0 && r >= 0.0) || c >= self.width as f32 || r >= self.height as f32 {
-            return None;
-        }
-        Some((c as usize, r as usize))
+        scenario::map::cell_of(self.cell_size, self.width, self.height, p)
     }
 
     /// The free cell nearest to `p` (metres), for a robot that stands in an inflated cell.

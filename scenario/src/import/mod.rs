@@ -14,7 +14,7 @@ pub mod lorr;
 pub mod scen;
 
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A problem with one line of an input file; `Display` gives it as one line,
 /// `KIND PATH:LINE: field `FIELD`: MESSAGE`.
@@ -54,6 +54,43 @@ impl FileError {
             field: field.map(str::to_owned),
             message: message.into(),
         }
+    }
+}
+
+/// The line-by-line reading the text formats share (`.scen`, task lists): errors that name the
+/// file, the line and the field, and the whole numbers of cell coordinates.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LineReader<'a> {
+    kind: &'static str,
+    path: &'a Path,
+}
+
+impl<'a> LineReader<'a> {
+    /// A reader of the `kind` file at `path`.
+    pub(crate) fn new(kind: &'static str, path: &'a Path) -> Self {
+        Self { kind, path }
+    }
+
+    /// Reads the whole file and parses it with `parse(text, path)`.
+    pub(crate) fn load<T>(
+        self,
+        parse: impl FnOnce(&str, &Path) -> Result<T, FileError>,
+    ) -> Result<T, FileError> {
+        let text = FileError::read(self.kind, self.path)?;
+        parse(&text, self.path)
+    }
+
+    /// An error at `line` about `field`.
+    pub(crate) fn err(&self, line: usize, field: Option<&str>, message: String) -> FileError {
+        FileError::at(self.kind, self.path, line, field, message)
+    }
+
+    /// `value` of `field` at `line` as a whole number.
+    pub(crate) fn whole(&self, line: usize, field: &str, value: &str) -> Result<usize, FileError> {
+        value
+            .trim()
+            .parse::<usize>()
+            .map_err(|_| self.err(line, Some(field), format!("not a whole number: {value:?}")))
     }
 }
 

@@ -15,7 +15,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::import::FileError;
+use crate::import::{FileError, LineReader};
 use crate::map::{Cell, GridMap};
 
 /// The kind named in errors.
@@ -66,15 +66,14 @@ pub struct Scen {
 impl Scen {
     /// Reads and parses the file at `path`.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let text = FileError::read(KIND, path)?;
-        Self::parse(&text, path)
+        LineReader::new(KIND, path).load(Self::parse)
     }
 
     /// Parses `.scen` text; `path` names the file in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
-        let err = |line: usize, field: Option<&str>, message: String| {
-            FileError::at(KIND, path, line, field, message)
-        };
+        let reader = LineReader::new(KIND, path);
+        let err =
+            |line: usize, field: Option<&str>, message: String| reader.err(line, field, message);
         let mut entries = Vec::new();
         let mut seen_data = false;
         for (i, raw) in text.lines().enumerate() {
@@ -109,15 +108,7 @@ impl Scen {
                     ),
                 ));
             }
-            let whole = |k: usize| -> Result<usize, FileError> {
-                fields[k].trim().parse::<usize>().map_err(|_| {
-                    err(
-                        n,
-                        Some(FIELDS[k]),
-                        format!("not a whole number: {:?}", fields[k]),
-                    )
-                })
-            };
+            let whole = |k: usize| reader.whole(n, FIELDS[k], fields[k]);
             let optimal_length = fields[8]
                 .trim()
                 .parse::<f64>()
