@@ -11,14 +11,15 @@ use glam::Vec2;
 use ipc_schema::{AgentState, BodyStatus, MAX_ROBOTS, NO_TASK, SCHEMA_VERSION};
 use rand::seq::SliceRandom;
 
+use allocator::claims::competes;
 use allocator::{Claim, resolve};
 
 use crate::contacts::{ContactReport, ContactTracker, Disc};
-use scenario::map::Cell;
 use crate::metrics::{Metrics, TaskFigures, Violation};
-use scenario::{DeadBody, Scenario};
 use crate::tasks::{TaskBook, TaskPhase};
+use scenario::map::Cell;
 use scenario::task_stream::generate;
+use scenario::{DeadBody, Scenario};
 
 /// RNG stream of spawn points (see [`scenario::rng::rng_for`]).
 pub const SPAWN_STREAM: u64 = 2;
@@ -417,11 +418,12 @@ impl World {
             }
         }
 
-        // 2. Book open tasks with the shared claim rule.
+        // 2. Book open tasks with the shared claim rule (an open task has no holder, so the
+        // claims that compete are free robots').
         let open: Vec<u32> = self.book.open().to_vec();
         for task in open {
             let winner = resolve(self.robots.iter().filter_map(|r| match r.claim {
-                Some((t, c)) if t == task && r.task == NO_TASK && r.status.is_active() => Some(c),
+                Some((t, c)) if competes(task, t, r.task, r.status.is_active()) => Some(c),
                 _ => None,
             }));
             if let Some(w) = winner {

@@ -31,6 +31,7 @@ pub mod spatial;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Barrier, Mutex, RwLock};
 
+use allocator::rng;
 use glam::Vec2;
 
 use crate::orca::{Neighbor, ObstacleSet, Orca, OrcaParams, SeparationGuard};
@@ -641,13 +642,10 @@ fn key_dist(key: u64) -> f32 {
     f32::from_bits((key >> 32) as u32)
 }
 
-/// A 64-bit hash of (seed, agent, step) (SplitMix64 finaliser over a combination).
+/// A 64-bit hash of (seed, agent, step): the SplitMix64 finaliser ([`rng::mix`]) over a
+/// combination.
 fn mix(seed: u64, agent: u64, step: u64) -> u64 {
-    let mut z =
-        seed ^ agent.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    rng::mix(seed ^ agent.wrapping_mul(rng::GAMMA) ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
 /// The low 24 bits of `h` as a number in [0, 1).

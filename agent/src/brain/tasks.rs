@@ -1,0 +1,393 @@
+//! The brain's task side: settling a pending claim against the world's booking and the relayed
+//! claims, deciding (the observation the policy reads: task views, other robots, the path
+//! oracle) and the claim it answers with.
+
+use std::sync::Arc;
+
+use allocator::claims::competes;
+use allocator::refine::{Context, choose_refining};
+use allocator::{Claim, RobotView, TaskView, resolve};
+use glam::Vec2;
+use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, WorldSnapshot};
+
+use super::Brain;
+use super::nav_context::FieldPaths;
+use crate::nav::path::path_distance;
+
+/// A task the robot claims or works on, as it saw it in the open window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Job {
+    task: u32,
+    origin: Vec2,
+    destination: Vec2,
+    length_m: f32,
+    claim_tick: u64,
+    eta_s: f32,
+}
+
+impl Job {
+    /// Where the robot drives: the origin until it picked the task up, then the destination.
+    pub(super) fn goal(&self, status: BodyStatus) -> Vec2 {
+        if status == BodyStatus::ToDelivery {
+            self.destination
+        } else {
+            self.origin
+        }
+    }
+}
+
+/// The claim `b` relays for `task`, if it competes for it under the claim rule
+/// ([`competes`]).
+fn competing_claim(b: &Body, task: u32) -> Option<Claim> {
+    let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+    competes(task, b.claim_task, b.task_id, active).then_some(Claim {
+        robot: b.id,
+        tick: b.claim_tick,
+        eta_s: b.claim_eta_s,
+    })
+}
+
+impl Brain {
+    /// Who wins `task` by the claim rule, from the claims relayed in `snap` — the same
+    /// computation the world makes when it books.
+    pub fn claim_winner(snap: &WorldSnapshot, task: u32) -> Option<u32> {
+        resolve(
+            snap.bodies()
+                .iter()
+                .filter_map(|b| competing_claim(b, task)),
+        )
+        .map(|c| c.robot)
+    }
+
+    /// Reconciles the job with the world's booking and settles a pending claim by the rule.
+    pub(super) fn settle_task(&mut self, snap: &WorldSnapshot, me: &Body, status: BodyStatus) {
+        if me.task_id != NO_TASK {
+            match self.job {
+                Some(j) if j.task == me.task_id => {}
+                _ => {
+                    // Booked to a task we do not know (we never claimed it): release it.
+                    self.job = None;
+                }
+            }
+            return;
+        }
+        let Some(j) = self.job else {
+            return;
+        };
+        if status != BodyStatus::Idle {
+            return;
+        }
+        let open = snap.tasks().iter().any(|t| t.id == j.task);
+        if open {
+            // Not booked yet: the world has not seen our claim (we were late). Keep it.
+            return;
+        }
+        // The task left the window without being booked to us: delivered by us last tick
+        // (then our relayed claim is gone), or won by another robot.
+        let winner = Self::claim_winner(snap, j.task);
+        if winner != Some(self.cfg.id) && me.claim_task == j.task {
+            self.claims_lost += 1;
+        }
+        self.job = None;
+        self.path = None;
+    }
+
+    /// Asks the policy for a task and makes the claim.
+    pub(super) fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
+        let nav = Arc::clone(&self.nav);
+        let lazy = self.policy.lazy_distances();
+        self.open_ids.clear();
+        self.open_ids.extend(snap.tasks().iter().map(|t| t.id));
+        self.open_ids.sort_unstable();
+        let open = &self.open_ids;
+        self.pickup_cache
+            .retain(|id, _| open.binary_search(id).is_ok());
+        if self.task_length.len() > 4 * ipc_schema::MAX_OPEN_TASKS {
+            self.task_length
+                .retain(|id, _| open.binary_search(id).is_ok());
+        }
+        // Tasks with a competing claim of another robot made before now: such a claim beats
+        // any claim we could make (one pass over the bodies, not one per task).
+        self.claimed_ids.clear();
+        for b in snap.bodies() {
+            if b.id != self.cfg.id
+                && self.open_ids.binary_search(&b.claim_task).is_ok()
+                && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < snap.tick)
+            {
+                self.claimed_ids.push(b.claim_task);
+            }
+        }
+        self.claimed_ids.sort_unstable();
+        let my_cell = nav.grid.cell_of(pos);
+        self.views.clear();
+        self.exact.clear();
+        self.origins.clear();
+        for t in snap.tasks() {
+            let origin = Vec2::from(t.origin);
+            let destination = Vec2::from(t.destination);
+            // `k`: exact if known from this cell, else the straight line (a lower bound).
+            let (k, exact) = match self.pickup_cache.get(&t.id) {
+                Some(&(cell, k)) if Some(cell) == my_cell => (k, true),
+                _ => (pos.distance(origin), false),
+            };
+            let l = if lazy {
+                origin.distance(destination)
+            } else {
+                self.task_length_of(t.id, origin, destination)
+            };
+            self.views.push(TaskView {
+                id: t.id,
+                origin: t.origin,
+                destination: t.destination,
+                pickup_distance_m: k,
+                length_m: l,
+                claimed: self.claimed_ids.binary_search(&t.id).is_ok(),
+            });
+            self.exact.push(exact);
+            self.origins.push(origin);
+        }
+        self.others.clear();
+        for b in snap.bodies() {
+            let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+            if active && b.id != self.cfg.id {
+                self.others.push(RobotView {
+                    id: b.id,
+                    position: b.position,
+                    busy_s: b.busy_s,
+                });
+            }
+        }
+        let along_path = self.policy.wants_paths();
+        if along_path {
+            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
+        }
+        let oracle = FieldPaths {
+            fields: &self.reach_fields,
+            grid: &nav.grid,
+            me: pos.into(),
+            others: &self.others,
+        };
+        let ctx = Context {
+            me: RobotView::idle(self.cfg.id, pos.into()),
+            max_speed: self.cfg.max_speed,
+            time_s: snap.time_s,
+            others: &self.others,
+            paths: along_path.then_some(&oracle as &dyn allocator::PathOracle),
+        };
+        let (planner, cache, origins) = (&mut self.planner, &mut self.pickup_cache, &self.origins);
+        // Views are in snapshot order, so task i of the views is task i of the snapshot.
+        let tasks = snap.tasks();
+        let choice = choose_refining(
+            self.policy.as_mut(),
+            ctx,
+            &mut self.views,
+            &mut self.exact,
+            |i| {
+                let k = path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY);
+                if let Some(cell) = my_cell {
+                    cache.insert(tasks[i].id, (cell, k));
+                }
+                k
+            },
+        );
+        let Some(task) = choice else {
+            return;
+        };
+        let Some(v) = self
+            .views
+            .iter()
+            .zip(&self.exact)
+            .find(|(v, exact)| v.id == task && **exact && v.is_available())
+            .map(|(v, _)| *v)
+        else {
+            return; // a policy bug must not become a bad claim
+        };
+        let length_m = self.task_length_of(task, Vec2::from(v.origin), Vec2::from(v.destination));
+        self.job = Some(Job {
+            task,
+            origin: Vec2::from(v.origin),
+            destination: Vec2::from(v.destination),
+            length_m,
+            claim_tick: snap.tick,
+            eta_s: v.pickup_distance_m / self.cfg.max_speed,
+        });
+        self.path = None;
+        // A claim ends the decisions until the robot is free again: let go of the fields.
+        self.reach_fields.clear();
+    }
+
+    /// Path length from a task's origin to its destination, computed once per task.
+    fn task_length_of(&mut self, task: u32, origin: Vec2, destination: Vec2) -> f32 {
+        if let Some(&l) = self.task_length.get(&task) {
+            return l;
+        }
+        let l = path_distance(&mut self.planner, &self.nav.grid, origin, destination)
+            .unwrap_or(f32::INFINITY);
+        self.task_length.insert(task, l);
+        l
+    }
+
+    /// Writes the job into the answer: the claim (task, first tick, travel-time estimate) and
+    /// the time until the robot is free.
+    pub(super) fn answer_job(&self, out: &mut AgentState, status: BodyStatus, pos: Vec2) {
+        let Some(j) = self.job else {
+            return;
+        };
+        out.claim_task = j.task;
+        out.claim_tick = j.claim_tick;
+        out.claim_eta_s = j.eta_s;
+        let remaining = match status {
+            BodyStatus::ToDelivery => pos.distance(j.destination),
+            _ => pos.distance(j.origin) + j.length_m,
+        };
+        out.busy_s = remaining / self.cfg.max_speed;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::brain::{BrainConfig, NavContext};
+    use crate::nav::field::DistanceField;
+    use allocator::Policy;
+    use scenario::{Overrides, Scenario};
+
+    /// A body relaying `claim_task` with status `status`, booked to `task_id`.
+    fn relaying(id: u32, status: BodyStatus, task_id: u32, claim_task: u32, tick: u64) -> Body {
+        Body {
+            id,
+            status: status as u8,
+            task_id,
+            claim_task,
+            claim_tick: tick,
+            claim_eta_s: 1.0,
+            ..Body::default()
+        }
+    }
+
+    #[test]
+    fn the_winner_is_found_among_competing_claims_only() {
+        let mut snap = WorldSnapshot::boxed();
+        snap.n_bodies = 4;
+        // The oldest claim is a failed robot's, the next one a robot's booked elsewhere: both
+        // stay out, and the task's holder beats the newer claim of a free robot.
+        snap.bodies[0] = relaying(0, BodyStatus::Failed, NO_TASK, 7, 1);
+        snap.bodies[1] = relaying(1, BodyStatus::ToPickup, 3, 7, 2);
+        snap.bodies[2] = relaying(2, BodyStatus::Idle, NO_TASK, 7, 5);
+        snap.bodies[3] = relaying(3, BodyStatus::ToPickup, 7, 7, 4);
+        assert_eq!(Brain::claim_winner(&snap, 7), Some(3));
+        snap.bodies[3].claim_task = 8;
+        assert_eq!(Brain::claim_winner(&snap, 7), Some(2));
+        assert_eq!(Brain::claim_winner(&snap, 9), None);
+    }
+
+    /// Records the answers of every observation's path oracle, every pair asked; claims nothing.
+    struct PathRecorder {
+        wants_paths: bool,
+        seen: Arc<std::sync::Mutex<Vec<Option<Vec<f32>>>>>,
+    }
+
+    impl Policy for PathRecorder {
+        fn name(&self) -> &'static str {
+            "path-recorder"
+        }
+
+        fn choose(&mut self, obs: &allocator::Observation) -> Option<u32> {
+            // Every pair asked, in the table's layout.
+            let table = obs.paths.map(|p| {
+                (0..obs.tasks.len())
+                    .flat_map(|t| {
+                        std::iter::once(None)
+                            .chain((0..obs.others.len()).map(Some))
+                            .map(move |who| p.path_m(t, who))
+                    })
+                    .collect()
+            });
+            self.seen.lock().unwrap().push(table);
+            None
+        }
+
+        fn wants_paths(&self) -> bool {
+            self.wants_paths
+        }
+    }
+
+    #[test]
+    fn a_policy_that_wants_paths_gets_every_robots_path_distance_to_every_origin() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tight-10.toml");
+        let s = Scenario::load(&file, &Overrides::default()).unwrap();
+        let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
+        let grid = &nav.grid;
+        // Four free cells far apart: the two robots and the two origins.
+        let free: Vec<Vec2> = (0..grid.height())
+            .flat_map(|r| (0..grid.width()).map(move |c| (c, r)))
+            .filter(|&c| grid.is_free(c))
+            .map(|c| grid.cell_center(c))
+            .collect();
+        let pick = |f: f32| free[((free.len() - 1) as f32 * f) as usize];
+        let (me, other) = (pick(0.1), pick(0.9));
+        let origins = [pick(0.35), pick(0.6)];
+        let mut snap = WorldSnapshot::boxed();
+        snap.tick = 1;
+        snap.dt = 0.25;
+        snap.n_bodies = 2;
+        for (id, p) in [(0u32, me), (1, other)] {
+            snap.bodies[id as usize] = Body {
+                id,
+                status: BodyStatus::Idle as u8,
+                position: p.into(),
+                radius: 0.125,
+                task_id: NO_TASK,
+                claim_task: NO_TASK,
+                ..Body::default()
+            };
+        }
+        snap.n_tasks = 2;
+        for (i, o) in origins.iter().enumerate() {
+            snap.tasks[i] = ipc_schema::TaskEntry {
+                id: 5 + i as u32,
+                origin: (*o).into(),
+                destination: me.into(),
+                reserved: 0,
+                release_s: 0.0,
+                reserved2: 0,
+            };
+        }
+        for want_table in [true, false] {
+            let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+            let policy = Box::new(PathRecorder {
+                wants_paths: want_table,
+                seen: Arc::clone(&seen),
+            });
+            let mut brain = Brain::new(
+                BrainConfig::from_scenario(&s.file, 0),
+                Arc::clone(&nav),
+                policy,
+            );
+            brain.decide(&snap, me);
+            brain.decide(&snap, me); // the second decision reads the kept fields
+            let seen = seen.lock().unwrap();
+            assert_eq!(seen.len(), 2);
+            for table in seen.iter() {
+                if !want_table {
+                    assert!(table.is_none(), "no table wanted");
+                    continue;
+                }
+                let table = table
+                    .as_ref()
+                    .expect("a table for a policy that wants paths");
+                assert_eq!(table.len(), 2 * 2);
+                for (i, o) in origins.iter().enumerate() {
+                    let mut field = DistanceField::new(grid, (*o).into()).unwrap();
+                    for (j, p) in [me, other].iter().enumerate() {
+                        let d = table[i * 2 + j];
+                        assert_eq!(d, field.distance_from(grid, (*p).into()));
+                        assert!(d.is_finite() && d >= o.distance(*p) - 1e-4);
+                    }
+                }
+            }
+        }
+    }
+}
