@@ -118,7 +118,7 @@ impl RunRow {
         )
     }
 
-    /// Parses a row written by [`RunRow::csv`] (or by a build before `pickup_delay_s`, whose
+    /// Parses a row written by `RunRow::csv` (or by a build before `pickup_delay_s`, whose
     /// 17 columns lack it: it is NaN then).
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();

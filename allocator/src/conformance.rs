@@ -1,4 +1,4 @@
-//! One conformance suite for every policy of [`crate::POLICY_NAMES`]: [`check`] asserts what
+//! One conformance suite for every policy of [`crate::policy::POLICY_NAMES`]: [`check`] asserts what
 //! every policy's choice must satisfy (an available task or none, none only where nothing is
 //! available or the policy may wait, deterministic, an empty queue, 64 tasks × 1000 robots,
 //! hostile numbers, with and without a path table). This crate runs it on the hand-written

@@ -1,5 +1,5 @@
 //! Choosing with lower bounds refined on demand, for policies with
-//! [`Policy::lazy_distances`](crate::Policy::lazy_distances).
+//! [`crate::Policy::lazy_distances`].
 //!
 //! An idle robot decides every tick until it wins a claim, over up to 64 open tasks; exact path
 //! distances for all of them would cost one path query per task per robot per tick. Starting

@@ -59,7 +59,7 @@ pub trait Policy: Send {
     }
 }
 
-/// The hand-written policies, which [`build`] makes.
+/// The hand-written policies, which [`by_name`] makes.
 pub const HAND_WRITTEN: &[&str] = &["nearest", "regret", "auction", "auction-line", "lookahead"];
 
 /// Every policy of the runtime: the hand-written ones and `attention`, which the `attention`

@@ -26,7 +26,7 @@
 //! - `header` is a JSON [`Header`]: scenario, seed, policy, mode, `dt_s`, robot count and radius,
 //!   the stride, the map (path, width, height, cell size, and its rows as `.`/`@` text, row 0
 //!   first) and every task's origin and destination by id.
-//! - Positions are metres in the map frame ([`crate::map`]), velocities the integrated ones (m/s).
+//! - Positions are metres in the map frame ([`scenario::map`]), velocities the integrated ones (m/s).
 //!   `task` is the booked task, `claim` the task the robot claims (its entry in the claim rule),
 //!   both `u32::MAX` for none. `status` is [`ipc_schema::BodyStatus`] as a byte.
 //! - `open_task`s are the task ids open (released, unbooked) at the frame's tick, ascending; the
