@@ -13,7 +13,7 @@ use crate::policy::Policy;
 
 /// The fixed part of an observation (everything but the task views).
 #[derive(Clone, Copy, Debug)]
-pub struct Context<'a> {
+pub struct DecisionContext<'a> {
     /// The deciding robot.
     pub me: RobotView,
     /// Its max speed; m/s.
@@ -33,7 +33,7 @@ pub struct Context<'a> {
 /// task is available at all, every policy must choose none, and nothing is refined.
 pub fn choose_refining(
     policy: &mut dyn Policy,
-    ctx: Context,
+    ctx: DecisionContext,
     views: &mut [TaskView],
     exact: &mut [bool],
     mut refine: impl FnMut(usize) -> f32,
@@ -110,7 +110,7 @@ mod tests {
                         busy_s: rnd() * 10.0,
                     })
                     .collect();
-                let ctx = Context {
+                let ctx = DecisionContext {
                     me: RobotView::idle(1, [0.0, 0.0]),
                     max_speed: 1.0,
                     time_s: 0.0,
@@ -170,7 +170,7 @@ mod tests {
                 claimed: i != 4,
             })
             .collect();
-        let ctx = Context {
+        let ctx = DecisionContext {
             me: RobotView::idle(1, [0.0, 0.0]),
             max_speed: 1.0,
             time_s: 0.0,

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use allocator::claims::competes;
-use allocator::refine::{Context, choose_refining};
+use allocator::refine::{DecisionContext, choose_refining};
 use allocator::{Claim, RobotView, TaskView, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, WorldSnapshot};
@@ -167,7 +167,7 @@ impl Brain {
             me: pos.into(),
             others: &self.others,
         };
-        let ctx = Context {
+        let ctx = DecisionContext {
             me: RobotView::idle(self.cfg.id, pos.into()),
             max_speed: self.cfg.max_speed,
             time_s: snap.time_s,
