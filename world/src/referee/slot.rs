@@ -1,0 +1,34 @@
+//! [`RobotSlot`]: one robot as the referee books it (status, body, intent and outcome, claim,
+//! process).
+
+use allocator::Claim;
+use glam::Vec2;
+use ipc_schema::BodyStatus;
+
+/// One robot as the world books it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotSlot {
+    /// Authoritative status.
+    pub status: BodyStatus,
+    /// Centre; metres, world frame.
+    pub position: Vec2,
+    /// Velocity integrated in the last tick (outcome); m/s.
+    pub velocity: Vec2,
+    /// Last valid commanded velocity (intent); m/s.
+    pub command: Vec2,
+    /// Disc radius; metres.
+    pub radius: f32,
+    /// Booked task, or [`NO_TASK`](ipc_schema::NO_TASK).
+    pub task: u32,
+    /// The robot's current claim `(task, claim)` with the tick the world first saw it.
+    pub claim: Option<(u32, Claim)>,
+    /// The robot's relayed time-until-free estimate; seconds.
+    pub busy_s: f32,
+    /// Registered process id (0: none, e.g. in-process robots).
+    pub pid: u32,
+    /// The process id it had when it failed (0: none): that process's last messages, still
+    /// queued when its death was noticed, are dropped as stale, not counted as violations.
+    pub dead_pid: u32,
+    /// Where it entered the world.
+    pub spawn: Vec2,
+}
