@@ -89,14 +89,27 @@ pub struct RunRow {
     pub wall_s: f64,
     /// Git revision of the binary.
     pub git_rev: String,
+    /// The longest stall of a busy robot (slower than 0.05 m/s); seconds. NaN in rows written
+    /// before it existed.
+    pub max_stall_s: f64,
+    /// Robot-seconds busy robots spent slower than 0.05 m/s. NaN in rows written before it
+    /// existed.
+    pub stalled_robot_s: f64,
 }
 
-const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev,pickup_delay_s";
+impl RunRow {
+    /// True when the run delivered every task: only such runs enter the means.
+    pub fn completed(&self) -> bool {
+        self.outcome == "completed"
+    }
+}
+
+const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev,pickup_delay_s,max_stall_s,stalled_robot_s";
 
 impl RunRow {
     fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{},{:.3}",
+            "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{},{:.3},{:.3},{:.3}",
             self.scenario,
             self.map,
             self.agents,
@@ -114,17 +127,25 @@ impl RunRow {
             self.decision_us_mean,
             self.wall_s,
             self.git_rev,
-            self.pickup_delay_s
+            self.pickup_delay_s,
+            self.max_stall_s,
+            self.stalled_robot_s
         )
     }
 
-    /// Parses a row written by `RunRow::csv` (or by a build before `pickup_delay_s`, whose
-    /// 17 columns lack it: it is NaN then).
+    /// Parses a row written by `RunRow::csv` (or by a build before `pickup_delay_s` or the
+    /// stall columns, whose 17 or 18 columns lack them: they are NaN then).
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 17 && f.len() != 18 {
+        if ![17, 18, 20].contains(&f.len()) {
             return None;
         }
+        let optional = |i: usize| -> Option<f64> {
+            match f.get(i) {
+                Some(v) => v.parse().ok(),
+                None => Some(f64::NAN),
+            }
+        };
         Some(Self {
             scenario: f[0].into(),
             map: f[1].into(),
@@ -136,10 +157,9 @@ impl RunRow {
             tasks: f[7].parse().ok()?,
             makespan_s: f[8].parse().ok()?,
             ttd_s: f[9].parse().ok()?,
-            pickup_delay_s: match f.get(17) {
-                Some(v) => v.parse().ok()?,
-                None => f64::NAN,
-            },
+            pickup_delay_s: optional(17)?,
+            max_stall_s: optional(18)?,
+            stalled_robot_s: optional(19)?,
             throughput_per_min: f[10].parse().ok()?,
             collisions_agent_agent: f[11].parse().ok()?,
             collisions_agent_obstacle: f[12].parse().ok()?,
@@ -183,7 +203,9 @@ pub struct SummaryRow {
     pub policy: String,
     /// Runs.
     pub runs: usize,
-    /// Runs that delivered every task.
+    /// Runs that delivered every task. Only these enter the means and the changes vs
+    /// `nearest`: a run that hit its time limit has no makespan, and its TTD counts only the
+    /// tasks it delivered, so it could only flatter a mean.
     pub completed: usize,
     /// Mean makespan and CI half-width; seconds.
     pub makespan_s: (f64, f64),
@@ -203,9 +225,23 @@ pub struct SummaryRow {
     pub pickup_delay_vs_nearest_pct: f64,
     /// Mean brain time per robot tick; microseconds.
     pub decision_us_mean: f64,
+    /// Mean longest stall of a busy robot and CI half-width; seconds.
+    pub max_stall_s: (f64, f64),
+    /// The longest stall of a busy robot in any run, completed or not; seconds.
+    pub worst_stall_s: f64,
+    /// Mean stalled robot-seconds and CI half-width.
+    pub stalled_robot_s: (f64, f64),
 }
 
-/// Summarises `rows` per (scenario, agents, policy), in the order first seen.
+impl SummaryRow {
+    /// Runs left out of the means (they did not complete).
+    pub fn not_completed(&self) -> usize {
+        self.runs - self.completed
+    }
+}
+
+/// Summarises `rows` per (scenario, agents, policy), in the order first seen. Means and the
+/// changes vs `nearest` (on the same seeds, both completed) are over completed runs only.
 pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
     let mut groups: BTreeMap<(String, usize, String), Vec<&RunRow>> = BTreeMap::new();
     let mut order: Vec<(String, usize, String)> = Vec::new();
@@ -219,7 +255,8 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
     order.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
     let mut out = Vec::new();
     for key in order {
-        let g = &groups[&key];
+        let all = &groups[&key];
+        let g: Vec<&RunRow> = all.iter().copied().filter(|r| r.completed()).collect();
         let nearest = groups.get(&(key.0.clone(), key.1, "nearest".to_string()));
         let col = |f: &dyn Fn(&RunRow) -> f64| -> Vec<f64> { g.iter().map(|r| f(r)).collect() };
         let makespan = mean_ci95(&col(&|r| r.makespan_s));
@@ -228,12 +265,18 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
             (r.collisions_agent_agent + r.collisions_agent_obstacle) as f64
         }));
         let pickup_delay = mean_ci95(&col(&|r| r.pickup_delay_s));
+        let max_stall = mean_ci95(&col(&|r| r.max_stall_s));
+        let stalled = mean_ci95(&col(&|r| r.stalled_robot_s));
         let (mut dm, mut dt, mut dp, mut wins) = (f64::NAN, f64::NAN, f64::NAN, 0);
         if let Some(n) = nearest {
             // Same seeds only.
             let paired: Vec<(&RunRow, &RunRow)> = g
                 .iter()
-                .filter_map(|r| n.iter().find(|m| m.seed == r.seed).map(|m| (*r, *m)))
+                .filter_map(|r| {
+                    n.iter()
+                        .find(|m| m.seed == r.seed && m.completed())
+                        .map(|m| (*r, *m))
+                })
                 .collect();
             if !paired.is_empty() {
                 let k = paired.len() as f64;
@@ -253,8 +296,8 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
             scenario: key.0.clone(),
             agents: key.1,
             policy: key.2.clone(),
-            runs: g.len(),
-            completed: g.iter().filter(|r| r.outcome == "completed").count(),
+            runs: all.len(),
+            completed: g.len(),
             makespan_s: makespan,
             ttd_s: ttd,
             collisions,
@@ -263,7 +306,11 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
             ttd_wins: wins,
             pickup_delay_s: pickup_delay,
             pickup_delay_vs_nearest_pct: dp,
-            decision_us_mean: g.iter().map(|r| r.decision_us_mean).sum::<f64>() / g.len() as f64,
+            decision_us_mean: all.iter().map(|r| r.decision_us_mean).sum::<f64>()
+                / all.len() as f64,
+            max_stall_s: max_stall,
+            worst_stall_s: all.iter().map(|r| r.max_stall_s).fold(f64::NAN, f64::max),
+            stalled_robot_s: stalled,
         });
     }
     out
@@ -272,8 +319,9 @@ pub fn summarize(rows: &[RunRow]) -> Vec<SummaryRow> {
 /// The summary as a Markdown table.
 pub fn summary_markdown(s: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "| scenario | robots | policy | runs (completed) | makespan s (95 % CI) | Δ makespan vs nearest | TTD s (95 % CI) | Δ TTD vs nearest | TTD wins | Δ pickup delay vs nearest | collisions (95 % CI) | brain µs/tick |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| scenario | robots | policy | runs (completed) | makespan s (95 % CI) | Δ makespan vs nearest | TTD s (95 % CI) | Δ TTD vs nearest | TTD wins | Δ pickup delay vs nearest | collisions (95 % CI) | longest stall s (worst) | brain µs/tick |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
+    let mut flagged = 0;
     for r in s {
         let pct = |x: f64| {
             if x.is_nan() {
@@ -282,14 +330,21 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
                 format!("{x:+.1} %")
             }
         };
+        let flag = if r.not_completed() > 0 {
+            flagged += 1;
+            format!(" ⚠ {} out", r.not_completed())
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} ({}) | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {} | {:.1} ± {:.1} | {:.0} |",
+            "| {} | {} | {} | {} ({}){} | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {} | {:.1} ± {:.1} | {:.1} ({:.1}) | {:.0} |",
             r.scenario,
             r.agents,
             r.policy,
             r.runs,
             r.completed,
+            flag,
             r.makespan_s.0,
             r.makespan_s.1,
             pct(r.makespan_vs_nearest_pct),
@@ -301,7 +356,14 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
             pct(r.pickup_delay_vs_nearest_pct),
             r.collisions.0,
             r.collisions.1,
+            r.max_stall_s.0,
+            r.worst_stall_s,
             r.decision_us_mean
+        );
+    }
+    if flagged > 0 {
+        t.push_str(
+            "\n⚠ runs that did not complete (time limit, no robots left) are counted in `runs` and left out of every mean and Δ; the worst stall counts them.\n",
         );
     }
     t
@@ -309,12 +371,12 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
 
 fn summary_csv(s: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "scenario,agents,policy,runs,completed,makespan_mean_s,makespan_ci95_s,ttd_mean_s,ttd_ci95_s,collisions_mean,collisions_ci95,makespan_vs_nearest_pct,ttd_vs_nearest_pct,ttd_wins,decision_us_mean,pickup_delay_mean_s,pickup_delay_ci95_s,pickup_delay_vs_nearest_pct\n",
+        "scenario,agents,policy,runs,completed,makespan_mean_s,makespan_ci95_s,ttd_mean_s,ttd_ci95_s,collisions_mean,collisions_ci95,makespan_vs_nearest_pct,ttd_vs_nearest_pct,ttd_wins,decision_us_mean,pickup_delay_mean_s,pickup_delay_ci95_s,pickup_delay_vs_nearest_pct,max_stall_mean_s,max_stall_ci95_s,worst_stall_s,stalled_robot_mean_s,stalled_robot_ci95_s\n",
     );
     for r in s {
         let _ = writeln!(
             t,
-            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{:.2},{:.3},{:.3},{:.3}",
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{:.2},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}",
             r.scenario,
             r.agents,
             r.policy,
@@ -332,7 +394,12 @@ fn summary_csv(s: &[SummaryRow]) -> String {
             r.decision_us_mean,
             r.pickup_delay_s.0,
             r.pickup_delay_s.1,
-            r.pickup_delay_vs_nearest_pct
+            r.pickup_delay_vs_nearest_pct,
+            r.max_stall_s.0,
+            r.max_stall_s.1,
+            r.worst_stall_s,
+            r.stalled_robot_s.0,
+            r.stalled_robot_s.1
         );
     }
     t
@@ -390,6 +457,8 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         decision_us_mean: s.decision_us_mean,
         wall_s: s.wall_s,
         git_rev: s.git_rev.clone(),
+        max_stall_s: s.max_stall_s,
+        stalled_robot_s: s.stalled_robot_s,
     };
     Ok((row, series))
 }
@@ -592,13 +661,19 @@ mod tests {
             decision_us_mean: 12.0,
             wall_s: 0.5,
             git_rev: "abc".into(),
+            max_stall_s: 4.0,
+            stalled_robot_s: 9.5,
         };
         let r = row("nearest", 1, 50.0);
         let back = RunRow::parse(&r.csv()).unwrap();
         assert_eq!((back.ttd_s, back.pickup_delay_s), (50.0, 70.0));
-        // A row of a build before pickup_delay_s: 17 columns, the delay unknown.
-        let old = r.csv().rsplit_once(',').unwrap().0.to_string();
-        let back = RunRow::parse(&old).unwrap();
+        assert_eq!((back.max_stall_s, back.stalled_robot_s), (4.0, 9.5));
+        // Rows of builds before the stall columns (18 columns) and before pickup_delay_s
+        // (17): what they lack is unknown.
+        let cut = |csv: &str, n: usize| csv.split(',').take(n).collect::<Vec<_>>().join(",");
+        let back = RunRow::parse(&cut(&r.csv(), 18)).unwrap();
+        assert!(back.max_stall_s.is_nan() && back.pickup_delay_s == 70.0);
+        let back = RunRow::parse(&cut(&r.csv(), 17)).unwrap();
         assert!(back.pickup_delay_s.is_nan() && back.ttd_s == 50.0);
         let rows = vec![
             row("nearest", 1, 50.0),
@@ -611,5 +686,31 @@ mod tests {
         assert!((a.ttd_vs_nearest_pct - 0.0).abs() < 1e-9);
         assert_eq!(a.ttd_wins, 1);
         assert!(summary_markdown(&s).contains("| s | 10 | attention |"));
+        assert!(!summary_markdown(&s).contains('⚠'));
+
+        // A run that hit its time limit is counted, flagged and kept out of every mean: here
+        // its TTD (the delivered tasks only) would have lowered attention's mean.
+        let timed_out = RunRow {
+            outcome: "timed_out".into(),
+            delivered: 2,
+            makespan_s: 7200.0,
+            max_stall_s: 6000.0,
+            ..row("attention", 3, 5.0)
+        };
+        let mut with = rows.clone();
+        with.push(row("nearest", 3, 60.0));
+        with.push(timed_out);
+        let s = summarize(&with);
+        let a = s.iter().find(|r| r.policy == "attention").unwrap();
+        assert_eq!((a.runs, a.completed, a.not_completed()), (3, 2, 1));
+        assert_eq!(a.ttd_s.0, 60.0, "the mean of the two completed runs");
+        assert_eq!(a.makespan_s.0, 100.0);
+        assert_eq!(a.max_stall_s.0, 4.0);
+        assert_eq!(a.worst_stall_s, 6000.0, "the worst stall counts every run");
+        // Seed 3 has no completed attention run: Δ is over seeds 1 and 2 as before.
+        assert!((a.ttd_vs_nearest_pct - 0.0).abs() < 1e-9);
+        let md = summary_markdown(&s);
+        assert!(md.contains("3 (2) ⚠ 1 out"), "{md}");
+        assert!(md.contains("left out of every mean"), "{md}");
     }
 }

@@ -58,6 +58,9 @@ impl Violation {
     }
 }
 
+/// A busy robot moving slower than this is stalled; m/s.
+pub const STALL_SPEED_MPS: f32 = 0.05;
+
 /// Counters accumulated over the episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Metrics {
@@ -81,6 +84,11 @@ pub struct Metrics {
     pub decision_us_sum: u64,
     /// Number of reported decisions.
     pub decisions: u64,
+    /// The longest time one busy robot (driving to a pickup or carrying) moved slower than
+    /// [`STALL_SPEED_MPS`] without a break; seconds.
+    pub max_stall_s: f64,
+    /// Robot-seconds busy robots spent slower than [`STALL_SPEED_MPS`], summed over robots.
+    pub stalled_robot_s: f64,
 }
 
 impl Default for Metrics {
@@ -96,6 +104,8 @@ impl Default for Metrics {
             tasks_reopened: 0,
             decision_us_sum: 0,
             decisions: 0,
+            max_stall_s: 0.0,
+            stalled_robot_s: 0.0,
         }
     }
 }

@@ -89,6 +89,14 @@ pub struct Summary {
     pub min_separation_m: Option<f32>,
     /// Deepest robot–map overlap; metres.
     pub max_obstacle_penetration_m: f32,
+    /// The longest time one busy robot (driving to a pickup or carrying) moved slower than
+    /// 0.05 m/s without a break; seconds. Absent (0) in summaries written before it existed.
+    #[serde(default)]
+    pub max_stall_s: f64,
+    /// Robot-seconds busy robots spent slower than 0.05 m/s, summed over robots. Absent (0) in
+    /// summaries written before it existed.
+    #[serde(default)]
+    pub stalled_robot_s: f64,
     /// Agent answers that missed their deadline.
     pub deadline_misses: u64,
     /// Violations by kind.
@@ -147,6 +155,8 @@ impl Summary {
             collisions_agent_obstacle: m.collisions_agent_obstacle,
             min_separation_m: m.min_separation_m.is_finite().then_some(m.min_separation_m),
             max_obstacle_penetration_m: m.max_obstacle_penetration_m,
+            max_stall_s: m.max_stall_s,
+            stalled_robot_s: m.stalled_robot_s,
             deadline_misses: m.deadline_misses,
             violations: Violation::ALL
                 .iter()
@@ -201,6 +211,11 @@ impl Summary {
             self.collisions_agent_obstacle,
             self.min_separation_m
                 .map_or("-".to_string(), |m| format!("{m:.3} m"))
+        );
+        let _ = writeln!(
+            s,
+            "  flow      longest stall {:.1} s, {:.1} stalled robot-s (busy robots below 0.05 m/s)",
+            self.max_stall_s, self.stalled_robot_s
         );
         let violations: u64 = self.violations.values().sum();
         let _ = write!(

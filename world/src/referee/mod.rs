@@ -121,6 +121,7 @@ impl World {
                 pid: 0,
                 dead_pid: 0,
                 spawn: p,
+                stall_s: 0.0,
             })
             .collect::<Vec<_>>();
         let specs = match &scenario.task_list {

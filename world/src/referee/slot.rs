@@ -31,4 +31,7 @@ pub struct RobotSlot {
     pub dead_pid: u32,
     /// Where it entered the world.
     pub spawn: Vec2,
+    /// How long the robot has been busy (driving to a pickup or carrying) and slower than
+    /// [`crate::metrics::STALL_SPEED_MPS`] without a break; seconds, 0 otherwise.
+    pub stall_s: f64,
 }

@@ -8,7 +8,7 @@ use allocator::claims::competes;
 use allocator::{Claim, resolve};
 
 use crate::contacts::Disc;
-use crate::metrics::Violation;
+use crate::metrics::{STALL_SPEED_MPS, Violation};
 use crate::tasks::TaskPhase;
 use scenario::DeadBody;
 
@@ -107,13 +107,21 @@ impl World {
             }
         }
 
-        // 3. Integrate.
+        // 3. Integrate; a busy robot slower than the stall speed extends its stall.
         for slot in &mut self.robots {
             if slot.status.is_active() {
                 slot.velocity = slot.command;
                 slot.position += slot.velocity * dt;
             } else {
                 slot.velocity = Vec2::ZERO;
+            }
+            let busy = matches!(slot.status, BodyStatus::ToPickup | BodyStatus::ToDelivery);
+            if busy && slot.velocity.length() < STALL_SPEED_MPS {
+                slot.stall_s += dt as f64;
+                self.metrics.stalled_robot_s += dt as f64;
+                self.metrics.max_stall_s = self.metrics.max_stall_s.max(slot.stall_s);
+            } else {
+                slot.stall_s = 0.0;
             }
         }
 

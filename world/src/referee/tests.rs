@@ -48,3 +48,38 @@ fn a_dead_process_last_word_is_stale_but_a_stranger_is_a_violation() {
     // The live robot is unaffected.
     assert_eq!(w.receive(&answer(0, 4000, tick)), Receipt::Accepted);
 }
+
+#[test]
+fn a_busy_robot_that_stands_still_stalls_and_an_idle_one_does_not() {
+    let mut w = world_of_two();
+    let dt = w.scenario().file.sim.dt_s as f64;
+    // Robot 0 claims task 0 and then stands still; robot 1 stays idle and still.
+    let claim = |tick| AgentState {
+        claim_task: 0,
+        claim_eta_s: 1.0,
+        claim_tick: 0,
+        ..answer(0, 4000, tick)
+    };
+    for _ in 0..8 {
+        let tick = w.tick();
+        assert_eq!(w.receive(&claim(tick)), Receipt::Accepted);
+        assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Accepted);
+        w.step();
+    }
+    assert_eq!(w.robots()[0].status, BodyStatus::ToPickup);
+    let m = w.metrics();
+    // Booked in the first step, stalled from then on: eight ticks, robot 1 never.
+    assert!((m.max_stall_s - 8.0 * dt).abs() < 1e-9, "{m:?}");
+    assert!((m.stalled_robot_s - 8.0 * dt).abs() < 1e-9, "{m:?}");
+    // Moving at full speed ends the stall; the longest one is kept.
+    let tick = w.tick();
+    let moving = AgentState {
+        cmd_velocity: [0.5, 0.0],
+        ..claim(tick)
+    };
+    assert_eq!(w.receive(&moving), Receipt::Accepted);
+    assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Accepted);
+    w.step();
+    assert_eq!(w.robots()[0].stall_s, 0.0);
+    assert!((w.metrics().max_stall_s - 8.0 * dt).abs() < 1e-9);
+}
