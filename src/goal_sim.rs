@@ -113,6 +113,7 @@ pub fn crowd_config(s: &GoalScenario) -> CrowdConfig {
         seed: s.file.seed,
         stuck_window: g.stuck_window_steps,
         stuck_fraction: g.stuck_fraction,
+        stuck_recovery: g.stuck_recovery,
         separation_guard: a.separation_guard,
     }
 }

@@ -102,6 +102,11 @@ pub struct GoalsSection {
     /// See `stuck_window_steps`; 0..1.
     #[serde(default = "default_stuck_fraction")]
     pub stuck_fraction: f32,
+    /// The stuck recovery above, on (default) or off: off, an agent is never given a sideways
+    /// bias and the stepper's only departures from plain ORCA are the safety margin and the
+    /// separation guard (`[agents]`).
+    #[serde(default = "default_stuck_recovery")]
+    pub stuck_recovery: bool,
 }
 
 fn default_dt() -> f32 {
@@ -115,6 +120,9 @@ fn default_stuck_window() -> u32 {
 }
 fn default_stuck_fraction() -> f32 {
     0.05
+}
+fn default_stuck_recovery() -> bool {
+    true
 }
 
 /// `[agents]`: RVO2's per-agent parameters, shared by every agent.

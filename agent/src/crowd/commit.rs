@@ -26,7 +26,7 @@ impl Ctx<'_> {
         stats.min_separation = nearest_sq.sqrt();
         snap.step += 1;
         stats.steps = snap.step;
-        if snap.step.is_multiple_of(cfg.stuck_window as u64) {
+        if cfg.stuck_recovery && snap.step.is_multiple_of(cfg.stuck_window as u64) {
             let expected =
                 cfg.stuck_fraction * cfg.orca.max_speed * cfg.stuck_window as f32 * cfg.dt;
             let tol_sq = cfg.goal_tolerance * cfg.goal_tolerance;

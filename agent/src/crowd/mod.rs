@@ -68,6 +68,8 @@ pub struct CrowdConfig {
     pub stuck_window: u32,
     /// Stuck below this fraction of the possible travel over the window; 0..1.
     pub stuck_fraction: f32,
+    /// The stuck recovery on or off (off: no agent ever gets a sideways bias).
+    pub stuck_recovery: bool,
     /// Limit every velocity so that no step closes more than half of any gap
     /// ([`Orca::separation_guard`](crate::orca::Orca::separation_guard)): bodies never overlap
     /// at a step.

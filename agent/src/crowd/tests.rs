@@ -18,6 +18,7 @@ fn config(radius: f32, margin: f32) -> CrowdConfig {
         seed: 1,
         stuck_window: 40,
         stuck_fraction: 0.05,
+        stuck_recovery: true,
         separation_guard: true,
     }
 }
@@ -89,12 +90,7 @@ fn one_and_two_threads_give_identical_trajectories() {
 fn a_wall_is_never_entered_and_the_stuck_agent_gets_around_it() {
     // An agent aimed straight at the middle of a wide wall, its goal right behind it: the
     // preferred velocity is exactly normal to the wall, so plain ORCA stops dead against it.
-    let wall = vec![
-        Vec2::new(-20.0, -1.0),
-        Vec2::new(20.0, -1.0),
-        Vec2::new(20.0, 1.0),
-        Vec2::new(-20.0, 1.0),
-    ];
+    let wall = wall_of();
     let starts = [Vec2::new(0.0, -10.0)];
     let goals = [Vec2::new(0.0, 10.0)];
     let mut cfg = config(1.0, 0.0);
@@ -109,6 +105,23 @@ fn a_wall_is_never_entered_and_the_stuck_agent_gets_around_it() {
     );
     assert!(s.stuck_recoveries > 0, "the stuck detector never fired");
     assert!(reached, "still stuck at {:?}", crowd.positions()[0]);
+    // With the recovery switched off it is plain ORCA: stopped dead against the wall.
+    let mut cfg = config(1.0, 0.0);
+    cfg.goal_tolerance = 1.0;
+    cfg.stuck_recovery = false;
+    let mut plain = Crowd::new(cfg, &starts, &goals, &[wall_of()]);
+    assert!(!plain.run(2, 2_000, |_, _| true), "plain ORCA passed the wall");
+    assert_eq!(plain.stats().stuck_recoveries, 0);
+    assert!(plain.positions()[0].y < -1.0, "{:?}", plain.positions()[0]);
+}
+
+fn wall_of() -> Vec<Vec2> {
+    vec![
+        Vec2::new(-20.0, -1.0),
+        Vec2::new(20.0, -1.0),
+        Vec2::new(20.0, 1.0),
+        Vec2::new(-20.0, 1.0),
+    ]
 }
 
 #[test]
