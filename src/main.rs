@@ -7,6 +7,10 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // A closed pipe (`dcmrta ... | head`) ends the program quietly, as for any Unix tool,
+    // instead of a panic on the next print.
+    // SAFETY: called first, before any thread exists; SIG_DFL is a valid disposition.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     dcmrta::malloc::tune();
     match dcmrta::cli::main() {
         Ok(code) => code,
