@@ -38,6 +38,11 @@ pub fn cell_of(cell_size: f32, width: usize, height: usize, p: Vec2) -> Option<C
     Some((c as usize, r as usize))
 }
 
+/// Largest map side; cells.
+pub const MAX_SIDE: usize = 65_536;
+/// Largest map; cells (the largest MovingAI and LoRR maps have about 1.2 M).
+pub const MAX_CELLS: usize = 1 << 26;
+
 /// A parsed, validated grid map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridMap {
@@ -140,6 +145,14 @@ impl GridMap {
         let height = height.ok_or_else(|| err(0, "key `height` missing from header".into()))?;
         if width == 0 || height == 0 {
             return Err(err(0, format!("map size {width}x{height} is empty")));
+        }
+        if width.max(height) > MAX_SIDE || width.saturating_mul(height) > MAX_CELLS {
+            return Err(err(
+                0,
+                format!(
+                    "map size {width}x{height} is too large (at most {MAX_SIDE} cells a side and {MAX_CELLS} cells)"
+                ),
+            ));
         }
         let mut blocked = Vec::with_capacity(width * height);
         let mut rows = 0;
@@ -403,6 +416,15 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("column 2"), "{e}");
+        // A header that asks for more than any map: refused before anything is allocated.
+        let e = GridMap::parse(
+            "type octile\nheight 3000000000\nwidth 2\nmap\n..\n",
+            Path::new("m"),
+            1.0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("too large") && e.contains("2x3000000000"), "{e}");
     }
 
     #[test]

@@ -62,11 +62,23 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
         "orca.time_horizon_obst_s",
         f.orca.time_horizon_obst_s as f64,
     )?;
-    positive("sim.dt_s", f.sim.dt_s as f64)?;
-    positive("sim.deadline_ms", f.sim.deadline_ms as f64)?;
-    positive("sim.max_time_s", f.sim.max_time_s)?;
-    positive("sim.join_timeout_s", f.sim.join_timeout_s)?;
-    positive("sim.realtime_factor", f.sim.realtime_factor)?;
+    // Times become `Duration`s and tick counts: bounded, so that none overflows or never ends.
+    let within = |key: &'static str, v: f64, lo: f64, hi: f64, unit: &str| {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(invalid(
+                path,
+                key,
+                format!("must be a number in {lo}..={hi}{unit}, got {v}"),
+            ))
+        }
+    };
+    within("sim.dt_s", f.sim.dt_s as f64, 1e-3, 10.0, " s")?;
+    within("sim.deadline_ms", f.sim.deadline_ms as f64, 1e-3, 3.6e6, " ms")?;
+    within("sim.max_time_s", f.sim.max_time_s, 1e-3, 1e8, " s")?;
+    within("sim.join_timeout_s", f.sim.join_timeout_s, 1e-3, 86_400.0, " s")?;
+    within("sim.realtime_factor", f.sim.realtime_factor, 1e-3, 1e3, "")?;
     if f.sim.min_agents > f.robots.count {
         return Err(invalid(
             path,

@@ -55,6 +55,22 @@ fn misspelt_key_is_named_with_its_line() {
 }
 
 #[test]
+fn times_out_of_their_range_are_refused_by_name() {
+    for (key, text) in [
+        ("sim.dt_s", "[sim]\ndt_s = 1e30\n"),
+        ("sim.dt_s", "[sim]\ndt_s = 1e-30\n"),
+        ("sim.join_timeout_s", "[sim]\njoin_timeout_s = 1e300\n"),
+        ("sim.realtime_factor", "[sim]\nrealtime_factor = 1e-300\n"),
+        ("sim.max_time_s", "[sim]\nmax_time_s = inf\n"),
+    ] {
+        let e = load(&format!("[map]\npath = \"../maps/tight_64.map\"\n{text}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key) && e.contains("must be a number in"), "{text}: {e}");
+    }
+}
+
+#[test]
 fn out_of_range_value_names_the_key() {
     let e = load("[map]\npath = \"../maps/tight_64.map\"\n[robots]\nradius_m = -1.0\n")
         .unwrap_err()
