@@ -32,7 +32,9 @@ impl InProcess {
         E: Into<anyhow::Error>,
     {
         let f = &scenario.file;
-        let mut world = World::new(scenario)?;
+        let mut world = World::new(scenario).map_err(|e| {
+            anyhow::anyhow!(e).context(format!("scenario {}", scenario.source.display()))
+        })?;
         let nav =
             nav.unwrap_or_else(|| Arc::new(NavContext::new(&scenario.map, f.robots.radius_m)));
         let mut brains = Vec::with_capacity(f.robots.count);

@@ -128,6 +128,10 @@ pub fn run(
     quiet: bool,
 ) -> Result<RunReport> {
     let scenario = crate::load_scenario(scenario_path, overrides)?;
+    // What the world would refuse (no room for the robots) is refused before any process
+    // starts, naming the scenario.
+    world::referee::World::new(&scenario)
+        .with_context(|| format!("scenario {}", scenario_path.display()))?;
     let n = scenario.file.robots.count;
     let run_id = RunSpace::fresh_id();
     let space = RunSpace::new(&run_id).map_err(|e| anyhow::anyhow!("{e}"))?;

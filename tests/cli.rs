@@ -39,6 +39,26 @@ fn misspelt_scenario_key_names_file_line_and_key() {
 }
 
 #[test]
+fn more_robots_than_room_is_refused_before_any_process_starts_naming_the_scenario() {
+    for cmd in ["run", "sim"] {
+        let (code, err) = stderr_of(&[
+            cmd,
+            "scenarios/narrow-maze-10.toml",
+            "--agents",
+            "900",
+            "--quiet",
+        ]);
+        assert_eq!(code, 2, "{cmd}: {err}");
+        assert!(
+            err.contains("narrow-maze-10.toml") && err.contains("robots.count"),
+            "{cmd}: {err}"
+        );
+        // No agent was started for `run`: the error is the only line.
+        assert_eq!(err.lines().count(), 1, "{cmd}: {err}");
+    }
+}
+
+#[test]
 fn bad_map_names_map_file_and_line() {
     let dir = scratch("badmap");
     std::fs::write(
