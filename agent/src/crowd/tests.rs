@@ -110,7 +110,10 @@ fn a_wall_is_never_entered_and_the_stuck_agent_gets_around_it() {
     cfg.goal_tolerance = 1.0;
     cfg.stuck_recovery = false;
     let mut plain = Crowd::new(cfg, &starts, &goals, &[wall_of()]);
-    assert!(!plain.run(2, 2_000, |_, _| true), "plain ORCA passed the wall");
+    assert!(
+        !plain.run(2, 2_000, |_, _| true),
+        "plain ORCA passed the wall"
+    );
     assert_eq!(plain.stats().stuck_recoveries, 0);
     assert!(plain.positions()[0].y < -1.0, "{:?}", plain.positions()[0]);
 }

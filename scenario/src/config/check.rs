@@ -75,9 +75,21 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
         }
     };
     within("sim.dt_s", f.sim.dt_s as f64, 1e-3, 10.0, " s")?;
-    within("sim.deadline_ms", f.sim.deadline_ms as f64, 1e-3, 3.6e6, " ms")?;
+    within(
+        "sim.deadline_ms",
+        f.sim.deadline_ms as f64,
+        1e-3,
+        3.6e6,
+        " ms",
+    )?;
     within("sim.max_time_s", f.sim.max_time_s, 1e-3, 1e8, " s")?;
-    within("sim.join_timeout_s", f.sim.join_timeout_s, 1e-3, 86_400.0, " s")?;
+    within(
+        "sim.join_timeout_s",
+        f.sim.join_timeout_s,
+        1e-3,
+        86_400.0,
+        " s",
+    )?;
     within("sim.realtime_factor", f.sim.realtime_factor, 1e-3, 1e3, "")?;
     if f.sim.min_agents > f.robots.count {
         return Err(invalid(

@@ -66,7 +66,10 @@ fn times_out_of_their_range_are_refused_by_name() {
         let e = load(&format!("[map]\npath = \"../maps/tight_64.map\"\n{text}"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains(key) && e.contains("must be a number in"), "{text}: {e}");
+        assert!(
+            e.contains(key) && e.contains("must be a number in"),
+            "{text}: {e}"
+        );
     }
 }
 
