@@ -18,9 +18,8 @@
 //! whose time is ≥ its `release_s` (the world's task book releases it then).
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
-use crate::import::{FileError, LineReader};
+use crate::import::{FileError, LineFile, LineFormat, LineReader};
 use crate::map::{Cell, GridMap};
 use crate::task_stream::TaskSpec;
 
@@ -48,24 +47,13 @@ pub struct TaskEntry {
     pub release_s: f64,
 }
 
-/// A parsed task list.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TaskList {
-    /// The file (for errors).
-    pub path: PathBuf,
-    /// Tasks by id.
-    pub entries: Vec<TaskEntry>,
-}
+/// A parsed task list: its tasks by id.
+pub type TaskList = LineFile<TaskEntry>;
 
-impl TaskList {
-    /// Reads and parses the file at `path`.
-    pub fn load(path: &Path) -> Result<Self, FileError> {
-        LineReader::new(KIND, path).load(Self::parse)
-    }
+impl LineFormat for TaskEntry {
+    const KIND: &'static str = KIND;
 
-    /// Parses task-list text; `path` names the file in errors.
-    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
-        let reader = LineReader::new(KIND, path);
+    fn parse_entries(text: &str, reader: &LineReader) -> Result<Vec<Self>, FileError> {
         let err =
             |line: usize, field: Option<&str>, message: String| reader.err(line, field, message);
         let mut columns = None;
@@ -136,12 +124,11 @@ impl TaskList {
         if columns.is_none() {
             return Err(err(0, None, "no header line".into()));
         }
-        Ok(Self {
-            path: path.to_path_buf(),
-            entries,
-        })
+        Ok(entries)
     }
+}
 
+impl TaskList {
     /// The first `count` tasks as [`TaskSpec`]s on `map`, checked: the file has that many, every
     /// cell is inside the map, free and in its largest connected free region.
     pub fn specs_on(&self, map: &GridMap, count: usize) -> Result<Vec<TaskSpec>, FileError> {
@@ -229,6 +216,7 @@ pub fn render(comment: &str, tasks: &[(Cell, Cell, f64)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn map() -> GridMap {
         GridMap::from_rows(&["....", ".@..", "....", "@@@."], 0.5).unwrap()

@@ -57,36 +57,63 @@ impl FileError {
     }
 }
 
-/// The line-by-line reading the text formats share (`.scen`, task lists): errors that name the
-/// file, the line and the field, and the whole numbers of cell coordinates.
+/// A parsed line-oriented input file (`.scen`, task lists): where it came from (for errors)
+/// and its entries in file order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineFile<E> {
+    /// The file (for errors).
+    pub path: PathBuf,
+    /// The entries, in file order.
+    pub entries: Vec<E>,
+}
+
+/// One line-oriented format: what an entry is and how the file's text becomes entries.
+pub trait LineFormat: Sized {
+    /// What the file is, in errors (`scen`, `tasks`).
+    const KIND: &'static str;
+
+    /// The entries of `text`; `reader` names the file, line and field in errors.
+    fn parse_entries(text: &str, reader: &LineReader) -> Result<Vec<Self>, FileError>;
+}
+
+impl<E: LineFormat> LineFile<E> {
+    /// Reads and parses the file at `path`.
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        let text = FileError::read(E::KIND, path)?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses the text of a file; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
+        let entries = E::parse_entries(text, &LineReader::new(E::KIND, path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            entries,
+        })
+    }
+}
+
+/// The line-by-line reading the text formats share: errors that name the file, the line and
+/// the field, and the whole numbers of cell coordinates.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct LineReader<'a> {
+pub struct LineReader<'a> {
     kind: &'static str,
     path: &'a Path,
 }
 
 impl<'a> LineReader<'a> {
     /// A reader of the `kind` file at `path`.
-    pub(crate) fn new(kind: &'static str, path: &'a Path) -> Self {
+    pub fn new(kind: &'static str, path: &'a Path) -> Self {
         Self { kind, path }
     }
 
-    /// Reads the whole file and parses it with `parse(text, path)`.
-    pub(crate) fn load<T>(
-        self,
-        parse: impl FnOnce(&str, &Path) -> Result<T, FileError>,
-    ) -> Result<T, FileError> {
-        let text = FileError::read(self.kind, self.path)?;
-        parse(&text, self.path)
-    }
-
     /// An error at `line` about `field`.
-    pub(crate) fn err(&self, line: usize, field: Option<&str>, message: String) -> FileError {
+    pub fn err(&self, line: usize, field: Option<&str>, message: String) -> FileError {
         FileError::at(self.kind, self.path, line, field, message)
     }
 
     /// `value` of `field` at `line` as a whole number.
-    pub(crate) fn whole(&self, line: usize, field: &str, value: &str) -> Result<usize, FileError> {
+    pub fn whole(&self, line: usize, field: &str, value: &str) -> Result<usize, FileError> {
         value
             .trim()
             .parse::<usize>()

@@ -13,9 +13,8 @@
 //! starts of a file ([`Scen::starts_on`]); goals are parsed but not used for pickup-and-delivery.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
-use crate::import::{FileError, LineReader};
+use crate::import::{FileError, LineFile, LineFormat, LineReader};
 use crate::map::{Cell, GridMap};
 
 /// The kind named in errors.
@@ -54,24 +53,13 @@ pub struct ScenEntry {
     pub optimal_length: f64,
 }
 
-/// A parsed `.scen` file.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scen {
-    /// The file (for errors).
-    pub path: PathBuf,
-    /// Agents in file order.
-    pub entries: Vec<ScenEntry>,
-}
+/// A parsed `.scen` file: its agents in file order.
+pub type Scen = LineFile<ScenEntry>;
 
-impl Scen {
-    /// Reads and parses the file at `path`.
-    pub fn load(path: &Path) -> Result<Self, FileError> {
-        LineReader::new(KIND, path).load(Self::parse)
-    }
+impl LineFormat for ScenEntry {
+    const KIND: &'static str = KIND;
 
-    /// Parses `.scen` text; `path` names the file in errors.
-    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
-        let reader = LineReader::new(KIND, path);
+    fn parse_entries(text: &str, reader: &LineReader) -> Result<Vec<Self>, FileError> {
         let err =
             |line: usize, field: Option<&str>, message: String| reader.err(line, field, message);
         let mut entries = Vec::new();
@@ -124,12 +112,11 @@ impl Scen {
                 optimal_length,
             });
         }
-        Ok(Self {
-            path: path.to_path_buf(),
-            entries,
-        })
+        Ok(entries)
     }
+}
 
+impl Scen {
     /// The start cells of the first `count` agents, checked against `map`: the file has that
     /// many agents, its map size is `map`'s, every start is a free cell of the map's largest
     /// connected free region (where tasks are; see [`GridMap::largest_component`]), no two
@@ -258,6 +245,7 @@ pub fn render(map_name: &str, width: usize, height: usize, agents: &[(Cell, Cell
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn map() -> GridMap {
         GridMap::from_rows(&["....", ".@..", "..@@", "...@"], 0.5).unwrap()
