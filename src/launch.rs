@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use ipc_transport::RunSpace;
-use scenario::Overrides;
+use scenario::{Overrides, Scenario};
 use world::progress::EpisodeProgress;
 use world::results::Summary;
 
@@ -120,17 +120,18 @@ pub fn override_args(o: &Overrides) -> Vec<String> {
     a
 }
 
-/// Runs `scenario_path` with world and agents as separate processes.
+/// Runs `scenario` (loaded from `scenario_path` with `overrides`, which every child gets again
+/// and checks by its digest) with world and agents as separate processes.
 pub fn run(
+    scenario: &Scenario,
     scenario_path: &Path,
     overrides: &Overrides,
     out: &Path,
     quiet: bool,
 ) -> Result<RunReport> {
-    let scenario = crate::load_scenario(scenario_path, overrides)?;
     // What the world would refuse (no room for the robots) is refused before any process
     // starts, naming the scenario.
-    world::referee::World::new(&scenario)
+    world::referee::World::new(scenario)
         .with_context(|| format!("scenario {}", scenario_path.display()))?;
     let n = scenario.file.robots.count;
     let run_id = RunSpace::fresh_id();

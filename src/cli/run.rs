@@ -21,10 +21,11 @@ pub struct RunArgs {
 /// Runs the episode, prints its summary and warnings about what had to be cleaned up.
 pub fn command(a: RunArgs) -> anyhow::Result<ExitCode> {
     let RunArgs { common, mode } = a;
-    // Loading here checks the scenario before any process starts and names the default
-    // results folder.
-    let (_, out) = common.load(mode)?;
+    // Loaded once here: checked before any process starts, and it names the default results
+    // folder; every child loads it again and the world compares their digests.
+    let (scenario, out) = common.load(mode)?;
     let report = crate::launch::run(
+        &scenario,
         &common.scenario,
         &common.overrides(mode),
         &out,
