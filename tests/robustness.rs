@@ -261,14 +261,20 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
     let me = AgentPorts::new(&services, 9).unwrap();
     let impostor = AgentPorts::new(&services, 9).unwrap();
     let pid = std::process::id();
+    // The hello must carry the digest of the world's scenario (the same file, no overrides).
+    let digest = scenario::Scenario::load(&scn, &scenario::Overrides::default())
+        .unwrap()
+        .digest();
     let base = AgentState {
         schema_version: SCHEMA_VERSION,
         robot_id: 9,
         pid,
         status: BodyStatus::Idle as u8,
+        scenario_digest: digest,
         ..AgentState::default()
     };
     let mut sent = 0;
+    let mut bad_hellos = 0;
     let start = Instant::now();
     let mut last_tick = u64::MAX;
     loop {
@@ -287,11 +293,24 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
             break;
         }
         if my_status == Some(BodyStatus::Waiting as u8) {
-            me.send(&AgentState {
-                status: BodyStatus::Waiting as u8,
-                ..base
-            })
-            .unwrap();
+            // First a hello from another scenario (refused, counted), from the next snapshot
+            // on the right one.
+            if bad_hellos == 0 {
+                impostor
+                    .send(&AgentState {
+                        status: BodyStatus::Waiting as u8,
+                        scenario_digest: digest ^ 1,
+                        ..base
+                    })
+                    .unwrap();
+                bad_hellos += 1;
+            } else {
+                me.send(&AgentState {
+                    status: BodyStatus::Waiting as u8,
+                    ..base
+                })
+                .unwrap();
+            }
             continue;
         }
         if episode != EpisodeState::Running as u8 || tick == last_tick {
@@ -378,6 +397,7 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
         "bad_status",
         "unknown_robot",
         "foreign_sender",
+        "scenario_mismatch",
     ] {
         assert!(
             v[kind].as_u64().unwrap() > 0,
