@@ -158,8 +158,7 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
     {
         bail!("--reaches: {r} m is not a positive distance");
     }
-    let (cfg, trained) =
-        WaitReach::read(&opts.weights).map_err(|e| anyhow::anyhow!("--weights: {e}"))?;
+    let (cfg, trained) = WaitReach::read(&opts.weights).context("--weights")?;
     let scale = cfg.distance_scale_m as f64;
     let kept = trained.metres(opts.keep_robots, scale);
     std::fs::create_dir_all(&opts.out)
@@ -195,10 +194,9 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
     let mut files = Vec::new();
     for &reach in &opts.reaches_m {
         let law = WaitReach::through((opts.keep_robots, kept), (robots, reach), scale)
-            .map_err(|e| anyhow::anyhow!("--reaches: {e}"))?;
+            .context("--reaches")?;
         let weights = opts.out.join(format!("reach-{reach}m.safetensors"));
-        law.write(&opts.weights, &weights)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        law.write(&opts.weights, &weights)?;
         let (mut r, _) = eval::run(&eval_opts(
             &["attention"],
             Some(weights.clone()),

@@ -194,8 +194,10 @@ impl FastEnv {
 }
 
 impl Env for FastEnv {
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String> {
-        let (inst, nav) = self.instance(instance).map_err(|e| e.to_string())?;
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, attention::Error> {
+        let (inst, nav) = self
+            .instance(instance)
+            .map_err(|e| attention::Error::env(instance, e))?;
         let mut fields = Fields {
             grid: &nav.grid,
             tasks: &inst.tasks,
@@ -228,7 +230,7 @@ impl SimEnv {
 }
 
 impl Env for SimEnv {
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String> {
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, attention::Error> {
         let (s, nav) = &self.scenarios[(instance % self.scenarios.len() as u64) as usize];
         let scenario = with_seed(s, instance);
         let shared = Arc::new(Mutex::new(std::mem::replace(
@@ -238,14 +240,14 @@ impl Env for SimEnv {
         let mut episode = InProcess::new(&scenario, Some(Arc::clone(nav)), |_| {
             Ok::<_, anyhow::Error>(Box::new(RecordingPolicy::new(Arc::clone(&shared))) as _)
         })
-        .map_err(|e| format!("{e:#}"))?;
+        .map_err(|e| attention::Error::env(instance, e))?;
         while episode.running() {
             episode.tick();
         }
         let InProcess { world, brains, .. } = episode;
         drop(brains);
         *actor = Arc::try_unwrap(shared)
-            .map_err(|_| "actor still shared".to_string())?
+            .map_err(|_| attention::Error::env(instance, "actor still shared"))?
             .into_inner()
             .unwrap_or_else(|p| p.into_inner());
         let t = world.task_figures();
@@ -343,10 +345,7 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
     if opts.episode_tasks == 0 || opts.checkpoint_every == 0 || opts.train.batch == 0 {
         bail!("train: --episode-tasks, --checkpoint-every and --batch must be > 0");
     }
-    opts.train
-        .model
-        .check()
-        .map_err(|e| anyhow::anyhow!("model config: {e}"))?;
+    opts.train.model.check().context("model config")?;
     let scenarios = opts
         .scenarios
         .iter()
@@ -364,13 +363,11 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
             .with_context(|| format!("--resume: cannot read {}", state_path.display()))?;
         let state: TrainState = serde_json::from_str(&text)
             .with_context(|| format!("--resume: {}", state_path.display()))?;
-        Trainer::resume(opts.train.clone(), &ckpt, state)
-            .map_err(|e| anyhow::anyhow!("--resume: {}: {e}", ckpt.display()))?
+        Trainer::resume(opts.train.clone(), &ckpt, state).context("--resume")?
     } else if let Some(init) = &opts.init {
-        Trainer::warm_start(opts.train.clone(), init)
-            .map_err(|e| anyhow::anyhow!("--init: {}: {e}", init.display()))?
+        Trainer::warm_start(opts.train.clone(), init).context("--init")?
     } else {
-        Trainer::new(opts.train.clone()).map_err(|e| anyhow::anyhow!("{e}"))?
+        Trainer::new(opts.train.clone())?
     };
     std::fs::write(
         opts.out.join("train.json"),
@@ -417,9 +414,7 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
     };
     let validate_every = opts.train.validate_every;
     if trainer.state.step == 0 && validate_every > 0 {
-        let v = trainer
-            .validate(&mut envs, &mut nearest)
-            .map_err(|e| anyhow::anyhow!(e))?;
+        let v = trainer.validate(&mut envs, &mut nearest)?;
         let s = StepStats {
             distance_prior: trainer.distance_prior(),
             ..StepStats::default()
@@ -433,13 +428,11 @@ pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
     }
     while trainer.state.step < opts.train.steps {
         let t0 = Instant::now();
-        let stats = trainer.step(&mut envs).map_err(|e| anyhow::anyhow!(e))?;
+        let stats = trainer.step(&mut envs)?;
         let step = trainer.state.step;
         let mut val = None;
         if validate_every > 0 && (step % validate_every == 0 || step == opts.train.steps) {
-            let v = trainer
-                .validate(&mut envs, &mut nearest)
-                .map_err(|e| anyhow::anyhow!(e))?;
+            let v = trainer.validate(&mut envs, &mut nearest)?;
             let score = v.score(opts.train.reward);
             if trainer.state.best_score.is_none_or(|b| score < b) {
                 trainer.state.best_score = Some(score);

@@ -8,7 +8,8 @@
 //!   threads): the reference ORCA experiments and navigation benchmarks.
 //! - [`brain`]: the robot's state machine, a pure function of the snapshot it perceives:
 //!   task claims through its `allocator::Policy`, goal selection, navigation, stuck recovery.
-//! - [`process`]: the `agent` OS process hosting one brain over iceoryx2.
+//! - [`process`]: the `agent` OS process hosting one brain over iceoryx2; [`Error`] is what it
+//!   can fail with.
 //!
 //! The brain is host-agnostic on purpose: the in-process simulator calls the very same
 //! `Brain::step` for every robot, so training, tests and large experiments run without shared
@@ -16,6 +17,9 @@
 
 pub mod brain;
 pub mod crowd;
+pub mod error;
 pub mod nav;
 pub mod orca;
 pub mod process;
+
+pub use error::Error;

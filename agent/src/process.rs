@@ -13,10 +13,8 @@ use ipc_schema::{AgentState, BodyStatus, EpisodeState, SCHEMA_VERSION};
 use ipc_transport::{AgentPorts, PidFd, RunSpace, Services, TickBell};
 use scenario::Scenario;
 
+use crate::Error;
 use crate::brain::{Brain, BrainConfig, NavContext};
-
-/// Any failure of the process, boxed (`ipc_transport::Error` converts into it with `?`).
-type Error = Box<dyn std::error::Error + Send + Sync>;
 
 /// How the agent process runs.
 #[derive(Clone, Debug)]
@@ -67,11 +65,10 @@ pub fn run_agent(
     ipc_transport::install_stop_handler();
     let f = &scenario.file;
     if opts.id as usize >= f.robots.count {
-        return Err(format!(
-            "agent id {} is outside the scenario's robots 0..{}",
-            opts.id, f.robots.count
-        )
-        .into());
+        return Err(Error::UnknownRobot {
+            id: opts.id,
+            robots: f.robots.count,
+        });
     }
     let _span = tracing::info_span!("agent", robot = opts.id).entered();
     tracing::info!(run_id = %opts.run_id, pid = std::process::id(), policy = %f.policy.name, "agent starting");
@@ -79,7 +76,7 @@ pub fn run_agent(
     let node = space.node(&format!("agent-{}", opts.id))?;
     let opened = Instant::now();
     // The world creates the bell before the services, so both are there once the services are.
-    let open = || -> Result<(Services, AgentPorts), Error> {
+    let open = || -> Result<(Services, AgentPorts), ipc_transport::Error> {
         let services = Services::open_for_robot(&space, &node, opts.id)?;
         let ports = AgentPorts::new(&services, opts.id)?;
         Ok((services, ports))
@@ -90,8 +87,11 @@ pub fn run_agent(
             Err(_) if opened.elapsed() < opts.world_timeout => {
                 std::thread::sleep(Duration::from_millis(20));
             }
-            Err(e) => {
-                return Err(format!("cannot open the services of run {}: {e}", opts.run_id).into());
+            Err(source) => {
+                return Err(Error::OpenServices {
+                    run_id: opts.run_id.clone(),
+                    source,
+                });
             }
         }
     };
@@ -129,7 +129,13 @@ pub fn run_agent(
         // Read the ring count before looking for a snapshot: a ring in between makes the
         // wait below return at once, so no tick is ever slept through.
         let seen = ports.bell.rings();
-        if let Some(sample) = ports.snapshot.receive()? {
+        let received = ports.snapshot.receive().map_err(|source| Error::Receive {
+            service: iceoryx2::prelude::PortFactory::name(&services.snapshot)
+                .as_str()
+                .to_string(),
+            source,
+        })?;
+        if let Some(sample) = received {
             last_seen = now;
             let snap = sample.payload();
             if world.as_ref().map(|w| w.pid) != Some(snap.world_pid) {
@@ -143,19 +149,16 @@ pub fn run_agent(
                 ports.bell = b;
             }
             if snap.schema_version != SCHEMA_VERSION {
-                return Err(format!(
-                    "the world speaks schema version {}, this agent {SCHEMA_VERSION}",
-                    snap.schema_version
-                )
-                .into());
+                return Err(Error::SchemaVersion {
+                    world: snap.schema_version,
+                    agent: SCHEMA_VERSION,
+                });
             }
             if snap.scenario_digest != digest {
-                return Err(format!(
-                    "the world runs another scenario: its digest is {:016x}, this agent's {digest:016x} \
-                     (start every process with the same scenario file and flags)",
-                    snap.scenario_digest
-                )
-                .into());
+                return Err(Error::ScenarioDigest {
+                    world: snap.scenario_digest,
+                    agent: digest,
+                });
             }
             let me = snap
                 .bodies()

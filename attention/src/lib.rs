@@ -9,10 +9,12 @@
 //!   the full simulator, which lives above this crate).
 //! - [`build`] builds any policy by name: `attention` here, the hand-written ones from
 //!   `allocator`.
+//! - [`Error`] is what the model's files, the reach law and training fail with.
 //!
 //! This is the one crate that links candle: the world, the claim rule and the hand-written
 //! policies never do.
 
+pub mod error;
 pub mod model;
 pub mod policy;
 pub mod train;
@@ -21,6 +23,7 @@ use std::path::Path;
 
 pub use allocator::policy::POLICY_NAMES;
 use allocator::{Policy, PolicyError};
+pub use error::Error;
 pub use policy::{Attention, Decoding};
 
 /// Builds the policy called `name` (any of [`POLICY_NAMES`]). `attention` gets the model at

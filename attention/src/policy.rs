@@ -39,11 +39,12 @@ pub struct Attention {
 }
 
 impl Attention {
-    /// Greedy policy with the weights at `weights` (config at the same path with `.json`).
+    /// Greedy policy with the weights at `weights` (config at the same path with `.json`). The
+    /// error's message is the whole chain of the [`crate::Error`] (it names the file).
     pub fn load(weights: &Path) -> Result<Self, PolicyError> {
-        let model = AttentionModel::load(weights).map_err(|message| PolicyError::Weights {
+        let model = AttentionModel::load(weights).map_err(|e| PolicyError::Weights {
             path: weights.to_path_buf(),
-            message,
+            message: e.chain(),
         })?;
         Ok(Self::new(Arc::new(model), Decoding::Greedy))
     }

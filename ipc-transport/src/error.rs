@@ -2,8 +2,9 @@
 //! id, path, service name, robot id); where an iceoryx2 or io error is underneath, it is the
 //! variant's `source`, returned by [`std::error::Error::source`], so the chain is kept.
 //!
-//! The message (`Display`) also ends with the underlying error's text, as the boxed strings this
-//! type replaced did: the processes print errors with `{e}` alone, and the cause must show.
+//! The message (`Display`) is this level's alone: it does not repeat the source's text, which
+//! the printer of the whole chain (`anyhow`'s `{:#}`, as `dcmrta` prints its errors) adds once.
+//! Whoever prints one with `{e}` alone sees no cause.
 
 use std::fmt;
 use std::io;
@@ -186,19 +187,12 @@ impl fmt::Display for Error {
                     "run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'"
                 )
             }
-            Self::NodeName { name, source } => write!(f, "node name {name:?}: {source}"),
-            Self::CreateNode { name, source } => write!(f, "cannot create node {name}: {source}"),
-            Self::ListNodes { run_id, source } => {
-                write!(f, "cannot list the nodes of run {run_id}: {source}")
-            }
-            Self::ServiceName { service, source } => {
-                write!(f, "service name {service:?}: {source}")
-            }
-            Self::OpenPubSub { service, source } => {
-                write!(f, "cannot open service {service}: {source}")
-            }
-            Self::OpenEvent { service, source } => {
-                write!(f, "cannot open service {service}: {source}")
+            Self::NodeName { name, .. } => write!(f, "node name {name:?}"),
+            Self::CreateNode { name, .. } => write!(f, "cannot create node {name}"),
+            Self::ListNodes { run_id, .. } => write!(f, "cannot list the nodes of run {run_id}"),
+            Self::ServiceName { service, .. } => write!(f, "service name {service:?}"),
+            Self::OpenPubSub { service, .. } | Self::OpenEvent { service, .. } => {
+                write!(f, "cannot open service {service}")
             }
             Self::ShardNotOpen {
                 shard,
@@ -208,23 +202,21 @@ impl fmt::Display for Error {
                 shard,
                 robot_id: Some(robot_id),
             } => write!(f, "state shard {shard} of robot {robot_id} is not open"),
-            Self::CreatePublisher { service, source } => {
-                write!(f, "cannot create a publisher on {service}: {source}")
+            Self::CreatePublisher { service, .. } => {
+                write!(f, "cannot create a publisher on {service}")
             }
-            Self::CreateSubscriber { service, source } => {
-                write!(f, "cannot create a subscriber on {service}: {source}")
+            Self::CreateSubscriber { service, .. } => {
+                write!(f, "cannot create a subscriber on {service}")
             }
-            Self::CreateListener { service, source } => {
-                write!(f, "cannot create a listener on {service}: {source}")
+            Self::CreateListener { service, .. } => {
+                write!(f, "cannot create a listener on {service}")
             }
-            Self::CreateNotifier { service, source } => {
-                write!(f, "cannot create a notifier on {service}: {source}")
+            Self::CreateNotifier { service, .. } => {
+                write!(f, "cannot create a notifier on {service}")
             }
-            Self::Loan { service, source } => {
-                write!(f, "cannot loan a sample on {service}: {source}")
-            }
-            Self::Send { service, source } => write!(f, "cannot send on {service}: {source}"),
-            Self::Notify { service, source } => write!(f, "cannot notify on {service}: {source}"),
+            Self::Loan { service, .. } => write!(f, "cannot loan a sample on {service}"),
+            Self::Send { service, .. } => write!(f, "cannot send on {service}"),
+            Self::Notify { service, .. } => write!(f, "cannot notify on {service}"),
             Self::BellLiveWorld { run_id, pid } => write!(
                 f,
                 "run {run_id} already has a live world (pid {pid}); stop it, or remove a stale \
@@ -246,12 +238,8 @@ impl fmt::Display for Error {
                 crate::bell::VERSION
             ),
             Self::BellNotOwner { .. } => write!(f, "only the world rings the tick bell"),
-            Self::BellWake { source, .. } => write!(f, "FUTEX_WAKE: {source}"),
-            Self::Io {
-                action,
-                path,
-                source,
-            } => write!(f, "cannot {action} {}: {source}", path.display()),
+            Self::BellWake { path, .. } => write!(f, "FUTEX_WAKE on {}", path.display()),
+            Self::Io { action, path, .. } => write!(f, "cannot {action} {}", path.display()),
         }
     }
 }
@@ -296,32 +284,55 @@ mod tests {
 
     use super::*;
 
+    /// The whole chain, each level's message once, as `anyhow`'s `{:#}` prints it.
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut next = e.source();
+        while let Some(s) = next {
+            text += &format!(": {s}");
+            next = s.source();
+        }
+        text
+    }
+
     #[test]
     fn messages_name_what_failed_and_the_source_is_kept() {
+        let io_text = io::Error::from(io::ErrorKind::NotFound).to_string();
         let e = Error::Io {
             action: "open the tick bell",
             path: PathBuf::from("/dev/shm/dcmrta/x/tick.bell"),
             source: io::Error::from(io::ErrorKind::NotFound),
         };
-        let text = e.to_string();
-        assert!(
-            text.starts_with("cannot open the tick bell /dev/shm/dcmrta/x/tick.bell: "),
-            "{text}"
+        // The message is this level's; the cause comes once, from `source()`.
+        assert_eq!(
+            e.to_string(),
+            "cannot open the tick bell /dev/shm/dcmrta/x/tick.bell"
         );
         let source = e.source().expect("an io source");
         assert_eq!(
             source.downcast_ref::<io::Error>().map(io::Error::kind),
             Some(io::ErrorKind::NotFound)
         );
+        let whole = chain(&e);
+        assert_eq!(
+            whole,
+            format!("cannot open the tick bell /dev/shm/dcmrta/x/tick.bell: {io_text}")
+        );
+        assert_eq!(whole.matches(&io_text).count(), 1, "{whole}");
 
         let e = Error::Send {
             service: "dcmrta/x/state-3".into(),
             source: SendError::ConnectionCorrupted,
         };
-        assert!(e.to_string().contains("dcmrta/x/state-3"), "{e}");
+        assert_eq!(e.to_string(), "cannot send on dcmrta/x/state-3");
         assert_eq!(
             e.source().and_then(|s| s.downcast_ref::<SendError>()),
             Some(&SendError::ConnectionCorrupted)
+        );
+        let cause = SendError::ConnectionCorrupted.to_string();
+        assert_eq!(
+            chain(&e),
+            format!("cannot send on dcmrta/x/state-3: {cause}")
         );
 
         let e = Error::ShardNotOpen {

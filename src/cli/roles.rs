@@ -4,6 +4,7 @@
 use std::process::ExitCode;
 use std::time::Duration;
 
+use anyhow::Context as _;
 use clap::Args;
 use scenario::Mode;
 
@@ -55,8 +56,7 @@ pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
             progress_every_s: a.common.progress(),
             progress_lines: a.progress_lines,
         },
-    )
-    .map_err(anyhow::Error::from_boxed)?;
+    )?;
     crate::replay::build_or_warn(&out);
     println!("{}", report.summary.human());
     Ok(finished(&report.summary.outcome))
@@ -79,7 +79,7 @@ pub fn agent(a: AgentArgs) -> anyhow::Result<ExitCode> {
                 .is_ok_and(|v| v == "1"),
         },
     )
-    .map_err(|e| anyhow::Error::from_boxed(e).context(format!("agent {id}")))?;
+    .with_context(|| format!("agent {id}"))?;
     match exit {
         agent::process::AgentExit::WorldGone => Ok(ExitCode::from(3)),
         _ => Ok(ExitCode::SUCCESS),

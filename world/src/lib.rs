@@ -9,7 +9,7 @@
 //! - [`results`] writes `summary.json`, `tasks.csv` and `positions.csv`; [`trajectory`] the
 //!   per-tick log `trajectory.bin` that `dcmrta replay` draws.
 //! - [`process`] hosts the referee as the `world` OS process over iceoryx2; [`progress`] is what
-//!   it reports while it runs.
+//!   it reports while it runs; [`Error`] is what it can fail with.
 //!
 //! The referee never decides for a robot: it only validates, integrates and books outcomes that
 //! every agent can compute itself from the same snapshot. Because the in-process simulator
@@ -17,6 +17,7 @@
 //! identical trajectories for the same seed in lockstep mode.
 
 pub mod contacts;
+pub mod error;
 pub mod metrics;
 pub mod process;
 pub mod progress;
@@ -25,3 +26,5 @@ pub mod results;
 pub mod snapshot;
 pub mod tasks;
 pub mod trajectory;
+
+pub use error::Error;

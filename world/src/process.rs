@@ -20,14 +20,12 @@ use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{PidWatch, RunSpace, Services, TickBell, WorldPorts};
 
+use crate::Error;
 use crate::metrics::Violation;
 use crate::progress::EpisodeProgress;
 use crate::referee::{Outcome, Receipt, World};
 use crate::results::{RunInfo, Summary, write_all};
 use scenario::{Mode, Scenario};
-
-/// Any failure of the process, boxed (`ipc_transport::Error` converts into it with `?`).
-type Error = Box<dyn std::error::Error + Send + Sync>;
 
 /// How the world process runs.
 #[derive(Clone, Debug)]
@@ -88,10 +86,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let bell = TickBell::create(&space)?;
     let services = Services::open(&space, &node)?;
     let ports = WorldPorts::new(&services, bell)?;
-    let pids = PidWatch::new()?;
+    let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()?;
+        .create::<ipc::Service>()
+        .map_err(|source| Error::CreateWaitSet { source })?;
 
     // The publisher each admitted robot speaks through: a message for robot K from any other
     // publisher is a foreign sender, whatever pid it claims.
@@ -105,8 +104,18 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let mut notify_mismatches = 0;
     let summary;
     {
-        let ready_guard = waitset.attach_notification(&ports.ready)?;
-        let pid_guard = waitset.attach_notification(&pids)?;
+        let ready_guard = waitset
+            .attach_notification(&ports.ready)
+            .map_err(|source| Error::Attach {
+                what: "the ready listener",
+                source,
+            })?;
+        let pid_guard = waitset
+            .attach_notification(&pids)
+            .map_err(|source| Error::Attach {
+                what: "the pidfd watch",
+                source,
+            })?;
         // Sleeps until an agent published, an agent died, or `timeout`; returns whether to go
         // on, how many `ready` notifications arrived (a hint of how many states wait), and
         // whether anything woke it before the timeout. A wake-up can carry no notification at
@@ -115,17 +124,19 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let wait = |timeout: Duration| -> Result<(bool, u64, bool), Error> {
             let mut ready = 0;
             let mut woke = false;
-            let r = waitset.wait_and_process_once_with_timeout(
-                |id| {
-                    woke = true;
-                    if id.has_event_from(&ready_guard) {
-                        let _ = ports.ready.try_wait(|a| ready += a.count);
-                    }
-                    let _ = id.has_event_from(&pid_guard);
-                    CallbackProgression::Continue
-                },
-                timeout,
-            )?;
+            let r = waitset
+                .wait_and_process_once_with_timeout(
+                    |id| {
+                        woke = true;
+                        if id.has_event_from(&ready_guard) {
+                            let _ = ports.ready.try_wait(|a| ready += a.count);
+                        }
+                        let _ = id.has_event_from(&pid_guard);
+                        CallbackProgression::Continue
+                    },
+                    timeout,
+                )
+                .map_err(|source| Error::Wait { source })?;
             Ok((
                 !matches!(r, WaitSetRunResult::TerminationRequest),
                 ready,
@@ -139,15 +150,14 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let mut last_publish = Instant::now() - JOIN_PERIOD;
         while world.active_count() < need {
             if ipc_transport::stop_requested() {
-                return Err("interrupted while agents were joining".into());
+                return Err(Error::InterruptedJoining);
             }
             if Instant::now() >= join_deadline {
-                return Err(format!(
-                    "only {} of {need} agents joined within sim.join_timeout_s = {} s",
-                    world.active_count(),
-                    f.sim.join_timeout_s
-                )
-                .into());
+                return Err(Error::JoinTimeout {
+                    joined: world.active_count(),
+                    needed: need,
+                    timeout_s: f.sim.join_timeout_s,
+                });
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
                 ports.publish(|s| world.write_snapshot(EpisodeState::Starting, s))?;
@@ -333,15 +343,21 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 ports.ring()?;
                 last_publish = Instant::now();
             }
-            for shard in &ports.state {
-                while let Some(s) = shard.receive()? {
+            for (k, shard) in ports.state.iter().enumerate() {
+                while let Some(s) = shard
+                    .receive()
+                    .map_err(|source| Error::Receive { shard: k, source })?
+                {
                     drop(s);
                 }
             }
             let _ = wait(JOIN_PERIOD)?;
         }
     }
-    write_all(&opts.out, &world, &summary)?;
+    write_all(&opts.out, &world, &summary).map_err(|source| Error::WriteResults {
+        dir: opts.out.clone(),
+        source,
+    })?;
     tracing::info!(out = %opts.out.display(), "result files written");
     if notify_mismatches > 0 {
         tracing::warn!(
@@ -420,8 +436,11 @@ fn drain(
     owners: &mut [Option<UniquePublisherId>],
     running: bool,
 ) -> Result<(), Error> {
-    for shard in &ports.state {
-        while let Some(sample) = shard.receive()? {
+    for (k, shard) in ports.state.iter().enumerate() {
+        while let Some(sample) = shard
+            .receive()
+            .map_err(|source| Error::Receive { shard: k, source })?
+        {
             let msg: AgentState = *sample.payload();
             let origin = sample.origin();
             drop(sample);

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::Error;
+
 /// Shape of an [`super::AttentionModel`]. Saved as `NAME.json` beside `NAME.safetensors`; a
 /// weights file is only meaningful together with the config it was trained with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,14 +42,20 @@ impl AttentionConfig {
     /// The current config format.
     pub const VERSION: u32 = 1;
 
-    /// Checks every field; the message names the field.
-    pub fn check(&self) -> Result<(), String> {
+    /// Checks every field; the error ([`Error::ConfigValue`], no file) names the field.
+    pub fn check(&self) -> Result<(), Error> {
+        let bad = |field: &'static str, message: String| {
+            Err(Error::ConfigValue {
+                path: None,
+                field,
+                message,
+            })
+        };
         if self.version != Self::VERSION {
-            return Err(format!(
-                "version: expected {}, got {}",
-                Self::VERSION,
-                self.version
-            ));
+            return bad(
+                "version",
+                format!("expected {}, got {}", Self::VERSION, self.version),
+            );
         }
         let positive = [
             ("d_model", self.d_model),
@@ -57,23 +65,26 @@ impl AttentionConfig {
         ];
         for (k, v) in positive {
             if v == 0 {
-                return Err(format!("{k}: must be > 0"));
+                return bad(k, "must be > 0".into());
             }
         }
         if !self.d_model.is_multiple_of(self.heads) {
-            return Err(format!(
-                "d_model: must be a multiple of heads ({}), got {}",
-                self.heads, self.d_model
-            ));
+            return bad(
+                "d_model",
+                format!(
+                    "must be a multiple of heads ({}), got {}",
+                    self.heads, self.d_model
+                ),
+            );
         }
         if !(self.tanh_clip.is_finite() && self.tanh_clip > 0.0) {
-            return Err(format!("tanh_clip: must be > 0, got {}", self.tanh_clip));
+            return bad("tanh_clip", format!("must be > 0, got {}", self.tanh_clip));
         }
         if !(self.distance_scale_m.is_finite() && self.distance_scale_m > 0.0) {
-            return Err(format!(
-                "distance_scale_m: must be > 0, got {}",
-                self.distance_scale_m
-            ));
+            return bad(
+                "distance_scale_m",
+                format!("must be > 0, got {}", self.distance_scale_m),
+            );
         }
         Ok(())
     }

@@ -39,6 +39,7 @@ use std::path::{Path, PathBuf};
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 
+use crate::Error;
 use allocator::rng::SplitMix64;
 use decoder::PointerDecoder;
 use encoder::{Context, EncoderLayer};
@@ -69,15 +70,44 @@ pub fn config_path(weights: &Path) -> PathBuf {
 }
 
 /// Reads and checks the config beside `weights`; errors name the config file.
-pub fn read_config(weights: &Path) -> std::result::Result<AttentionConfig, String> {
+pub fn read_config(weights: &Path) -> std::result::Result<AttentionConfig, Error> {
     let path = config_path(weights);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    parse_config(&path, || std::fs::read_to_string(&path))
+}
+
+/// The config read by `read` (from the file at `path`, or built in), parsed and checked; errors
+/// name `path`.
+fn parse_config(
+    path: &Path,
+    read: impl FnOnce() -> std::io::Result<String>,
+) -> std::result::Result<AttentionConfig, Error> {
+    let text = read().map_err(|source| Error::ReadConfig {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let cfg: AttentionConfig =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    cfg.check()
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|source| Error::ParseConfig {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    cfg.check().map_err(|e| in_file(e, path))?;
     Ok(cfg)
+}
+
+/// `e` (from [`AttentionConfig::check`]) naming the config file at `path`.
+fn in_file(e: Error, path: &Path) -> Error {
+    match e {
+        Error::ConfigValue {
+            path: None,
+            field,
+            message,
+        } => Error::ConfigValue {
+            path: Some(path.to_path_buf()),
+            field,
+            message,
+        },
+        e => e,
+    }
 }
 
 impl AttentionModel {
@@ -139,26 +169,40 @@ impl AttentionModel {
     }
 
     /// The shipped model (`models/attention.*`), from the bytes built into the binary, so a
-    /// binary copied anywhere still has it.
-    pub fn shipped() -> std::result::Result<Self, String> {
-        let cfg: AttentionConfig = serde_json::from_str(SHIPPED_CONFIG)
-            .map_err(|e| format!("the built-in model's config: {e}"))?;
-        cfg.check()
-            .map_err(|e| format!("the built-in model's config: {e}"))?;
+    /// binary copied anywhere still has it. Errors ([`Error::Shipped`]) name the files it was
+    /// built from.
+    pub fn shipped() -> std::result::Result<Self, Error> {
+        let shipped = |source| Error::Shipped {
+            source: Box::new(source),
+        };
+        let cfg = parse_config(Path::new("models/attention.json"), || {
+            Ok(SHIPPED_CONFIG.to_string())
+        })
+        .map_err(shipped)?;
+        let weights = |source| {
+            shipped(Error::Weights {
+                path: PathBuf::from("models/attention.safetensors"),
+                source,
+            })
+        };
         let vb = VarBuilder::from_slice_safetensors(SHIPPED_WEIGHTS, DType::F32, &Device::Cpu)
-            .map_err(|e| format!("the built-in model: {e}"))?;
-        Self::new(&cfg, vb).map_err(|e| format!("the built-in model: {e}"))
+            .map_err(weights)?;
+        Self::new(&cfg, vb).map_err(weights)
     }
 
     /// Loads `weights` (safetensors, memory-mapped, no autograd) and its config beside it.
-    pub fn load(weights: &Path) -> std::result::Result<Self, String> {
+    pub fn load(weights: &Path) -> std::result::Result<Self, Error> {
         let cfg = read_config(weights)?;
+        let in_weights = |source| Error::Weights {
+            path: weights.to_path_buf(),
+            source,
+        };
         // SAFETY: the file is mapped read-only; we never write it while mapped (a concurrent
         // writer would be a user error, as for any memory-mapped model file).
         let vb =
             unsafe { VarBuilder::from_mmaped_safetensors(&[weights], DType::F32, &Device::Cpu) }
-                .map_err(|e| format!("{}: {e}", weights.display()))?;
-        Self::new(&cfg, vb).map_err(|e| format!("{}: {e}", weights.display()))
+                .map_err(in_weights)?;
+        Self::new(&cfg, vb).map_err(in_weights)
     }
 
     /// Saves the variables of `varmap` to `weights` and `cfg` to the config path beside it.

@@ -177,13 +177,21 @@ fn same_seed_same_weights_and_save_load_round_trip() {
 #[test]
 fn bad_config_and_missing_files_are_named() {
     let e = AttentionModel::load(Path::new("/nonexistent/w.safetensors")).unwrap_err();
-    assert!(e.contains("/nonexistent/w.json"), "{e}");
+    assert!(e.to_string().contains("/nonexistent/w.json"), "{e}");
+    // The cause (the system's) comes once, after the file.
+    let cause = std::fs::read_to_string("/nonexistent/w.json")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e.chain(),
+        format!("/nonexistent/w.json: cannot read: {cause}")
+    );
     let bad = AttentionConfig {
         d_model: 10,
         heads: 4,
         ..AttentionConfig::default()
     };
-    assert!(bad.check().unwrap_err().contains("d_model"));
+    assert!(bad.check().unwrap_err().to_string().contains("d_model"));
 }
 
 #[test]
@@ -359,7 +367,7 @@ fn configs_without_the_newer_fields_load_as_before_and_retired_fields_are_named(
         "tanh_clip": 10.0, "distance_scale_m": 32.0}"#;
     let cfg: AttentionConfig = serde_json::from_str(old).unwrap();
     assert!(!cfg.lookahead_prior && !cfg.wait_action);
-    assert_eq!(cfg.check(), Ok(()));
+    assert!(cfg.check().is_ok());
     // A field that no shipped model uses any more is refused, and the error names it.
     for retired in ["reach_from_free_at", "reach_along_path", "wait_if_outbid"] {
         let err = serde_json::from_str::<AttentionConfig>(&old.replace(

@@ -12,6 +12,7 @@ use std::path::Path;
 use candle_core::{Device, Tensor};
 
 use super::{AttentionConfig, config_path, read_config};
+use crate::Error;
 
 /// Names of the two variables in a weights file.
 const REACH: &str = "decoder.wait_reach";
@@ -34,14 +35,14 @@ impl WaitReach {
 
     /// The law through two points `(robots, reach in metres)`; the robot counts must differ
     /// and the reaches be positive.
-    pub fn through(a: (usize, f64), b: (usize, f64), scale_m: f64) -> Result<Self, String> {
+    pub fn through(a: (usize, f64), b: (usize, f64), scale_m: f64) -> Result<Self, Error> {
         let (xa, xb) = ((a.0.max(1) as f64).ln(), (b.0.max(1) as f64).ln());
         if a.0 == b.0 {
-            return Err(format!("two reaches for the same fleet size {}", a.0));
+            return Err(Error::SameFleetSize { robots: a.0 });
         }
-        for (n, d) in [a, b] {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(format!("reach {d} m for {n} robots: must be > 0"));
+        for (robots, reach_m) in [a, b] {
+            if !(reach_m.is_finite() && reach_m > 0.0) {
+                return Err(Error::BadReach { robots, reach_m });
             }
         }
         let (ya, yb) = ((a.1 / scale_m).ln(), (b.1 / scale_m).ln());
@@ -53,30 +54,34 @@ impl WaitReach {
     }
 
     /// Reads the config and the reach of the model `weights` (which must have a wait slot).
-    pub fn read(weights: &Path) -> Result<(AttentionConfig, Self), String> {
+    pub fn read(weights: &Path) -> Result<(AttentionConfig, Self), Error> {
         let cfg = read_config(weights)?;
         if !cfg.wait_action {
-            return Err(format!(
-                "{}: the model has no wait slot (wait_action is false)",
-                config_path(weights).display()
-            ));
+            return Err(Error::NoWaitSlot {
+                path: config_path(weights),
+            });
         }
         let tensors = load(weights)?;
-        let scalar = |name: &str| -> Result<f64, String> {
-            let t = tensors
-                .get(name)
-                .ok_or_else(|| format!("{}: no variable {name}", weights.display()))?;
+        let scalar = |name: &'static str| -> Result<f64, Error> {
+            let t = tensors.get(name).ok_or_else(|| Error::MissingVariable {
+                path: weights.to_path_buf(),
+                name,
+            })?;
             let v: Vec<f32> = t
                 .flatten_all()
                 .and_then(|t| t.to_vec1())
-                .map_err(|e| format!("{}: {name}: {e}", weights.display()))?;
+                .map_err(|source| Error::Variable {
+                    path: weights.to_path_buf(),
+                    name,
+                    source,
+                })?;
             match v.as_slice() {
                 [x] => Ok(*x as f64),
-                _ => Err(format!(
-                    "{}: {name} has {} values, expected 1",
-                    weights.display(),
-                    v.len()
-                )),
+                _ => Err(Error::NotAScalar {
+                    path: weights.to_path_buf(),
+                    name,
+                    values: v.len(),
+                }),
             }
         };
         Ok((
@@ -89,30 +94,47 @@ impl WaitReach {
     }
 
     /// Writes a copy of the model `from` (weights and config) to `to` with this reach.
-    pub fn write(&self, from: &Path, to: &Path) -> Result<(), String> {
+    pub fn write(&self, from: &Path, to: &Path) -> Result<(), Error> {
         let cfg = read_config(from)?;
         let mut tensors = load(from)?;
+        let in_to = |source| Error::Weights {
+            path: to.to_path_buf(),
+            source,
+        };
         for (name, value) in [(REACH, self.rho0), (REACH_SLOPE, self.rho1)] {
             if !tensors.contains_key(name) {
-                return Err(format!("{}: no variable {name}", from.display()));
+                return Err(Error::MissingVariable {
+                    path: from.to_path_buf(),
+                    name,
+                });
             }
-            let t = Tensor::new(&[value as f32], &Device::Cpu).map_err(|e| e.to_string())?;
+            let t = Tensor::new(&[value as f32], &Device::Cpu).map_err(in_to)?;
             tensors.insert(name.to_string(), t);
         }
         if let Some(dir) = to.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|source| Error::CreateDir {
+                path: dir.to_path_buf(),
+                source,
+            })?;
         }
-        candle_core::safetensors::save(&tensors, to)
-            .map_err(|e| format!("{}: {e}", to.display()))?;
-        let json = serde_json::to_string_pretty(&cfg).map_err(|e| e.to_string())? + "\n";
+        candle_core::safetensors::save(&tensors, to).map_err(in_to)?;
         let cfg_to = config_path(to);
-        std::fs::write(&cfg_to, json).map_err(|e| format!("{}: {e}", cfg_to.display()))
+        let write_error = |source| Error::Write {
+            path: cfg_to.clone(),
+            source,
+        };
+        let json = serde_json::to_string_pretty(&cfg)
+            .map_err(|e| write_error(std::io::Error::other(e)))?
+            + "\n";
+        std::fs::write(&cfg_to, json).map_err(write_error)
     }
 }
 
-fn load(weights: &Path) -> Result<HashMap<String, Tensor>, String> {
-    candle_core::safetensors::load(weights, &Device::Cpu)
-        .map_err(|e| format!("{}: {e}", weights.display()))
+fn load(weights: &Path) -> Result<HashMap<String, Tensor>, Error> {
+    candle_core::safetensors::load(weights, &Device::Cpu).map_err(|source| Error::Weights {
+        path: weights.to_path_buf(),
+        source,
+    })
 }
 
 #[cfg(test)]
@@ -174,7 +196,7 @@ mod tests {
         let cfg = AttentionConfig::default();
         let (varmap, _) = AttentionModel::init(&cfg, 3).unwrap();
         AttentionModel::save(&varmap, &cfg, &path).unwrap();
-        let err = WaitReach::read(&path).unwrap_err();
+        let err = WaitReach::read(&path).unwrap_err().to_string();
         assert!(err.contains("wait_action"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -16,6 +16,7 @@ use std::sync::{Arc, Mutex};
 
 use candle_core::Device;
 
+use crate::Error;
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
 use crate::policy::{Decoding, decide};
 use allocator::Policy;
@@ -203,8 +204,8 @@ pub struct Outcome {
 
 /// Something that can play an episode of instance `instance` (a seed) with an actor.
 pub trait Env: Send {
-    /// Plays the instance to its end.
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, String>;
+    /// Plays the instance to its end; a failure is an [`Error::Env`] ([`Error::env`]).
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, Error>;
     /// A one-line description for logs.
     fn describe(&self) -> String;
 }

@@ -23,6 +23,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
 use super::{Actor, Env, Outcome, Step};
+use crate::Error;
 use crate::model::{AttentionConfig, AttentionModel, WAIT, batch};
 use allocator::rng::SplitMix64;
 
@@ -187,8 +188,8 @@ fn cost(reward: Reward, o: &Outcome, horizon_s: f64, wait_cost: f64) -> f64 {
 
 impl Trainer {
     /// A fresh trainer with weights drawn from `cfg.seed`.
-    pub fn new(cfg: TrainConfig) -> candle_core::Result<Self> {
-        let (varmap, _) = AttentionModel::init(&cfg.model, cfg.seed)?;
+    pub fn new(cfg: TrainConfig) -> Result<Self, Error> {
+        let (varmap, _) = AttentionModel::init(&cfg.model, cfg.seed).map_err(init_error)?;
         let rng_seed = SplitMix64::new(cfg.seed).fork(7).next_u64();
         Self::from_varmap(
             cfg,
@@ -198,6 +199,7 @@ impl Trainer {
                 ..TrainState::default()
             },
         )
+        .map_err(init_error)
     }
 
     /// A trainer that goes on from the weights in `weights` and the saved `state`.
@@ -205,10 +207,13 @@ impl Trainer {
         cfg: TrainConfig,
         weights: &std::path::Path,
         state: TrainState,
-    ) -> candle_core::Result<Self> {
-        let (mut varmap, _) = AttentionModel::init(&cfg.model, cfg.seed)?;
-        varmap.load(weights)?;
-        Self::from_varmap(cfg, varmap, state)
+    ) -> Result<Self, Error> {
+        let (mut varmap, _) = AttentionModel::init(&cfg.model, cfg.seed).map_err(init_error)?;
+        varmap.load(weights).map_err(|source| Error::Weights {
+            path: weights.to_path_buf(),
+            source,
+        })?;
+        Self::from_varmap(cfg, varmap, state).map_err(init_error)
     }
 
     /// A fresh trainer (state from `cfg.seed`) whose variables start from `weights` where the
@@ -216,10 +221,21 @@ impl Trainer {
     /// from weights without it gets its chaining and lateness priors at
     /// (`CHAIN_WEIGHT`, `YIELD_WEIGHT`) × the loaded distance prior, i.e. the loaded policy plus
     /// the `lookahead` rule's terms in its own proportions.
-    pub fn warm_start(cfg: TrainConfig, weights: &std::path::Path) -> candle_core::Result<Self> {
+    pub fn warm_start(cfg: TrainConfig, weights: &std::path::Path) -> Result<Self, Error> {
         let trainer = Self::new(cfg)?;
+        trainer
+            .start_from(weights)
+            .map_err(|source| Error::Weights {
+                path: weights.to_path_buf(),
+                source,
+            })?;
+        Ok(trainer)
+    }
+
+    /// [`Trainer::warm_start`]'s loading of `weights` into the variables.
+    fn start_from(&self, weights: &std::path::Path) -> candle_core::Result<()> {
         let loaded = candle_core::safetensors::load(weights, &candle_core::Device::Cpu)?;
-        let data = trainer.varmap.data().lock().expect("varmap lock");
+        let data = self.varmap.data().lock().expect("varmap lock");
         for (name, var) in data.iter() {
             if let Some(t) = loaded.get(name) {
                 var.set(t)?;
@@ -250,7 +266,7 @@ impl Trainer {
             }
         }
         drop(data);
-        Ok(trainer)
+        Ok(())
     }
 
     fn from_varmap(
@@ -315,8 +331,8 @@ impl Trainer {
         &self,
         envs: &mut [Box<dyn Env>],
         nearest: &mut Vec<Outcome>,
-    ) -> Result<Validation, String> {
-        let model = self.snapshot().map_err(|e| e.to_string())?;
+    ) -> Result<Validation, Error> {
+        let model = self.snapshot().map_err(snapshot_error)?;
         let instances: Vec<u64> = (0..self.cfg.validate_instances as u64)
             .map(|i| VALIDATE_SEED_BIT | (self.cfg.seed << 20) | i)
             .collect();
@@ -348,14 +364,14 @@ impl Trainer {
 
     /// One gradient step on `cfg.batch` fresh instances, rollouts spread over `envs` (one
     /// thread each).
-    pub fn step(&mut self, envs: &mut [Box<dyn Env>]) -> Result<StepStats, String> {
+    pub fn step(&mut self, envs: &mut [Box<dyn Env>]) -> Result<StepStats, Error> {
         let mut rng = SplitMix64::new(self.state.rng_seed);
         let instances: Vec<u64> = (0..self.cfg.batch)
             .map(|_| TRAIN_SEED_BIT | (rng.next_u64() >> 1))
             .collect();
         let sample_seeds: Vec<u64> = (0..self.cfg.batch).map(|_| rng.next_u64()).collect();
         self.state.rng_seed = rng.next_u64();
-        let model = self.snapshot().map_err(|e| e.to_string())?;
+        let model = self.snapshot().map_err(snapshot_error)?;
         let greedy = run_parallel(envs, &instances, |_, _| Actor::greedy(Arc::clone(&model)))?;
         let sampled = run_parallel(envs, &instances, |i, _| {
             Actor::sampling(Arc::clone(&model), sample_seeds[i])
@@ -383,7 +399,10 @@ impl Trainer {
         if !weighted.is_empty() {
             let (loss, norm) = self
                 .gradient_step(&weighted)
-                .map_err(|e| format!("gradient step: {e}"))?;
+                .map_err(|source| Error::Network {
+                    what: "gradient step",
+                    source,
+                })?;
             stats.loss = loss;
             stats.grad_norm = norm;
         }
@@ -466,19 +485,35 @@ impl Trainer {
     }
 }
 
+/// A candle failure while making a trainer's network.
+fn init_error(source: candle_core::Error) -> Error {
+    Error::Network {
+        what: "cannot initialise the network",
+        source,
+    }
+}
+
+/// A candle failure while copying the network for rollouts.
+fn snapshot_error(source: candle_core::Error) -> Error {
+    Error::Network {
+        what: "cannot copy the network for the rollouts",
+        source,
+    }
+}
+
 /// Plays `instances[i]` with `actor(i, instance)` on the environments, one thread each,
 /// returning the outcomes and the actors (with their recorded steps) in instance order.
 pub fn run_parallel(
     envs: &mut [Box<dyn Env>],
     instances: &[u64],
     actor: impl Fn(usize, u64) -> Actor + Sync,
-) -> Result<Vec<(Outcome, Actor)>, String> {
+) -> Result<Vec<(Outcome, Actor)>, Error> {
     if envs.is_empty() {
-        return Err("no environment".into());
+        return Err(Error::NoEnvironment);
     }
     let n_env = envs.len();
     type Played = Vec<(usize, Outcome, Actor)>;
-    let results: Vec<Result<Played, String>> = std::thread::scope(|s| {
+    let results: Vec<Result<Played, Error>> = std::thread::scope(|s| {
         let handles: Vec<_> = envs
             .iter_mut()
             .enumerate()
@@ -500,10 +535,7 @@ pub fn run_parallel(
             .collect();
         handles
             .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err("a rollout thread panicked".into()))
-            })
+            .map(|h| h.join().unwrap_or_else(|_| Err(Error::RolloutPanicked)))
             .collect()
     });
     let mut all: Vec<(usize, Outcome, Actor)> = Vec::with_capacity(instances.len());
