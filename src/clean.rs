@@ -1,7 +1,7 @@
 //! `dcmrta clean`: removes what crashed runs left in shared memory. A run with live processes
 //! is never touched: only dead nodes' resources are removed from it.
 
-use anyhow::{Result, anyhow};
+use anyhow::{Context as _, Result};
 use ipc_transport::RunSpace;
 
 /// What happened to one run.
@@ -21,15 +21,15 @@ pub fn clean(run_id: Option<&str>) -> Result<Vec<(String, Cleaned)>> {
     };
     let mut out = Vec::new();
     for id in ids {
-        let space = RunSpace::new(&id).map_err(|e| anyhow!("{e}"))?;
-        space.remove_stale().map_err(|e| anyhow!("run {id}: {e}"))?;
-        let alive = space.alive_nodes().map_err(|e| anyhow!("run {id}: {e}"))?;
+        let space = RunSpace::new(&id)?;
+        space.remove_stale().with_context(|| format!("run {id}"))?;
+        let alive = space.alive_nodes().with_context(|| format!("run {id}"))?;
         if alive > 0 {
             out.push((id, Cleaned::Alive(alive)));
             continue;
         }
         let n = space.leftovers().len();
-        space.remove_all().map_err(|e| anyhow!("run {id}: {e}"))?;
+        space.remove_all().with_context(|| format!("run {id}"))?;
         out.push((id, Cleaned::Removed(n)));
     }
     Ok(out)

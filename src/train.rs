@@ -31,7 +31,7 @@ use attention::train::fastsim::{self, Instance, PathLengths};
 use attention::train::reinforce::{
     Reward, StepStats, TrainConfig, TrainState, Trainer, Validation,
 };
-use attention::train::{Actor, Env, Outcome, RecordingPolicy};
+use attention::train::{Actor, Env, EpisodeResult, RecordingPolicy};
 use scenario::{Overrides, Scenario};
 use serde::{Deserialize, Serialize};
 
@@ -194,7 +194,11 @@ impl FastEnv {
 }
 
 impl Env for FastEnv {
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, attention::Error> {
+    fn play(
+        &mut self,
+        instance: u64,
+        actor: &mut Actor,
+    ) -> Result<EpisodeResult, attention::Error> {
         let (inst, nav) = self
             .instance(instance)
             .map_err(|e| attention::Error::env(instance, e))?;
@@ -230,7 +234,11 @@ impl SimEnv {
 }
 
 impl Env for SimEnv {
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, attention::Error> {
+    fn play(
+        &mut self,
+        instance: u64,
+        actor: &mut Actor,
+    ) -> Result<EpisodeResult, attention::Error> {
         let (s, nav) = &self.scenarios[(instance % self.scenarios.len() as u64) as usize];
         let scenario = with_seed(s, instance);
         let shared = Arc::new(Mutex::new(std::mem::replace(
@@ -251,7 +259,7 @@ impl Env for SimEnv {
             .into_inner()
             .unwrap_or_else(|p| p.into_inner());
         let t = world.task_figures();
-        Ok(Outcome {
+        Ok(EpisodeResult {
             ttd_s: t.ttd_s,
             makespan_s: t.makespan_s.unwrap_or(world.time_s()),
             deliveries_s: world

@@ -7,7 +7,7 @@
 //! are settled by the claim rule (same claim time, so lowest ETA, then lowest id); losers
 //! decide again on the refreshed window at the same moment. A robot that chooses to wait (a
 //! network with a wait slot) decides again with them, and then at every later event until it
-//! claims; the time from its first wait to that claim goes to [`Outcome::wait_s`]. A busy robot is reported to the
+//! claims; the time from its first wait to that claim goes to [`EpisodeResult::wait_s`]. A busy robot is reported to the
 //! others at its straight-line interpolated position with its remaining busy time.
 //!
 //! What it leaves out (measured against the full simulator in `docs/allocation.md`): queueing
@@ -16,7 +16,7 @@
 use crate::model::WAIT;
 use allocator::observation::{Observation, RobotView, TaskView};
 
-use super::{Actor, Outcome};
+use super::{Actor, EpisodeResult};
 
 /// Path lengths on the instance's map.
 pub trait PathLengths {
@@ -73,7 +73,7 @@ impl Robot {
 }
 
 /// Plays `inst` to its end with `actor`.
-pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> Outcome {
+pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> EpisodeResult {
     let v = inst.max_speed.max(1e-3) as f64;
     let mut robots: Vec<Robot> = inst
         .spawns
@@ -96,7 +96,7 @@ pub fn play(inst: &Instance, paths: &mut dyn PathLengths, actor: &mut Actor) -> 
         }
     };
     refill(&mut open, &mut next_release);
-    let mut out = Outcome::default();
+    let mut out = EpisodeResult::default();
     let mut waiting_since: Vec<Option<f64>> = vec![None; robots.len()];
     let mut t = 0.0f64;
     let mut views: Vec<TaskView> = Vec::new();

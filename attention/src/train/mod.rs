@@ -189,7 +189,7 @@ fn nearest_index(e: &Encoded) -> Option<usize> {
 
 /// What an episode produced; times in seconds of simulated time.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Outcome {
+pub struct EpisodeResult {
     /// Total travel delay: sum over tasks of pickup − claim.
     pub ttd_s: f64,
     /// Time of the last delivery (or the time the episode stopped, if not all were delivered).
@@ -205,7 +205,7 @@ pub struct Outcome {
 /// Something that can play an episode of instance `instance` (a seed) with an actor.
 pub trait Env: Send {
     /// Plays the instance to its end; a failure is an [`Error::Env`] ([`Error::env`]).
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, Error>;
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<EpisodeResult, Error>;
     /// A one-line description for logs.
     fn describe(&self) -> String;
 }

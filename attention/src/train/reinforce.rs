@@ -22,7 +22,7 @@ use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
-use super::{Actor, Env, Outcome, Step};
+use super::{Actor, Env, EpisodeResult, Step};
 use crate::Error;
 use crate::model::{AttentionConfig, AttentionModel, WAIT, batch};
 use allocator::rng::SplitMix64;
@@ -179,7 +179,7 @@ pub struct Trainer {
     pub state: TrainState,
 }
 
-fn cost(reward: Reward, o: &Outcome, horizon_s: f64, wait_cost: f64) -> f64 {
+fn cost(reward: Reward, o: &EpisodeResult, horizon_s: f64, wait_cost: f64) -> f64 {
     match reward {
         Reward::Coupled => o.ttd_s + wait_cost * o.wait_s,
         Reward::Decoupled => -(o.deliveries_s.iter().filter(|&&d| d <= horizon_s).count() as f64),
@@ -330,7 +330,7 @@ impl Trainer {
     pub fn validate(
         &self,
         envs: &mut [Box<dyn Env>],
-        nearest: &mut Vec<Outcome>,
+        nearest: &mut Vec<EpisodeResult>,
     ) -> Result<Validation, Error> {
         let model = self.snapshot().map_err(snapshot_error)?;
         let instances: Vec<u64> = (0..self.cfg.validate_instances as u64)
@@ -507,12 +507,12 @@ pub fn run_parallel(
     envs: &mut [Box<dyn Env>],
     instances: &[u64],
     actor: impl Fn(usize, u64) -> Actor + Sync,
-) -> Result<Vec<(Outcome, Actor)>, Error> {
+) -> Result<Vec<(EpisodeResult, Actor)>, Error> {
     if envs.is_empty() {
         return Err(Error::NoEnvironment);
     }
     let n_env = envs.len();
-    type Played = Vec<(usize, Outcome, Actor)>;
+    type Played = Vec<(usize, EpisodeResult, Actor)>;
     let results: Vec<Result<Played, Error>> = std::thread::scope(|s| {
         let handles: Vec<_> = envs
             .iter_mut()
@@ -538,7 +538,7 @@ pub fn run_parallel(
             .map(|h| h.join().unwrap_or_else(|_| Err(Error::RolloutPanicked)))
             .collect()
     });
-    let mut all: Vec<(usize, Outcome, Actor)> = Vec::with_capacity(instances.len());
+    let mut all: Vec<(usize, EpisodeResult, Actor)> = Vec::with_capacity(instances.len());
     for r in results {
         all.extend(r?);
     }

@@ -19,7 +19,7 @@ impl PathLengths for Open<'_> {
 struct Small;
 
 impl Env for Small {
-    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<Outcome, crate::Error> {
+    fn play(&mut self, instance: u64, actor: &mut Actor) -> Result<EpisodeResult, crate::Error> {
         let mut r = SplitMix64::new(instance);
         let mut p = || [r.uniform(0.0, 20.0) as f32, r.uniform(0.0, 20.0) as f32];
         let inst = Instance {
