@@ -11,6 +11,7 @@
 
 pub mod fastsim;
 pub mod reinforce;
+pub mod rollouts;
 
 use std::sync::{Arc, Mutex};
 
