@@ -275,3 +275,29 @@ fn calibrate_wait_refuses_a_model_without_a_wait_slot_by_flag() {
         "{err}"
     );
 }
+
+#[test]
+fn a_binary_copied_anywhere_still_has_the_shipped_model() {
+    // The shipped weights are built into the binary (`attention::model::SHIPPED_WEIGHTS`, whose
+    // bytes the attention crate's tests compare with models/): a copy in another folder, run
+    // from the root directory, decides with them.
+    let dir = scratch("moved-binary");
+    let bin = dir.join("dcmrta");
+    std::fs::copy(env!("CARGO_BIN_EXE_dcmrta"), &bin).unwrap();
+    let out = dir.join("out");
+    let mut c = std::process::Command::new(&bin);
+    c.current_dir("/").args([
+        "sim",
+        repo("scenarios/quick.toml").to_str().unwrap(),
+        "--policy",
+        "attention",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let o = run_watched(c, WATCHDOG);
+    assert_ok(&o, "moved binary, attention");
+    let s = summary(&out);
+    assert_eq!(s["policy"], "attention");
+    assert_eq!(s["outcome"], "completed", "{s}");
+}
