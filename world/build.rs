@@ -4,10 +4,11 @@
 use std::process::Command;
 
 /// What a result depends on, relative to the workspace root.
-const CODE: [&str; 11] = [
+const CODE: [&str; 12] = [
     "src",
     "agent",
     "allocator",
+    "attention",
     "ipc-schema",
     "ipc-transport",
     "scenario",
