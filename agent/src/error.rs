@@ -114,15 +114,9 @@ mod tests {
 
     use super::*;
 
-    /// The whole chain, each level's message once, as `anyhow`'s `{:#}` prints it.
-    fn chain(e: &dyn std::error::Error) -> String {
-        let mut text = e.to_string();
-        let mut next = e.source();
-        while let Some(s) = next {
-            text += &format!(": {s}");
-            next = s.source();
-        }
-        text
+    /// The whole chain as `main` prints it (`anyhow`'s `{:#}`).
+    fn chain(e: impl std::error::Error + Send + Sync + 'static) -> String {
+        format!("{:#}", anyhow::Error::new(e))
     }
 
     #[test]
@@ -156,14 +150,14 @@ mod tests {
             source: transport(),
         };
         assert_eq!(
-            chain(&e),
+            chain(e),
             format!(
                 "cannot open the services of run r1: cannot open the tick bell \
                  /dev/shm/dcmrta/r1/tick.bell: {not_found}"
             )
         );
         assert_eq!(
-            chain(&Error::from(transport())),
+            chain(Error::from(transport())),
             format!("cannot open the tick bell /dev/shm/dcmrta/r1/tick.bell: {not_found}")
         );
     }

@@ -284,15 +284,9 @@ mod tests {
 
     use super::*;
 
-    /// The whole chain, each level's message once, as `anyhow`'s `{:#}` prints it.
-    fn chain(e: &dyn std::error::Error) -> String {
-        let mut text = e.to_string();
-        let mut next = e.source();
-        while let Some(s) = next {
-            text += &format!(": {s}");
-            next = s.source();
-        }
-        text
+    /// The whole chain as `main` prints it (`anyhow`'s `{:#}`).
+    fn chain(e: impl std::error::Error + Send + Sync + 'static) -> String {
+        format!("{:#}", anyhow::Error::new(e))
     }
 
     #[test]
@@ -313,7 +307,7 @@ mod tests {
             source.downcast_ref::<io::Error>().map(io::Error::kind),
             Some(io::ErrorKind::NotFound)
         );
-        let whole = chain(&e);
+        let whole = chain(e);
         assert_eq!(
             whole,
             format!("cannot open the tick bell /dev/shm/dcmrta/x/tick.bell: {io_text}")
@@ -331,7 +325,7 @@ mod tests {
         );
         let cause = SendError::ConnectionCorrupted.to_string();
         assert_eq!(
-            chain(&e),
+            chain(e),
             format!("cannot send on dcmrta/x/state-3: {cause}")
         );
 

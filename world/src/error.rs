@@ -142,15 +142,9 @@ mod tests {
 
     use super::*;
 
-    /// The whole chain, each level's message once, as `anyhow`'s `{:#}` prints it.
-    fn chain(e: &dyn std::error::Error) -> String {
-        let mut text = e.to_string();
-        let mut next = e.source();
-        while let Some(s) = next {
-            text += &format!(": {s}");
-            next = s.source();
-        }
-        text
+    /// The whole chain as `main` prints it (`anyhow`'s `{:#}`).
+    fn chain(e: impl std::error::Error + Send + Sync + 'static) -> String {
+        format!("{:#}", anyhow::Error::new(e))
     }
 
     #[test]
@@ -161,7 +155,7 @@ mod tests {
             source: io::Error::from(io::ErrorKind::PermissionDenied),
         };
         assert_eq!(
-            chain(&e),
+            chain(e),
             format!("cannot write the result files into /x/out: {io_text}")
         );
 
@@ -173,14 +167,14 @@ mod tests {
             source: io::Error::from(io::ErrorKind::NotFound),
         });
         assert_eq!(
-            chain(&e),
+            chain(e),
             format!("cannot open the tick bell /dev/shm/dcmrta/x/tick.bell: {not_found}")
         );
         let e = Error::from(ipc_transport::Error::RunId {
             run_id: "Bad".into(),
         });
         assert_eq!(
-            chain(&e),
+            chain(e),
             "run id \"Bad\": must be 1-24 characters of a-z, 0-9 and '-'"
         );
 
