@@ -55,16 +55,14 @@ pub struct RunRow {
     pub stalled_robot_s: f64,
 }
 
+pub(super) const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev,pickup_delay_s,max_stall_s,stalled_robot_s";
+
 impl RunRow {
     /// True when the run delivered every task: only such runs enter the means.
     pub fn completed(&self) -> bool {
         self.outcome == "completed"
     }
-}
 
-pub(super) const RUN_HEADER: &str = "scenario,map,agents,policy,seed,outcome,delivered,tasks,makespan_s,ttd_s,throughput_per_min,collisions_agent_agent,collisions_agent_obstacle,min_separation_m,decision_us_mean,wall_s,git_rev,pickup_delay_s,max_stall_s,stalled_robot_s";
-
-impl RunRow {
     pub(super) fn csv(&self) -> String {
         format!(
             "{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{},{:.4},{:.2},{:.3},{},{:.3},{:.3},{:.3}",
