@@ -117,6 +117,9 @@ pub fn override_args(o: &Overrides) -> Vec<String> {
     if let Some(m) = o.mode {
         a.extend(["--mode".into(), m.to_string()]);
     }
+    if let Some(n) = o.navigation {
+        a.extend(["--navigation".into(), n.to_string()]);
+    }
     a
 }
 

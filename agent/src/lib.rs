@@ -6,6 +6,8 @@
 //!   against the neighbours inside the sensing radius and the static obstacle edges.
 //! - [`crowd`]: many agents with fixed goals stepped together (two phases, a spatial grid,
 //!   threads): the reference ORCA experiments and navigation benchmarks.
+//! - [`grid`]: grid navigation for narrow, crowded maps: a decentralized PIBT step over the
+//!   robots that can move now, evaluated identically by each of them, with ORCA as safety layer.
 //! - [`brain`]: the robot's state machine, a pure function of the snapshot it perceives:
 //!   task claims through its `allocator::Policy`, goal selection, navigation, stuck recovery.
 //! - [`process`]: the `agent` OS process hosting one brain over iceoryx2; [`Error`] is what it
@@ -18,6 +20,7 @@
 pub mod brain;
 pub mod crowd;
 pub mod error;
+pub mod grid;
 pub mod nav;
 pub mod orca;
 pub mod process;

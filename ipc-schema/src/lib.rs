@@ -22,7 +22,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the message layout; bumped on every change of any payload.
-pub const SCHEMA_VERSION: u32 = 4;
+pub const SCHEMA_VERSION: u32 = 5;
 
 /// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
 pub const MAX_ROBOTS: usize = 1024;
@@ -38,6 +38,9 @@ pub const NO_TASK: u32 = u32::MAX;
 
 /// "No robot" in robot-id fields.
 pub const NO_ROBOT: u32 = u32::MAX;
+
+/// "No cell" in map-cell fields (a robot that is not on the grid protocol).
+pub const NO_CELL: u32 = u32::MAX;
 
 /// Services of one run.
 pub mod service {
@@ -120,7 +123,7 @@ impl EpisodeState {
 /// One agent's output for one tick (service [`service::STATE`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::AgentState::v4")]
+#[type_name("dcmrta::AgentState::v5")]
 pub struct AgentState {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -149,6 +152,16 @@ pub struct AgentState {
     /// The digest of the scenario the agent loaded (map, values, starts, tasks); the world
     /// refuses a hello whose digest differs from its own.
     pub scenario_digest: u64,
+    /// Grid navigation: the map cell (row-major index) the robot holds, the one it stands on
+    /// or is driving to; [`NO_CELL`] when it does not take part (free navigation).
+    pub hold_cell: u32,
+    /// Grid navigation: the robot's priority (0 idle; higher goes first).
+    pub nav_priority: u32,
+    /// Grid navigation: the robot's preference over the moves from `hold_cell`, best first,
+    /// 3 bits each (0 stay, 1 +x, 2 +y, 3 −x, 4 −y).
+    pub moves: u16,
+    /// Reserved, zero.
+    pub reserved2: [u8; 6],
 }
 
 impl Default for AgentState {
@@ -167,6 +180,10 @@ impl Default for AgentState {
             decision_us: 0,
             busy_s: 0.0,
             scenario_digest: 0,
+            hold_cell: NO_CELL,
+            nav_priority: 0,
+            moves: 0,
+            reserved2: [0; 6],
         }
     }
 }
@@ -174,7 +191,7 @@ impl Default for AgentState {
 /// One robot's body as the world sees it.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::Body::v4")]
+#[type_name("dcmrta::Body::v5")]
 pub struct Body {
     /// Robot id; equals the index in [`WorldSnapshot::bodies`].
     pub id: u32,
@@ -198,8 +215,14 @@ pub struct Body {
     pub claim_tick: u64,
     /// The robot's relayed estimate of its time until free; seconds.
     pub busy_s: f32,
+    /// The relayed [`AgentState::hold_cell`].
+    pub hold_cell: u32,
+    /// The relayed [`AgentState::nav_priority`].
+    pub nav_priority: u32,
+    /// The relayed [`AgentState::moves`].
+    pub moves: u16,
     /// Reserved, zero.
-    pub reserved2: u32,
+    pub reserved2: u16,
 }
 
 impl Default for Body {
@@ -216,6 +239,9 @@ impl Default for Body {
             claim_eta_s: 0.0,
             claim_tick: 0,
             busy_s: 0.0,
+            hold_cell: NO_CELL,
+            nav_priority: 0,
+            moves: 0,
             reserved2: 0,
         }
     }
@@ -224,7 +250,7 @@ impl Default for Body {
 /// One open (released, unbooked) task.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::TaskEntry::v4")]
+#[type_name("dcmrta::TaskEntry::v5")]
 pub struct TaskEntry {
     /// Task id, unique in the episode.
     pub id: u32,
@@ -257,7 +283,7 @@ impl Default for TaskEntry {
 /// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::GridIndex::v4")]
+#[type_name("dcmrta::GridIndex::v5")]
 pub struct GridIndex {
     /// Lower corner of cell (0, 0); metres, world frame.
     pub origin: [f32; 2],
@@ -278,7 +304,7 @@ pub struct GridIndex {
 /// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::WorldSnapshot::v4")]
+#[type_name("dcmrta::WorldSnapshot::v5")]
 pub struct WorldSnapshot {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -310,7 +336,7 @@ pub struct WorldSnapshot {
 }
 
 impl WorldSnapshot {
-    /// A zeroed snapshot on the heap (it is ~78 KiB: never build one on the stack).
+    /// A zeroed snapshot on the heap (it is ~86 KiB: never build one on the stack).
     pub fn boxed() -> Box<Self> {
         // SAFETY: every field is an integer, float or array of them (or of such structs), for
         // which all-zero bytes are a valid value.
@@ -380,9 +406,9 @@ mod tests {
 
     #[test]
     fn layouts_are_pinned_for_the_schema_version() {
-        assert_eq!(SCHEMA_VERSION, 4);
-        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (64, 8));
-        assert_eq!((size_of::<Body>(), align_of::<Body>()), (56, 8));
+        assert_eq!(SCHEMA_VERSION, 5);
+        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (80, 8));
+        assert_eq!((size_of::<Body>(), align_of::<Body>()), (64, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
         assert_eq!(
             size_of::<GridIndex>(),
@@ -391,7 +417,7 @@ mod tests {
         assert_eq!(align_of::<WorldSnapshot>(), 8);
         assert_eq!(
             size_of::<WorldSnapshot>(),
-            48 + 56 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+            48 + 64 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
         );
     }
 
@@ -399,8 +425,8 @@ mod tests {
     fn type_names_are_explicit_and_versioned() {
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v4");
-            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v4");
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v5");
+            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v5");
         }
     }
 

@@ -5,7 +5,26 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use scenario::{Mode, Overrides, Scenario};
+use scenario::{Mode, NavMode, Overrides, Scenario};
+
+/// `--navigation`'s values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Navigation {
+    /// A* path + ORCA.
+    Free,
+    /// The grid protocol (PIBT) + ORCA as safety layer.
+    Grid,
+}
+
+impl Navigation {
+    /// The scenario's value.
+    pub fn mode(self) -> NavMode {
+        match self {
+            Navigation::Free => NavMode::Free,
+            Navigation::Grid => NavMode::Grid,
+        }
+    }
+}
 
 /// Flags shared by `run` and `sim` (and the role commands); each overrides the scenario file.
 #[derive(Args)]
@@ -21,6 +40,10 @@ pub struct Common {
     /// Task-allocation policy: nearest, regret, auction, auction-line, lookahead or attention; overrides `policy.name`.
     #[arg(long)]
     pub policy: Option<String>,
+    /// Navigation: `free` (A* + ORCA) or `grid` (the grid protocol, for narrow maps);
+    /// overrides `navigation.mode`.
+    #[arg(long, value_enum)]
+    pub navigation: Option<Navigation>,
     /// Folder for summary.json, tasks.csv, positions.csv, trajectory.bin, replay.html and logs
     /// (default: a fresh folder under results/).
     #[arg(long)]
@@ -38,6 +61,7 @@ impl Common {
             seed: self.seed,
             policy: self.policy.clone(),
             mode,
+            navigation: self.navigation.map(Navigation::mode),
             weights: None,
         }
     }

@@ -54,6 +54,9 @@ impl World {
                 claim_eta_s,
                 claim_tick,
                 busy_s: r.busy_s,
+                hold_cell: r.intent.hold_cell,
+                nav_priority: r.intent.priority,
+                moves: r.intent.moves,
                 reserved2: 0,
             };
         }

@@ -1,6 +1,6 @@
 //! A robot's fixed parameters ([`BrainConfig`]), read from the scenario.
 
-use scenario::ScenarioFile;
+use scenario::{NavMode, ScenarioFile};
 
 use crate::orca::{OrcaParams, SeparationGuard};
 
@@ -21,6 +21,8 @@ pub struct BrainConfig {
     pub orca: OrcaParams,
     /// The separation guard after ORCA, if on (`orca.separation_guard`).
     pub separation_guard: Option<SeparationGuard>,
+    /// Grid navigation (`navigation.mode = "grid"`) instead of free ORCA.
+    pub grid: bool,
 }
 
 impl BrainConfig {
@@ -47,6 +49,7 @@ impl BrainConfig {
                 radius: f.robots.radius_m,
                 neighbor_shrink: 0.0,
             }),
+            grid: f.navigation.mode == NavMode::Grid,
         }
     }
 }

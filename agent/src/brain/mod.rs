@@ -16,6 +16,9 @@
 //!    hides the next waypoint (step 4); the path gives the preferred velocity; ORCA over the
 //!    neighbours inside the sensing radius (read from the snapshot's grid index) and the static
 //!    obstacle edges gives the command. An idle robot stands still unless it has to make way.
+//!    In grid navigation (`grid_motion.rs`) the goal goes to the grid protocol instead
+//!    ([`crate::grid`]): it gives the cell to hold next, the robot drives to its centre, ORCA
+//!    is only the safety layer, and steps 3's path and 4 are not used.
 //! 4. **Stuck recovery** (`motion.rs`). No progress toward the goal for [`STUCK_TICKS`] ticks →
 //!    replan and, for a few ticks, rotate the preferred velocity by a deterministic angle
 //!    (symmetry breaking). A robot whose straight line to its next waypoint has crossed a shelf
@@ -27,6 +30,7 @@
 //! [`BrainConfig`] (`config.rs`).
 
 mod config;
+mod grid_motion;
 mod motion;
 mod nav_context;
 mod tasks;
@@ -43,6 +47,7 @@ pub use config::BrainConfig;
 pub use motion::{PERTURB_TICKS, PROGRESS_EPS_M, STUCK_TICKS, YIELD_GAP_M, YIELD_MIN_SPEED};
 pub use nav_context::{NavContext, PLANNING_MARGIN_M, SharedField};
 
+use crate::grid::GridNav;
 use crate::nav::astar::AStar;
 use crate::nav::path::GlobalPath;
 use crate::orca::{Neighbor, Orca};
@@ -79,6 +84,8 @@ pub struct Brain {
     /// ([`allocator::Observation::paths`]).
     reach_fields: Vec<Option<SharedField>>,
     claims_lost: u64,
+    /// This robot's side of the grid protocol (used in grid navigation only).
+    grid: GridNav,
 }
 
 impl Brain {
@@ -113,6 +120,7 @@ impl Brain {
             others: Vec::new(),
             reach_fields: Vec::new(),
             claims_lost: 0,
+            grid: GridNav::default(),
         }
     }
 
@@ -156,6 +164,7 @@ impl Brain {
         // 3-4. Navigation and stuck recovery.
         out.cmd_velocity = self.command(snap, &me, status).into();
         self.answer_job(&mut out, status, pos);
+        self.answer_grid(&mut out);
         out.decision_us = started.elapsed().as_micros().clamp(1, u32::MAX as u128) as u32;
         out
     }

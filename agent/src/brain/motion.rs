@@ -31,6 +31,9 @@ impl Brain {
         let pos = Vec2::from(me.position);
         let goal = self.job.map(|j| j.goal(status));
         self.sense_neighbors(snap, me);
+        if self.cfg.grid {
+            return self.grid_command(snap, me, goal);
+        }
         let pref = match goal {
             Some(g) => {
                 self.blocked.clear();

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use allocator::RobotView;
 use scenario::map::GridMap;
 
+use crate::grid::CellGraph;
 use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
 use crate::orca::ObstacleSet;
@@ -23,6 +24,8 @@ pub struct NavContext {
     pub grid: PlanningGrid,
     /// Obstacle polygons for ORCA.
     pub obstacles: ObstacleSet,
+    /// The free cells and their side neighbours, for grid navigation.
+    pub cells: CellGraph,
     /// Distance fields of open tasks' origins, shared by the brains that use this context:
     /// one per process in `dcmrta run`, one for the whole fleet in `dcmrta sim`. A field
     /// depends on the origin alone, so sharing it changes no number.
@@ -52,6 +55,7 @@ impl NavContext {
         Self {
             grid,
             obstacles: ObstacleSet::from_grid_map(map),
+            cells: CellGraph::new(map),
             origin_fields: Mutex::new(BTreeMap::new()),
         }
     }

@@ -127,6 +127,19 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
             ),
         ));
     }
+    if f.navigation.mode == super::NavMode::Grid
+        && f.map.cell_size_m * std::f32::consts::FRAC_1_SQRT_2 <= 2.0 * f.robots.radius_m
+    {
+        return Err(invalid(
+            path,
+            "navigation.mode",
+            format!(
+                "grid navigation needs map.cell_size_m / sqrt(2) > 2 * robots.radius_m \
+                 (diagonal neighbours must keep clear), got cell {} m, radius {} m",
+                f.map.cell_size_m, f.robots.radius_m
+            ),
+        ));
+    }
     range("robots.count", f.robots.count, 1, ipc_schema::MAX_ROBOTS)?;
     range("orca.max_neighbors", f.orca.max_neighbors, 1, 64)?;
     range("tasks.count", f.tasks.count, 1, 100_000)?;

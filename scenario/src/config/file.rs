@@ -18,6 +18,8 @@ pub struct ScenarioFile {
     pub map: MapSection,
     /// The robots.
     pub robots: RobotsSection,
+    /// How robots move between cells: free ORCA or the grid protocol.
+    pub navigation: NavigationSection,
     /// Local collision avoidance.
     pub orca: OrcaSection,
     /// Ticks and deadlines.
@@ -57,6 +59,44 @@ pub struct RobotsSection {
     /// [`crate::import::scen`]); relative paths are relative to the scenario file. Empty (the
     /// default): start cells drawn from the seed.
     pub scen: PathBuf,
+}
+
+/// How robots navigate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NavMode {
+    /// An A* path through free space, followed with ORCA (the paper's navigation; for open
+    /// layouts).
+    Free,
+    /// The decentralized grid protocol (PIBT with a pull rule for dead ends) from cell to
+    /// cell, with ORCA as the safety layer (`agent::grid`; for narrow and crowded maps).
+    Grid,
+}
+
+impl fmt::Display for NavMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NavMode::Free => "free",
+            NavMode::Grid => "grid",
+        })
+    }
+}
+
+/// `[navigation]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NavigationSection {
+    /// `free` (the default) or `grid`. `grid` needs cells wide enough that diagonal
+    /// neighbours keep clear: `cell_size_m / √2 > 2 · radius_m`.
+    pub mode: NavMode,
+}
+
+impl Default for NavigationSection {
+    fn default() -> Self {
+        Self {
+            mode: NavMode::Free,
+        }
+    }
 }
 
 /// `[orca]`.
@@ -199,6 +239,7 @@ impl Default for ScenarioFile {
             seed: 1,
             map: MapSection::default(),
             robots: RobotsSection::default(),
+            navigation: NavigationSection::default(),
             orca: OrcaSection::default(),
             sim: SimSection::default(),
             tasks: TasksSection::default(),

@@ -35,6 +35,8 @@ pub struct Overrides {
     pub policy: Option<String>,
     /// `--mode lockstep|realtime`.
     pub mode: Option<Mode>,
+    /// `--navigation free|grid`.
+    pub navigation: Option<NavMode>,
     /// `--weights W`: attention weights, relative to the working directory (not to the
     /// scenario file); replaces `policy.weights` before the policy is checked.
     pub weights: Option<PathBuf>,
@@ -150,6 +152,9 @@ impl Scenario {
         }
         if let Some(m) = overrides.mode {
             file.sim.mode = m;
+        }
+        if let Some(n) = overrides.navigation {
+            file.navigation.mode = n;
         }
         if file.map.path.as_os_str().is_empty() {
             return Err(invalid(path, "map.path", "is required".into()));

@@ -13,7 +13,7 @@ mod step;
 #[cfg(test)]
 mod tests;
 
-pub use slot::RobotSlot;
+pub use slot::{GridIntent, RobotSlot};
 pub use spawn::{NoRoom, SPAWN_STREAM};
 
 use glam::Vec2;
@@ -118,6 +118,7 @@ impl World {
                 task: NO_TASK,
                 claim: None,
                 busy_s: 0.0,
+                intent: GridIntent::default(),
                 pid: 0,
                 dead_pid: 0,
                 spawn: p,

@@ -5,6 +5,28 @@ use allocator::Claim;
 use glam::Vec2;
 use ipc_schema::BodyStatus;
 
+/// What a robot on the grid protocol last said of its next move, relayed unchanged to every
+/// robot (the world does not take part in the protocol).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GridIntent {
+    /// The cell it holds, or [`NO_CELL`](ipc_schema::NO_CELL).
+    pub hold_cell: u32,
+    /// Its priority.
+    pub priority: u32,
+    /// Its packed move preference.
+    pub moves: u16,
+}
+
+impl Default for GridIntent {
+    fn default() -> Self {
+        Self {
+            hold_cell: ipc_schema::NO_CELL,
+            priority: 0,
+            moves: 0,
+        }
+    }
+}
+
 /// One robot as the world books it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotSlot {
@@ -24,6 +46,8 @@ pub struct RobotSlot {
     pub claim: Option<(u32, Claim)>,
     /// The robot's relayed time-until-free estimate; seconds.
     pub busy_s: f32,
+    /// The robot's relayed grid-navigation intent (`hold_cell`, `nav_priority`, `moves`).
+    pub intent: GridIntent,
     /// Registered process id (0: none, e.g. in-process robots).
     pub pid: u32,
     /// The process id it had when it failed (0: none): that process's last messages, still

@@ -12,7 +12,7 @@ use crate::metrics::{STALL_SPEED_MPS, Violation};
 use crate::tasks::TaskPhase;
 use scenario::DeadBody;
 
-use super::World;
+use super::{GridIntent, World};
 
 /// Relative tolerance on the max speed before a command counts as over speed.
 const SPEED_TOLERANCE: f32 = 1e-4;
@@ -53,6 +53,11 @@ impl World {
                 msg.busy_s
             } else {
                 0.0
+            };
+            slot.intent = GridIntent {
+                hold_cell: msg.hold_cell,
+                priority: msg.nav_priority,
+                moves: msg.moves,
             };
             if msg.decision_us > 0 {
                 self.metrics.decision_us_sum += msg.decision_us as u64;

@@ -1,0 +1,251 @@
+//! Grid navigation (`[navigation] mode = "grid"`): a decentralized coordination layer between
+//! the goal and ORCA for narrow, crowded maps, where free ORCA jams at doors, in corridors and
+//! in dead ends.
+//!
+//! Every robot on the protocol publishes, in its state, the cell it **holds** (the one it stands
+//! on or drives to), its **priority** (0 while idle; a busy robot's grows with the ticks since
+//! its goal was set, as in PIBT) and its **preference over the five moves** from the held cell
+//! (by breadth-first distance to its goal; an idle robot's, toward the nearest parking cell, one
+//! with at least three free sides, so idle robots leave corridors and dead ends). The world
+//! relays these unchanged.
+//!
+//! Each tick, a robot that has arrived on its held cell (a *mover*) takes the movers within its
+//! sensing radius, keeps the group linked to it by cells at most two moves apart (robots
+//! farther apart cannot compete for a cell in one step), and evaluates one step of PIBT with
+//! its rule for dead ends ([`pibt`]) over that group from the snapshot: every member gets
+//! the same answer, so no two robots take one cell, and none swaps with another. Robots still
+//! driving to their cell are not movers: their cell and the one they stand on are blocked. The
+//! robot then holds its new cell and drives straight to its centre at up to its max speed.
+//!
+//! Moving cell to cell on a 4-connected grid without vertex or swap conflicts keeps two robot
+//! centres at least `cell/√2` apart; [`fits`] requires that to
+//! exceed the two radii, so the protocol alone keeps bodies apart. ORCA stays on as the safety
+//! layer with a one-tick horizon against neighbours closer than that, which consistent grid
+//! motion never produces (a late or stalled robot can).
+
+pub mod graph;
+pub mod pibt;
+
+use std::collections::{HashMap, HashSet};
+
+
+use allocator::rng::mix;
+use glam::Vec2;
+use ipc_schema::{Body, BodyStatus, NO_CELL, WorldSnapshot};
+
+pub use graph::{CellField, CellGraph, Move, pack_moves, unpack_moves};
+use pibt::{Mover, Step};
+
+/// A robot within this fraction of a cell of its held cell's centre has arrived there.
+pub const SETTLE_FRACTION: f32 = 0.05;
+
+/// Whether robots of `radius_m` on cells of `cell_size_m` keep clear of each other under the
+/// protocol alone: diagonal neighbours' centres (`cell/√2` apart) must be farther apart than
+/// two radii.
+pub fn fits(cell_size_m: f32, radius_m: f32) -> bool {
+    cell_size_m * std::f32::consts::FRAC_1_SQRT_2 > 2.0 * radius_m
+}
+
+/// What a robot publishes about its next move (the wire fields of
+/// [`ipc_schema::AgentState`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Intent {
+    /// The cell it holds; [`NO_CELL`] if none.
+    pub hold_cell: u32,
+    /// Its priority.
+    pub priority: u32,
+    /// Its packed move preference.
+    pub moves: u16,
+}
+
+impl Default for Intent {
+    fn default() -> Self {
+        Self {
+            hold_cell: NO_CELL,
+            priority: 0,
+            moves: 0,
+        }
+    }
+}
+
+/// One robot's side of the grid protocol: its goal's distance field and its intent.
+#[derive(Debug, Default)]
+pub struct GridNav {
+    field: Option<CellField>,
+    goal_since: u64,
+    intent: Intent,
+    /// Whether the last step found this robot on its held cell (a mover).
+    pub was_mover: bool,
+}
+
+/// The tie-breaker of robot `id` in episode `seed` (every robot computes everyone's).
+fn tie(seed: u64, id: u32) -> u64 {
+    mix(seed ^ mix(id as u64 + 1))
+}
+
+impl GridNav {
+    /// The intent answered last.
+    pub fn intent(&self) -> Intent {
+        self.intent
+    }
+
+    /// One tick for robot `me` heading for `goal` (none while idle): returns the point to drive
+    /// to (the held cell's centre) and updates the intent to publish.
+    pub fn step(
+        &mut self,
+        graph: &CellGraph,
+        snap: &WorldSnapshot,
+        me: &Body,
+        goal: Option<Vec2>,
+        seed: u64,
+    ) -> Vec2 {
+        let pos = Vec2::from(me.position);
+        let goal_cell = goal.and_then(|g| graph.cell_at(g));
+        if self.field.as_ref().map(|f| f.goal()) != goal_cell {
+            self.field = goal_cell.map(|g| CellField::new(graph, g));
+            self.goal_since = snap.tick;
+        }
+        let settle = SETTLE_FRACTION * graph.cell_size();
+        let (movers, blocked, mine) = gather(graph, snap, me, settle, seed);
+        self.was_mover = mine.is_some();
+        let hold = match mine {
+            Some(k) => {
+                let group = linked(graph, &movers, k);
+                let local: Vec<Mover> = group.iter().map(|&i| movers[i]).collect();
+                let at = group.iter().position(|&i| i == k).expect("in its own group");
+                let is_blocked = |c: u32| blocked.contains(&c);
+                let next = Step::new(graph, &local, &is_blocked).solve(Some(at));
+                next[at].unwrap_or(movers[k].cell)
+            }
+            None => match me.hold_cell {
+                c if graph.is_free(c) => c,
+                _ => graph.cell_at(pos).unwrap_or(NO_CELL),
+            },
+        };
+        let priority = match goal_cell {
+            Some(g) if g != hold => {
+                1 + snap.tick.saturating_sub(self.goal_since).min(u32::MAX as u64 - 2) as u32
+            }
+            _ => 0,
+        };
+        self.intent = Intent {
+            hold_cell: hold,
+            priority,
+            moves: pack_moves(&preference(
+                graph,
+                hold,
+                self.field.as_ref(),
+                mix(tie(seed, me.id) ^ mix(snap.tick)),
+            )),
+        };
+        if hold == NO_CELL {
+            pos
+        } else {
+            graph.center(hold)
+        }
+    }
+}
+
+/// The moves from `cell`, best first: by distance to the goal of `field`, or for an idle robot
+/// (`None`) by distance to the nearest parking cell, staying first on one; ties broken by the
+/// hash `h`.
+pub fn preference(graph: &CellGraph, cell: u32, field: Option<&CellField>, h: u64) -> [Move; 5] {
+    let mut moves = Move::ALL;
+    if cell == NO_CELL {
+        return moves;
+    }
+    moves.sort_by_key(|&m| {
+        let (d, blind) = match graph.step(cell, m) {
+            None => (u32::MAX, true),
+            Some(c) => match field {
+                Some(f) => (f.distance(c), false),
+                // An idle robot pushed off its spot would rather not go down a dead end,
+                // where it blocks whoever comes next.
+                None => (
+                    graph.parking_distance(c),
+                    c != cell && graph.is_dead_end(cell, c, pibt::DEAD_END_LIMIT),
+                ),
+            },
+        };
+        // Idle robots stay on ties; busy robots have none with staying (the grid is
+        // bipartite), and side moves tie among themselves.
+        (d, blind, m != Move::Stay, mix(h ^ m as u64))
+    });
+    moves
+}
+
+/// Every robot that can move now (distinct cells; `me`'s index if it is one) and the cells
+/// blocked by every other body. All of the snapshot is read, not just the sensing radius: a
+/// robot's group (see [`linked`]) may reach beyond it, and every member must see all of it to
+/// get the same answer.
+fn gather(
+    graph: &CellGraph,
+    snap: &WorldSnapshot,
+    me: &Body,
+    settle: f32,
+    seed: u64,
+) -> (Vec<Mover>, HashSet<u32>, Option<usize>) {
+    let mut movers: Vec<Mover> = Vec::new();
+    let mut on: HashSet<u32> = HashSet::new();
+    let mut blocked = HashSet::new();
+    let mut mine = None;
+    // The bodies of the snapshot's index: the active ones and the dead bodies left as
+    // obstacles, ascending by id within a cell.
+    let mut present = Vec::new();
+    snap.for_each_near(me.position, f32::INFINITY, |id| present.push(id));
+    present.sort_unstable();
+    present.dedup();
+    let bodies = snap.bodies();
+    for b in present.iter().filter_map(|&id| bodies.get(id as usize)) {
+        let p = Vec2::from(b.position);
+        if !p.is_finite() {
+            continue;
+        }
+        let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+        let settled = active
+            && graph.is_free(b.hold_cell)
+            && p.distance(graph.center(b.hold_cell)) <= settle
+            && !on.contains(&b.hold_cell);
+        if settled {
+            on.insert(b.hold_cell);
+            if b.id == me.id {
+                mine = Some(movers.len());
+            }
+            movers.push(Mover {
+                id: b.id,
+                cell: b.hold_cell,
+                moves: unpack_moves(b.moves),
+                priority: b.nav_priority,
+                tie: tie(seed, b.id),
+            });
+        } else {
+            blocked.extend(graph.cell_at(p));
+            if active && graph.is_free(b.hold_cell) {
+                blocked.insert(b.hold_cell);
+            }
+        }
+    }
+    (movers, blocked, mine)
+}
+
+/// The movers linked to mover `k` through cells at most two moves apart, `k` included.
+fn linked(graph: &CellGraph, movers: &[Mover], k: usize) -> Vec<usize> {
+    let on: HashMap<u32, usize> = movers.iter().enumerate().map(|(i, m)| (m.cell, i)).collect();
+    let mut seen = vec![false; movers.len()];
+    let mut group = vec![k];
+    seen[k] = true;
+    let mut at = 0;
+    while at < group.len() {
+        let cell = movers[group[at]].cell;
+        at += 1;
+        for c in graph.within_two(cell) {
+            if let Some(&i) = on.get(&c)
+                && !seen[i]
+            {
+                seen[i] = true;
+                group.push(i);
+            }
+        }
+    }
+    group
+}

@@ -1,0 +1,295 @@
+//! One step of the grid protocol: priority inheritance with backtracking (PIBT, Okumura et al.,
+//! IJCAI 2019 / AIJ 2022) over the robots that can move now, with a rule for dead ends.
+//!
+//! Robots are taken in decreasing priority. A robot tries its moves in its own order of
+//! preference; a cell already reserved for the next step, held by a robot that cannot move now
+//! (`blocked`), or the current cell of the robot that pushed it is skipped. Moving into the cell
+//! of a robot not yet decided asks that robot to move first, with the pusher's priority; if it
+//! cannot, the next move is tried (backtracking). A robot with no move left stays.
+//!
+//! **Dead ends.** PIBT's guarantee needs every two neighbouring cells to share a cycle; a
+//! dead-end corridor has none, and robots pushed into it by robots that want in can never come
+//! back out. So robots whose first wish is a step out of a dead end go first, before any
+//! priority ([`leaves_dead_end`]): they push the ones that want in back out of the corridor,
+//! ahead of them, until it opens and those can step aside. Out before in, as at a lift door.
+//!
+//! Every robot of a connected group evaluates this on the same inputs (the snapshot) and gets
+//! the same answer: no central planner.
+
+use std::collections::HashMap;
+
+use super::graph::{CellGraph, Move};
+
+/// Corridor cells the dead-end test walks at most.
+pub const DEAD_END_LIMIT: usize = 256;
+
+/// A robot that can move in this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mover {
+    /// Robot id.
+    pub id: u32,
+    /// The cell it stands on.
+    pub cell: u32,
+    /// Its preference over the moves, best first.
+    pub moves: [Move; 5],
+    /// Its priority (higher first); ties are broken by `tie`, then by id.
+    pub priority: u32,
+    /// The tie-breaker.
+    pub tie: u64,
+}
+
+/// The step being solved: who stands where, who is decided, what is reserved.
+pub struct Step<'a> {
+    graph: &'a CellGraph,
+    movers: &'a [Mover],
+    /// Cells no mover may enter: held by robots that cannot move now.
+    blocked: &'a dyn Fn(u32) -> bool,
+    occupant: HashMap<u32, usize>,
+    reserved: HashMap<u32, usize>,
+    next: Vec<Option<u32>>,
+}
+
+impl<'a> Step<'a> {
+    /// A step over `movers` (distinct cells) on `graph`; `blocked` tells the cells held by
+    /// robots that cannot move now.
+    pub fn new(graph: &'a CellGraph, movers: &'a [Mover], blocked: &'a dyn Fn(u32) -> bool) -> Self {
+        let occupant = movers.iter().enumerate().map(|(i, m)| (m.cell, i)).collect();
+        Self {
+            graph,
+            movers,
+            blocked,
+            occupant,
+            reserved: HashMap::new(),
+            next: vec![None; movers.len()],
+        }
+    }
+
+    /// The movers' indices in the order the protocol takes them: those leaving a dead end
+    /// first ([`leaves_dead_end`]), then by decreasing priority.
+    pub fn order(graph: &CellGraph, movers: &[Mover]) -> Vec<usize> {
+        let key = |m: &Mover| (leaves_dead_end(graph, m), m.priority, m.tie, m.id);
+        let mut keyed: Vec<_> = movers.iter().enumerate().map(|(i, m)| (key(m), i)).collect();
+        keyed.sort_by(|a, b| b.0.cmp(&a.0));
+        keyed.into_iter().map(|(_, i)| i).collect()
+    }
+
+    /// Solves the step in priority order, stopping once mover `until` (an index) is decided,
+    /// if given; returns each mover's next cell (`None` for those not reached).
+    pub fn solve(mut self, until: Option<usize>) -> Vec<Option<u32>> {
+        for i in Self::order(self.graph, self.movers) {
+            if self.next[i].is_none() {
+                self.pibt(i, None);
+            }
+            if until.is_some_and(|u| self.next[u].is_some()) {
+                break;
+            }
+        }
+        self.next
+    }
+
+    /// Whether mover `i` may take `cell` next: free, not blocked, not reserved, and not the
+    /// current cell of its pusher `parent` (that would be a swap).
+    fn open_for(&self, cell: u32, parent: Option<usize>) -> bool {
+        !(self.blocked)(cell)
+            && !self.reserved.contains_key(&cell)
+            && parent.is_none_or(|p| self.movers[p].cell != cell)
+    }
+
+    /// The undecided mover standing on `cell`, other than `me`.
+    fn undecided_on(&self, cell: u32, me: usize) -> Option<usize> {
+        self.occupant
+            .get(&cell)
+            .copied()
+            .filter(|&k| k != me && self.next[k].is_none())
+    }
+
+    fn take(&mut self, i: usize, cell: u32) {
+        self.next[i] = Some(cell);
+        self.reserved.insert(cell, i);
+    }
+
+    /// PIBT for mover `i`, pushed by `parent`; false if it had to stay.
+    fn pibt(&mut self, i: usize, parent: Option<usize>) -> bool {
+        let me = self.movers[i];
+        let targets: Vec<u32> = me
+            .moves
+            .iter()
+            .filter_map(|&m| self.graph.step(me.cell, m))
+            .collect();
+        for &cell in &targets {
+            if !self.open_for(cell, parent) {
+                continue;
+            }
+            self.take(i, cell);
+            if cell == me.cell {
+                return true;
+            }
+            match self.undecided_on(cell, i) {
+                Some(k) if !self.pibt(k, Some(i)) => {
+                    // `k` stays on `cell` and now holds it.
+                    if self.next[i] == Some(cell) {
+                        self.next[i] = None;
+                    }
+                    continue;
+                }
+                _ => return true,
+            }
+        }
+        // No move: stay (the pusher, if any, tries its next move).
+        self.next[i] = Some(me.cell);
+        self.reserved.insert(me.cell, i);
+        false
+    }
+}
+
+/// Whether mover `m`'s first wish is a step out of a dead end: from a cell that the corridor
+/// behind it, seen from the cell it wants, ends blind.
+pub fn leaves_dead_end(graph: &CellGraph, m: &Mover) -> bool {
+    match graph.step(m.cell, m.moves[0]) {
+        Some(next) if next != m.cell => graph.is_dead_end(next, m.cell, DEAD_END_LIMIT),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{CellField, preference};
+    use scenario::map::GridMap;
+
+    fn graph(rows: &[&str]) -> CellGraph {
+        CellGraph::new(&GridMap::from_rows(rows, 0.5).unwrap())
+    }
+
+    /// Robot `id` on `cell` heading for `goal` (idle if `None`), preferring moves as a robot
+    /// of the runtime does.
+    fn heading(g: &CellGraph, id: u32, cell: u32, goal: Option<u32>, priority: u32) -> Mover {
+        let field = goal.map(|c| CellField::new(g, c));
+        Mover {
+            id,
+            cell,
+            moves: preference(g, cell, field.as_ref(), id as u64),
+            priority,
+            tie: id as u64,
+        }
+    }
+
+    /// Runs the protocol as the runtime does with lifelong tasks: a busy robot's priority grows
+    /// with its wait, a robot that reached its goal turns idle (heading for parking, priority
+    /// 0). Checks every step for jumps, vertex and swap conflicts; returns the steps until
+    /// every robot reached its goal once, `None` if that takes over `limit`.
+    fn run(g: &CellGraph, robots: &mut [(u32, Option<u32>)], limit: usize) -> Option<usize> {
+        let mut age = vec![0u32; robots.len()];
+        for step in 0..limit {
+            if robots.iter().all(|r| r.1.is_none()) {
+                return Some(step);
+            }
+            let movers: Vec<Mover> = robots
+                .iter()
+                .enumerate()
+                .map(|(k, &(c, goal))| {
+                    let p = if goal.is_some() { 1 + age[k] } else { 0 };
+                    heading(g, k as u32, c, goal, p)
+                })
+                .collect();
+            let blocked = |_: u32| false;
+            let next = Step::new(g, &movers, &blocked).solve(None);
+            let next: Vec<u32> = next.into_iter().map(Option::unwrap).collect();
+            for a in 0..next.len() {
+                let from = robots[a].0;
+                assert!(
+                    next[a] == from || g.neighbours(from).any(|n| n == next[a]),
+                    "step {step}: robot {a} jumped"
+                );
+                for b in a + 1..next.len() {
+                    assert_ne!(next[a], next[b], "step {step}: vertex conflict {a} {b}");
+                    assert!(
+                        !(next[a] == robots[b].0 && next[b] == from),
+                        "step {step}: swap {a} {b}"
+                    );
+                }
+            }
+            for (k, r) in robots.iter_mut().enumerate() {
+                r.0 = next[k];
+                age[k] += 1;
+                if r.1 == Some(r.0) {
+                    r.1 = None;
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn two_robots_swap_through_a_one_cell_corridor() {
+        // Two rooms joined by a corridor of four cells.
+        let g = graph(&[
+            "...@@@@...", //
+            "..........", //
+            "...@@@@...",
+        ]);
+        let (a, b) = (10, 19);
+        let mut robots = [(a, Some(b)), (b, Some(a))];
+        let steps = run(&g, &mut robots, 100).expect("both arrive");
+        assert!(steps >= 9, "{steps}");
+    }
+
+    #[test]
+    fn robots_cross_a_door_both_ways() {
+        let g = graph(&[
+            "...@...", //
+            ".......", //
+            "...@...",
+        ]);
+        // Three robots on each side want the other side.
+        let left = [0, 7, 14];
+        let right = [6, 13, 20];
+        let mut robots: Vec<(u32, Option<u32>)> = left
+            .iter()
+            .zip(right)
+            .flat_map(|(&l, r)| [(l, Some(r)), (r, Some(l))])
+            .collect();
+        assert!(run(&g, &mut robots, 200).is_some());
+    }
+
+    #[test]
+    fn a_carrier_gets_to_the_end_of_a_dead_end_with_idle_robots_parked_in_it() {
+        // A room with a dead-end corridor of four cells on the right; two idle robots parked at
+        // its end.
+        let g = graph(&[
+            "...@@@@", //
+            ".......", //
+            "...@@@@",
+        ]);
+        let w = 7;
+        let mut robots = [(0, Some(w + 6)), (w + 6, None), (w + 5, None)];
+        assert!(run(&g, &mut robots, 200).is_some());
+    }
+
+    #[test]
+    fn a_carrier_meets_idle_robots_leaving_a_dead_end_head_on() {
+        // As above with a longer corridor, the carrier already at its mouth.
+        let g = graph(&[
+            "...@@@@@@", //
+            ".........", //
+            "...@@@@@@",
+        ]);
+        let w = 9;
+        let mut robots = [(w + 3, Some(w + 8)), (w + 5, None), (w + 6, None), (w + 8, None)];
+        assert!(run(&g, &mut robots, 200).is_some());
+    }
+
+    #[test]
+    fn only_the_asked_robot_needs_deciding() {
+        let g = graph(&["....."]);
+        let movers = [heading(&g, 0, 0, Some(4), 5), heading(&g, 1, 4, Some(0), 1)];
+        let blocked = |_: u32| false;
+        let next = Step::new(&g, &movers, &blocked).solve(Some(0));
+        assert_eq!(next[0], Some(1));
+        assert_eq!(next[1], None, "not needed for robot 0's answer");
+        // A blocked cell is never entered.
+        let blocked = |c: u32| c == 1;
+        let next = Step::new(&g, &movers, &blocked).solve(None);
+        assert_eq!(next[0], Some(0));
+    }
+}
