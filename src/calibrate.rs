@@ -178,6 +178,7 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
         seeds: opts.seeds.clone(),
         tasks: None,
         weights,
+        navigation: None,
         out,
         threads: opts.threads,
         quiet: opts.quiet,

@@ -10,22 +10,26 @@ const WATCHDOG: Duration = Duration::from_secs(240);
 
 #[test]
 fn lockstep_run_matches_sim_exactly() {
-    let dir = scratch("equiv");
+    run_matches_sim("scenarios/quick.toml", "equiv");
+}
+
+/// Grid navigation: the protocol's intents travel through the world's relay between
+/// processes, and every robot still gets the answer it gets in one process.
+#[test]
+fn lockstep_run_matches_sim_exactly_in_grid_navigation() {
+    run_matches_sim("tests/data/grid/door.toml", "equiv-grid");
+}
+
+/// `dcmrta run --mode lockstep` of `scenario` writes what `dcmrta sim` writes.
+fn run_matches_sim(scenario: &str, name: &str) {
+    let dir = scratch(name);
     let (sim, run) = (dir.join("sim"), dir.join("run"));
     let mut c = dcmrta();
-    c.args(["sim", "scenarios/quick.toml", "--quiet", "--out"])
-        .arg(&sim);
+    c.args(["sim", scenario, "--quiet", "--out"]).arg(&sim);
     assert_ok(&run_watched(c, WATCHDOG), "sim");
     let mut c = dcmrta();
-    c.args([
-        "run",
-        "scenarios/quick.toml",
-        "--quiet",
-        "--mode",
-        "lockstep",
-        "--out",
-    ])
-    .arg(&run);
+    c.args(["run", scenario, "--quiet", "--mode", "lockstep", "--out"])
+        .arg(&run);
     assert_ok(&run_watched(c, WATCHDOG), "run");
     for file in ["tasks.csv", "positions.csv"] {
         let a = std::fs::read_to_string(sim.join(file)).unwrap();

@@ -32,6 +32,9 @@ pub struct EvalArgs {
     /// Attention weights (.safetensors, config beside it), relative to the working directory.
     #[arg(long)]
     pub weights: Option<PathBuf>,
+    /// Navigation of every run: free or grid (default: each scenario's own).
+    #[arg(long, value_enum)]
+    pub navigation: Option<crate::cli::common::Navigation>,
     /// Output folder (runs.csv, summary.csv, summary.md).
     #[arg(long, default_value = "results/eval")]
     pub out: PathBuf,
@@ -53,6 +56,7 @@ pub fn command(a: EvalArgs) -> anyhow::Result<ExitCode> {
         seeds: a.seeds.0,
         tasks: a.tasks,
         weights: a.weights,
+        navigation: a.navigation.map(crate::cli::common::Navigation::mode),
         out: a.out,
         threads: a.threads,
         quiet: a.quiet,

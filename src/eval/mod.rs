@@ -45,6 +45,9 @@ pub struct EvalOptions {
     pub tasks: Option<usize>,
     /// Attention weights; `None`: the scenario's `policy.weights` (or the shipped ones).
     pub weights: Option<PathBuf>,
+    /// Navigation of every run; `None`: each scenario's own `navigation.mode`.
+    #[serde(default)]
+    pub navigation: Option<scenario::NavMode>,
     /// Output folder.
     pub out: PathBuf,
     /// Worker threads; > 0.
@@ -66,6 +69,7 @@ fn run_one(job: &Job, opts: &EvalOptions) -> Result<(RunRow, Series)> {
         seed: Some(job.seed),
         policy: Some(job.policy.clone()),
         weights: opts.weights.clone(),
+        navigation: opts.navigation,
         ..Overrides::default()
     };
     // Its errors name the scenario, or the map or task file at fault.
