@@ -157,11 +157,9 @@ pub struct AgentState {
     pub hold_cell: u32,
     /// Grid navigation: the robot's priority (0 idle; higher goes first).
     pub nav_priority: u32,
-    /// Grid navigation: the robot's preference over the moves from `hold_cell`, best first,
-    /// 3 bits each (0 stay, 1 +x, 2 +y, 3 −x, 4 −y).
-    pub moves: u16,
-    /// Reserved, zero.
-    pub reserved2: [u8; 6],
+    /// Grid navigation: the robot's preference over the nine moves from `hold_cell`, best
+    /// first, 4 bits each (0 stay, 1 +x, 2 +y, 3 −x, 4 −y, 5 +x+y, 6 −x+y, 7 −x−y, 8 +x−y).
+    pub moves: u64,
 }
 
 impl Default for AgentState {
@@ -183,7 +181,6 @@ impl Default for AgentState {
             hold_cell: NO_CELL,
             nav_priority: 0,
             moves: 0,
-            reserved2: [0; 6],
         }
     }
 }
@@ -217,12 +214,12 @@ pub struct Body {
     pub busy_s: f32,
     /// The relayed [`AgentState::hold_cell`].
     pub hold_cell: u32,
+    /// The relayed [`AgentState::moves`].
+    pub moves: u64,
     /// The relayed [`AgentState::nav_priority`].
     pub nav_priority: u32,
-    /// The relayed [`AgentState::moves`].
-    pub moves: u16,
     /// Reserved, zero.
-    pub reserved2: u16,
+    pub reserved2: u32,
 }
 
 impl Default for Body {
@@ -336,7 +333,7 @@ pub struct WorldSnapshot {
 }
 
 impl WorldSnapshot {
-    /// A zeroed snapshot on the heap (it is ~86 KiB: never build one on the stack).
+    /// A zeroed snapshot on the heap (it is ~94 KiB: never build one on the stack).
     pub fn boxed() -> Box<Self> {
         // SAFETY: every field is an integer, float or array of them (or of such structs), for
         // which all-zero bytes are a valid value.
@@ -408,7 +405,7 @@ mod tests {
     fn layouts_are_pinned_for_the_schema_version() {
         assert_eq!(SCHEMA_VERSION, 5);
         assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (80, 8));
-        assert_eq!((size_of::<Body>(), align_of::<Body>()), (64, 8));
+        assert_eq!((size_of::<Body>(), align_of::<Body>()), (72, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
         assert_eq!(
             size_of::<GridIndex>(),
@@ -417,7 +414,7 @@ mod tests {
         assert_eq!(align_of::<WorldSnapshot>(), 8);
         assert_eq!(
             size_of::<WorldSnapshot>(),
-            48 + 64 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+            48 + 72 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
         );
     }
 

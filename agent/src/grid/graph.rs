@@ -2,12 +2,14 @@
 //! ([`CellGraph`]), the moves between them ([`Move`]), breadth-first distance fields over it
 //! ([`CellField`]) and the dead-end test of the pull rule.
 
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
 
 use ipc_schema::NO_CELL;
 use scenario::map::GridMap;
 
-/// One move of the grid protocol: stay, or one cell along an axis. The numbering is the wire
+/// One move of the grid protocol: stay, one cell along an axis, or one cell diagonally (only
+/// where both cells beside the diagonal are free: no corner cutting). The numbering is the wire
 /// format of [`ipc_schema::AgentState::moves`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Move {
@@ -21,21 +23,47 @@ pub enum Move {
     MinusX = 3,
     /// One cell toward −y.
     MinusY = 4,
+    /// Diagonally toward +x, +y.
+    PlusXPlusY = 5,
+    /// Diagonally toward −x, +y.
+    MinusXPlusY = 6,
+    /// Diagonally toward −x, −y.
+    MinusXMinusY = 7,
+    /// Diagonally toward +x, −y.
+    PlusXMinusY = 8,
 }
+
+/// Number of moves.
+pub const MOVES: usize = 9;
+
+/// Cost of a side move in [`CellField`] units; a diagonal costs [`DIAGONAL_COST`]. Their ratio
+/// is the ratio of the ticks the moves take at 1 m/s on 0.5 m cells of 0.25 s ticks (2 and 3).
+pub const SIDE_COST: u32 = 2;
+/// Cost of a diagonal move in [`CellField`] units.
+pub const DIAGONAL_COST: u32 = 3;
 
 impl Move {
     /// Every move, in wire order.
-    pub const ALL: [Move; 5] = [
+    pub const ALL: [Move; MOVES] = [
         Move::Stay,
         Move::PlusX,
         Move::PlusY,
         Move::MinusX,
         Move::MinusY,
+        Move::PlusXPlusY,
+        Move::MinusXPlusY,
+        Move::MinusXMinusY,
+        Move::PlusXMinusY,
     ];
 
     /// The move with wire number `v`, if any.
     pub fn from_u8(v: u8) -> Option<Move> {
         Move::ALL.get(v as usize).copied()
+    }
+
+    /// Whether the move is diagonal.
+    pub fn is_diagonal(self) -> bool {
+        self as u8 >= 5
     }
 
     fn offset(self) -> (isize, isize) {
@@ -45,27 +73,31 @@ impl Move {
             Move::PlusY => (0, 1),
             Move::MinusX => (-1, 0),
             Move::MinusY => (0, -1),
+            Move::PlusXPlusY => (1, 1),
+            Move::MinusXPlusY => (-1, 1),
+            Move::MinusXMinusY => (-1, -1),
+            Move::PlusXMinusY => (1, -1),
         }
     }
 }
 
-/// A preference over the five moves, best first, packed 3 bits a move (wire format).
-pub fn pack_moves(order: &[Move]) -> u16 {
+/// A preference over the moves, best first, packed 4 bits a move (wire format).
+pub fn pack_moves(order: &[Move]) -> u64 {
     order
         .iter()
-        .take(5)
+        .take(MOVES)
         .enumerate()
-        .fold(0u16, |acc, (k, m)| acc | ((*m as u16) << (3 * k)))
+        .fold(0u64, |acc, (k, m)| acc | ((*m as u64) << (4 * k)))
 }
 
 /// Unpacks [`pack_moves`]: unknown or repeated entries are dropped and the moves missing from
-/// the list are appended in wire order, so any 16 bits give a full preference.
-pub fn unpack_moves(bits: u16) -> [Move; 5] {
-    let mut out = [Move::Stay; 5];
-    let mut seen = [false; 5];
+/// the list are appended in wire order, so any 64 bits give a full preference.
+pub fn unpack_moves(bits: u64) -> [Move; MOVES] {
+    let mut out = [Move::Stay; MOVES];
+    let mut seen = [false; MOVES];
     let mut n = 0;
-    for k in 0..5 {
-        if let Some(m) = Move::from_u8(((bits >> (3 * k)) & 0b111) as u8)
+    for k in 0..MOVES {
+        if let Some(m) = Move::from_u8(((bits >> (4 * k)) & 0b1111) as u8)
             && !seen[m as usize]
         {
             seen[m as usize] = true;
@@ -151,48 +183,54 @@ impl CellGraph {
 
     /// Where `m` leads from `cell`: the free cell, or `None` into a wall or off the map.
     pub fn step(&self, cell: u32, m: Move) -> Option<u32> {
-        let i = cell as usize;
         if !self.is_free(cell) {
             return None;
         }
         let (dc, dr) = m.offset();
-        let c = (i % self.width).checked_add_signed(dc)?;
-        let r = (i / self.width).checked_add_signed(dr)?;
-        if c >= self.width || r >= self.height {
+        let next = self.offset(cell, dc, dr)?;
+        if !self.is_free(next) {
             return None;
         }
-        let next = (r * self.width + c) as u32;
-        self.is_free(next).then_some(next)
+        if m.is_diagonal() {
+            let [a, b] = self.sides(cell, m)?;
+            if !self.is_free(a) || !self.is_free(b) {
+                return None;
+            }
+        }
+        Some(next)
+    }
+
+    /// The two cells beside diagonal move `m` from `cell` (on the map, free or not); `None` for
+    /// a side move or off the map.
+    pub fn sides(&self, cell: u32, m: Move) -> Option<[u32; 2]> {
+        if !m.is_diagonal() {
+            return None;
+        }
+        let (dc, dr) = m.offset();
+        Some([self.offset(cell, dc, 0)?, self.offset(cell, 0, dr)?])
+    }
+
+    /// The cell `(dc, dr)` from `cell`, if on the map.
+    fn offset(&self, cell: u32, dc: isize, dr: isize) -> Option<u32> {
+        let i = cell as usize;
+        let c = (i % self.width).checked_add_signed(dc)?;
+        let r = (i / self.width).checked_add_signed(dr)?;
+        (c < self.width && r < self.height).then_some((r * self.width + c) as u32)
     }
 
     /// The free side neighbours of `cell`.
     pub fn neighbours(&self, cell: u32) -> impl Iterator<Item = u32> + '_ {
-        Move::ALL[1..].iter().filter_map(move |&m| self.step(cell, m))
+        Move::ALL[1..5].iter().filter_map(move |&m| self.step(cell, m))
     }
 
-    /// The cells (free or not, on the map) at most two moves from `cell`, `cell` excluded.
+    /// The cells (free or not, on the map) at most two moves from `cell`, diagonals included
+    /// (Chebyshev distance ≤ 2), `cell` excluded: the robots there may compete with one on
+    /// `cell` for a cell in one step.
     pub fn within_two(&self, cell: u32) -> impl Iterator<Item = u32> + '_ {
-        const RING: [(isize, isize); 12] = [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (2, 0),
-            (-2, 0),
-            (0, 2),
-            (0, -2),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ];
-        let i = cell as usize;
-        let (c, r) = (i % self.width.max(1), i / self.width.max(1));
-        RING.iter().filter_map(move |&(dc, dr)| {
-            let c = c.checked_add_signed(dc)?;
-            let r = r.checked_add_signed(dr)?;
-            (c < self.width && r < self.height).then_some((r * self.width + c) as u32)
-        })
+        (-2isize..=2)
+            .flat_map(|dr| (-2isize..=2).map(move |dc| (dc, dr)))
+            .filter(|&d| d != (0, 0))
+            .filter_map(move |(dc, dr)| self.offset(cell, dc, dr))
     }
 
     /// A parking cell: a free cell with at least three free side neighbours, where an idle
@@ -246,7 +284,7 @@ impl CellGraph {
     }
 }
 
-/// Moves from every cell to one goal cell over a [`CellGraph`].
+/// The cost of the cheapest moves from every cell to one goal cell over a [`CellGraph`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellField {
     goal: u32,
@@ -254,13 +292,31 @@ pub struct CellField {
 }
 
 impl CellField {
-    /// The field of `goal` ([`NO_CELL`] or a wall: every cell unreachable).
+    /// The field of `goal` ([`NO_CELL`] or a wall: every cell unreachable): Dijkstra over the
+    /// nine moves with costs [`SIDE_COST`] and [`DIAGONAL_COST`].
     pub fn new(graph: &CellGraph, goal: u32) -> Self {
-        let dist = if graph.is_free(goal) {
-            graph.bfs(&[goal])
-        } else {
-            vec![u32::MAX; graph.len()]
-        };
+        let mut dist = vec![u32::MAX; graph.len()];
+        if graph.is_free(goal) {
+            let mut heap = BinaryHeap::new();
+            dist[goal as usize] = 0;
+            heap.push(Reverse((0u32, goal)));
+            while let Some(Reverse((d, c))) = heap.pop() {
+                if d > dist[c as usize] {
+                    continue;
+                }
+                for m in &Move::ALL[1..] {
+                    // Moves are symmetric: the reverse of a move from `c` is a move into it.
+                    let Some(n) = graph.step(c, *m) else {
+                        continue;
+                    };
+                    let nd = d + if m.is_diagonal() { DIAGONAL_COST } else { SIDE_COST };
+                    if nd < dist[n as usize] {
+                        dist[n as usize] = nd;
+                        heap.push(Reverse((nd, n)));
+                    }
+                }
+            }
+        }
         Self { goal, dist }
     }
 
@@ -269,7 +325,8 @@ impl CellField {
         self.goal
     }
 
-    /// Moves from `cell` to the goal; [`u32::MAX`] where unreachable.
+    /// Cost from `cell` to the goal ([`SIDE_COST`] a side move); [`u32::MAX`] where
+    /// unreachable.
     pub fn distance(&self, cell: u32) -> u32 {
         if cell == NO_CELL {
             return u32::MAX;
@@ -288,15 +345,11 @@ mod tests {
 
     #[test]
     fn moves_pack_and_unpack_and_any_bits_give_a_full_preference() {
-        let order = [
-            Move::MinusY,
-            Move::Stay,
-            Move::PlusX,
-            Move::MinusX,
-            Move::PlusY,
-        ];
+        let mut order = Move::ALL;
+        order.reverse();
+        order.swap(2, 6);
         assert_eq!(unpack_moves(pack_moves(&order)), order);
-        for bits in [0u16, u16::MAX, 0b111_111_111_111_001] {
+        for bits in [0u64, u64::MAX, 0x1111_2222_3333_9999] {
             let mut got = unpack_moves(bits).to_vec();
             got.sort();
             assert_eq!(got, Move::ALL.to_vec(), "bits {bits:#b}");
@@ -312,6 +365,9 @@ mod tests {
         assert_eq!(g.step(0, Move::MinusY), None, "edge");
         assert_eq!(g.step(0, Move::PlusY), Some(3));
         assert_eq!(g.step(2, Move::Stay), None, "a wall has no moves");
+        assert_eq!(g.step(0, Move::PlusXPlusY), Some(4));
+        assert_eq!(g.step(1, Move::PlusXPlusY), None, "would cut the wall's corner");
+        assert_eq!(g.step(3, Move::PlusXMinusY), Some(1));
         assert_eq!(g.cell_at(g.center(4)), Some(4));
     }
 
@@ -336,7 +392,8 @@ mod tests {
         assert!(!g.is_dead_end(2 * w + 1, 3 * w + 1, 64));
         assert_eq!(g.parking_distance(w + 5), 3);
         let f = CellField::new(&g, w + 5);
-        assert_eq!(f.distance(0), 6);
+        // (0,0) → (1,1) diagonally, then four side moves.
+        assert_eq!(f.distance(0), DIAGONAL_COST + 4 * SIDE_COST);
         assert_eq!(f.distance(NO_CELL), u32::MAX);
     }
 }

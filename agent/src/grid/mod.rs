@@ -33,7 +33,7 @@ use allocator::rng::mix;
 use glam::Vec2;
 use ipc_schema::{Body, BodyStatus, NO_CELL, WorldSnapshot};
 
-pub use graph::{CellField, CellGraph, Move, pack_moves, unpack_moves};
+pub use graph::{CellField, CellGraph, MOVES, Move, pack_moves, unpack_moves};
 use pibt::{Mover, Step};
 
 /// A robot within this fraction of a cell of its held cell's centre has arrived there.
@@ -55,7 +55,7 @@ pub struct Intent {
     /// Its priority.
     pub priority: u32,
     /// Its packed move preference.
-    pub moves: u16,
+    pub moves: u64,
 }
 
 impl Default for Intent {
@@ -149,7 +149,12 @@ impl GridNav {
 /// The moves from `cell`, best first: by distance to the goal of `field`, or for an idle robot
 /// (`None`) by distance to the nearest parking cell, staying first on one; ties broken by the
 /// hash `h`.
-pub fn preference(graph: &CellGraph, cell: u32, field: Option<&CellField>, h: u64) -> [Move; 5] {
+pub fn preference(
+    graph: &CellGraph,
+    cell: u32,
+    field: Option<&CellField>,
+    h: u64,
+) -> [Move; MOVES] {
     let mut moves = Move::ALL;
     if cell == NO_CELL {
         return moves;
@@ -167,9 +172,8 @@ pub fn preference(graph: &CellGraph, cell: u32, field: Option<&CellField>, h: u6
                 ),
             },
         };
-        // Idle robots stay on ties; busy robots have none with staying (the grid is
-        // bipartite), and side moves tie among themselves.
-        (d, blind, m != Move::Stay, mix(h ^ m as u64))
+        // Staying wins a tie, then side moves over diagonals (they keep more room).
+        (d, blind, m != Move::Stay, m.is_diagonal(), mix(h ^ m as u64))
     });
     moves
 }

@@ -18,7 +18,7 @@
 
 use std::collections::HashMap;
 
-use super::graph::{CellGraph, Move};
+use super::graph::{CellGraph, MOVES, Move};
 
 /// Corridor cells the dead-end test walks at most.
 pub const DEAD_END_LIMIT: usize = 256;
@@ -31,7 +31,7 @@ pub struct Mover {
     /// The cell it stands on.
     pub cell: u32,
     /// Its preference over the moves, best first.
-    pub moves: [Move; 5],
+    pub moves: [Move; MOVES],
     /// Its priority (higher first); ties are broken by `tie`, then by id.
     pub priority: u32,
     /// The tie-breaker.
@@ -47,6 +47,8 @@ pub struct Step<'a> {
     occupant: HashMap<u32, usize>,
     reserved: HashMap<u32, usize>,
     next: Vec<Option<u32>>,
+    /// The diagonal moves taken: (mover, its cell, the two cells beside the diagonal).
+    diagonals: Vec<(usize, u32, [u32; 2])>,
 }
 
 impl<'a> Step<'a> {
@@ -61,6 +63,7 @@ impl<'a> Step<'a> {
             occupant,
             reserved: HashMap::new(),
             next: vec![None; movers.len()],
+            diagonals: Vec::new(),
         }
     }
 
@@ -87,12 +90,38 @@ impl<'a> Step<'a> {
         self.next
     }
 
-    /// Whether mover `i` may take `cell` next: free, not blocked, not reserved, and not the
-    /// current cell of its pusher `parent` (that would be a swap).
-    fn open_for(&self, cell: u32, parent: Option<usize>) -> bool {
+    /// Whether mover `i` may take `cell` next: free, not blocked, not reserved, not the
+    /// current cell of its pusher `parent` (that would be a swap), and not off limits by a
+    /// diagonal move (see [`Self::diagonal_clear`]).
+    fn open_for(&self, i: usize, cell: u32, parent: Option<usize>) -> bool {
+        let from = self.movers[i].cell;
         !(self.blocked)(cell)
             && !self.reserved.contains_key(&cell)
             && parent.is_none_or(|p| self.movers[p].cell != cell)
+            && self.diagonals.iter().all(|&(g, origin, sides)| {
+                g == i
+                    || cell == from
+                    || !(sides.contains(&cell) || cell == origin && sides.contains(&from))
+            })
+    }
+
+    /// Whether mover `i` may move diagonally from its cell past `sides`: no robot that cannot
+    /// move now is on them, none enters them, and none leaves them for our cell. Then, while
+    /// the move stands, no one enters them and no one from them enters our cell: a robot
+    /// cutting in behind a diagonal would come closer than `cell/√2`.
+    fn diagonal_clear(&self, i: usize, sides: [u32; 2]) -> bool {
+        let from = self.movers[i].cell;
+        sides.iter().all(|&s| {
+            !(self.blocked)(s)
+                && self
+                    .reserved
+                    .get(&s)
+                    .is_none_or(|&k| self.movers[k].cell == s)
+                && self
+                    .occupant
+                    .get(&s)
+                    .is_none_or(|&k| self.next[k] != Some(from))
+        })
     }
 
     /// The undecided mover standing on `cell`, other than `me`.
@@ -111,14 +140,19 @@ impl<'a> Step<'a> {
     /// PIBT for mover `i`, pushed by `parent`; false if it had to stay.
     fn pibt(&mut self, i: usize, parent: Option<usize>) -> bool {
         let me = self.movers[i];
-        let targets: Vec<u32> = me
-            .moves
-            .iter()
-            .filter_map(|&m| self.graph.step(me.cell, m))
-            .collect();
-        for &cell in &targets {
-            if !self.open_for(cell, parent) {
+        for m in me.moves {
+            let Some(cell) = self.graph.step(me.cell, m) else {
                 continue;
+            };
+            if !self.open_for(i, cell, parent) {
+                continue;
+            }
+            let sides = self.graph.sides(me.cell, m);
+            if let Some(sides) = sides {
+                if !self.diagonal_clear(i, sides) {
+                    continue;
+                }
+                self.diagonals.push((i, me.cell, sides));
             }
             self.take(i, cell);
             if cell == me.cell {
@@ -129,6 +163,9 @@ impl<'a> Step<'a> {
                     // `k` stays on `cell` and now holds it.
                     if self.next[i] == Some(cell) {
                         self.next[i] = None;
+                    }
+                    if sides.is_some() {
+                        self.diagonals.retain(|d| d.0 != i);
                     }
                     continue;
                 }
@@ -198,7 +235,7 @@ mod tests {
             for a in 0..next.len() {
                 let from = robots[a].0;
                 assert!(
-                    next[a] == from || g.neighbours(from).any(|n| n == next[a]),
+                    Move::ALL.iter().any(|&m| g.step(from, m) == Some(next[a])),
                     "step {step}: robot {a} jumped"
                 );
                 for b in a + 1..next.len() {

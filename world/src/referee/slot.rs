@@ -14,7 +14,7 @@ pub struct GridIntent {
     /// Its priority.
     pub priority: u32,
     /// Its packed move preference.
-    pub moves: u16,
+    pub moves: u64,
 }
 
 impl Default for GridIntent {
