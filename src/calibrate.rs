@@ -35,6 +35,8 @@ pub struct CalibrateOptions {
     /// Episode seeds (training seeds).
     pub seeds: Vec<u64>,
     /// Output folder.
+    /// Navigation of every run; `None`: each scenario's own.
+    pub navigation: Option<scenario::NavMode>,
     pub out: PathBuf,
     /// Worker threads.
     pub threads: usize,
@@ -178,7 +180,7 @@ pub fn run(opts: &CalibrateOptions) -> Result<Report> {
         seeds: opts.seeds.clone(),
         tasks: None,
         weights,
-        navigation: None,
+        navigation: opts.navigation,
         out,
         threads: opts.threads,
         quiet: opts.quiet,

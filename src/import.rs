@@ -214,6 +214,10 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
          count = {robots}\n\
          scen = {scen}\n\
          \n\
+         [navigation]\n\
+         # A grid world: robots move cell to cell on the grid protocol (docs/navigation.md).\n\
+         mode = \"grid\"\n\
+         \n\
          [tasks]\n\
          count = {count}\n\
          # ceil(numTasksReveal x teamSize) = {revealed}, clamped to 1..=64\n\

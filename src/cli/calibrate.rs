@@ -27,6 +27,9 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "101..=110", value_parser = parse_seeds)]
     pub seeds: SeedList,
     /// Output folder (baselines, one folder and weights file per candidate, best.*).
+    /// Navigation of every run: free or grid (default: each scenario's own).
+    #[arg(long, value_enum)]
+    pub navigation: Option<crate::cli::common::Navigation>,
     #[arg(long, default_value = "results/calibrate-wait")]
     pub out: PathBuf,
     /// Worker threads (one simulation each).
@@ -47,6 +50,7 @@ pub fn command(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         reaches_m: a.reaches,
         keep_robots: a.keep_robots,
         seeds: a.seeds.0,
+        navigation: a.navigation.map(crate::cli::common::Navigation::mode),
         out: a.out,
         threads: a.threads,
         quiet: a.quiet,

@@ -11,15 +11,16 @@ use crate::orca::{Neighbor, OrcaParams};
 impl Brain {
     /// The commanded velocity of robot `me` heading for `goal` (none while idle) on the grid
     /// protocol; the neighbours must have been sensed.
-    pub(super) fn grid_command(&mut self, snap: &WorldSnapshot, me: &Body, goal: Option<Vec2>) -> Vec2 {
+    pub(super) fn grid_command(
+        &mut self,
+        snap: &WorldSnapshot,
+        me: &Body,
+        goal: Option<Vec2>,
+    ) -> Vec2 {
         let pos = Vec2::from(me.position);
-        let target = self.grid.step(
-            &self.nav.cells,
-            snap,
-            me,
-            goal,
-            self.cfg.seed,
-        );
+        let target = self
+            .grid
+            .step(&self.nav.cells, snap, me, goal, self.cfg.seed);
         let dt = self.cfg.dt;
         let want = ((target - pos) / dt).clamp_length_max(self.cfg.max_speed);
         // Safety layer: only neighbours closer than the protocol ever lets two robots come

@@ -220,7 +220,9 @@ impl CellGraph {
 
     /// The free side neighbours of `cell`.
     pub fn neighbours(&self, cell: u32) -> impl Iterator<Item = u32> + '_ {
-        Move::ALL[1..5].iter().filter_map(move |&m| self.step(cell, m))
+        Move::ALL[1..5]
+            .iter()
+            .filter_map(move |&m| self.step(cell, m))
     }
 
     /// The cells (free or not, on the map) at most two moves from `cell`, diagonals included
@@ -309,7 +311,11 @@ impl CellField {
                     let Some(n) = graph.step(c, *m) else {
                         continue;
                     };
-                    let nd = d + if m.is_diagonal() { DIAGONAL_COST } else { SIDE_COST };
+                    let nd = d + if m.is_diagonal() {
+                        DIAGONAL_COST
+                    } else {
+                        SIDE_COST
+                    };
                     if nd < dist[n as usize] {
                         dist[n as usize] = nd;
                         heap.push(Reverse((nd, n)));
@@ -366,7 +372,11 @@ mod tests {
         assert_eq!(g.step(0, Move::PlusY), Some(3));
         assert_eq!(g.step(2, Move::Stay), None, "a wall has no moves");
         assert_eq!(g.step(0, Move::PlusXPlusY), Some(4));
-        assert_eq!(g.step(1, Move::PlusXPlusY), None, "would cut the wall's corner");
+        assert_eq!(
+            g.step(1, Move::PlusXPlusY),
+            None,
+            "would cut the wall's corner"
+        );
         assert_eq!(g.step(3, Move::PlusXMinusY), Some(1));
         assert_eq!(g.cell_at(g.center(4)), Some(4));
     }

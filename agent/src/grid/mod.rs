@@ -28,7 +28,6 @@ pub mod pibt;
 
 use std::collections::{HashMap, HashSet};
 
-
 use allocator::rng::mix;
 use glam::Vec2;
 use ipc_schema::{Body, BodyStatus, NO_CELL, WorldSnapshot};
@@ -112,7 +111,10 @@ impl GridNav {
             Some(k) => {
                 let group = linked(graph, &movers, k);
                 let local: Vec<Mover> = group.iter().map(|&i| movers[i]).collect();
-                let at = group.iter().position(|&i| i == k).expect("in its own group");
+                let at = group
+                    .iter()
+                    .position(|&i| i == k)
+                    .expect("in its own group");
                 let is_blocked = |c: u32| blocked.contains(&c);
                 let next = Step::new(graph, &local, &is_blocked).solve(Some(at));
                 next[at].unwrap_or(movers[k].cell)
@@ -124,7 +126,10 @@ impl GridNav {
         };
         let priority = match goal_cell {
             Some(g) if g != hold => {
-                1 + snap.tick.saturating_sub(self.goal_since).min(u32::MAX as u64 - 2) as u32
+                1 + snap
+                    .tick
+                    .saturating_sub(self.goal_since)
+                    .min(u32::MAX as u64 - 2) as u32
             }
             _ => 0,
         };
@@ -173,7 +178,13 @@ pub fn preference(
             },
         };
         // Staying wins a tie, then side moves over diagonals (they keep more room).
-        (d, blind, m != Move::Stay, m.is_diagonal(), mix(h ^ m as u64))
+        (
+            d,
+            blind,
+            m != Move::Stay,
+            m.is_diagonal(),
+            mix(h ^ m as u64),
+        )
     });
     moves
 }
@@ -234,7 +245,11 @@ fn gather(
 
 /// The movers linked to mover `k` through cells at most two moves apart, `k` included.
 fn linked(graph: &CellGraph, movers: &[Mover], k: usize) -> Vec<usize> {
-    let on: HashMap<u32, usize> = movers.iter().enumerate().map(|(i, m)| (m.cell, i)).collect();
+    let on: HashMap<u32, usize> = movers
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m.cell, i))
+        .collect();
     let mut seen = vec![false; movers.len()];
     let mut group = vec![k];
     seen[k] = true;

@@ -9,9 +9,10 @@
 //!
 //! **Dead ends.** PIBT's guarantee needs every two neighbouring cells to share a cycle; a
 //! dead-end corridor has none, and robots pushed into it by robots that want in can never come
-//! back out. So robots whose first wish is a step out of a dead end go first, before any
-//! priority ([`leaves_dead_end`]): they push the ones that want in back out of the corridor,
-//! ahead of them, until it opens and those can step aside. Out before in, as at a lift door.
+//! back out. So a robot whose first wish is a step out of a dead end, into the cell of a robot
+//! that wishes to step in, goes first, before any priority ([`must_leave_dead_end`]): it pushes
+//! the ones that want in back out of the corridor, ahead of it, until it opens and those can
+//! step aside. Out before in, as at a lift door.
 //!
 //! Every robot of a connected group evaluates this on the same inputs (the snapshot) and gets
 //! the same answer: no central planner.
@@ -54,8 +55,16 @@ pub struct Step<'a> {
 impl<'a> Step<'a> {
     /// A step over `movers` (distinct cells) on `graph`; `blocked` tells the cells held by
     /// robots that cannot move now.
-    pub fn new(graph: &'a CellGraph, movers: &'a [Mover], blocked: &'a dyn Fn(u32) -> bool) -> Self {
-        let occupant = movers.iter().enumerate().map(|(i, m)| (m.cell, i)).collect();
+    pub fn new(
+        graph: &'a CellGraph,
+        movers: &'a [Mover],
+        blocked: &'a dyn Fn(u32) -> bool,
+    ) -> Self {
+        let occupant = movers
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.cell, i))
+            .collect();
         Self {
             graph,
             movers,
@@ -67,12 +76,23 @@ impl<'a> Step<'a> {
         }
     }
 
-    /// The movers' indices in the order the protocol takes them: those leaving a dead end
-    /// first ([`leaves_dead_end`]), then by decreasing priority.
+    /// The movers' indices in the order the protocol takes them: those that must leave a dead
+    /// end first ([`must_leave_dead_end`]), then by decreasing priority.
     pub fn order(graph: &CellGraph, movers: &[Mover]) -> Vec<usize> {
-        let key = |m: &Mover| (leaves_dead_end(graph, m), m.priority, m.tie, m.id);
-        let mut keyed: Vec<_> = movers.iter().enumerate().map(|(i, m)| (key(m), i)).collect();
-        keyed.sort_by(|a, b| b.0.cmp(&a.0));
+        let on: HashMap<u32, usize> = movers
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.cell, i))
+            .collect();
+        let mut keyed: Vec<_> = movers
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let first = must_leave_dead_end(graph, m, |c| on.get(&c).map(|&k| &movers[k]));
+                (std::cmp::Reverse((first, m.priority, m.tie, m.id)), i)
+            })
+            .collect();
+        keyed.sort_unstable();
         keyed.into_iter().map(|(_, i)| i).collect()
     }
 
@@ -179,13 +199,21 @@ impl<'a> Step<'a> {
     }
 }
 
-/// Whether mover `m`'s first wish is a step out of a dead end: from a cell that the corridor
-/// behind it, seen from the cell it wants, ends blind.
-pub fn leaves_dead_end(graph: &CellGraph, m: &Mover) -> bool {
-    match graph.step(m.cell, m.moves[0]) {
-        Some(next) if next != m.cell => graph.is_dead_end(next, m.cell, DEAD_END_LIMIT),
-        _ => false,
-    }
+/// Whether mover `m` must go first: its first wish is a step out of a dead end (the corridor
+/// behind it, seen from the cell it wants, ends blind) and the mover on that cell (`mover_on`)
+/// wishes first to step into `m`'s cell — head-on, one of them has to back off, and only the
+/// one outside can. A robot that merely waits in a side pocket for a robot passing by keeps
+/// waiting: it goes first only against the robots that want in.
+pub fn must_leave_dead_end<'m>(
+    graph: &CellGraph,
+    m: &Mover,
+    mover_on: impl Fn(u32) -> Option<&'m Mover>,
+) -> bool {
+    let Some(next) = graph.step(m.cell, m.moves[0]).filter(|&n| n != m.cell) else {
+        return false;
+    };
+    mover_on(next).is_some_and(|p| graph.step(p.cell, p.moves[0]) == Some(m.cell))
+        && graph.is_dead_end(next, m.cell, DEAD_END_LIMIT)
 }
 
 #[cfg(test)]
@@ -312,7 +340,12 @@ mod tests {
             "...@@@@@@",
         ]);
         let w = 9;
-        let mut robots = [(w + 3, Some(w + 8)), (w + 5, None), (w + 6, None), (w + 8, None)];
+        let mut robots = [
+            (w + 3, Some(w + 8)),
+            (w + 5, None),
+            (w + 6, None),
+            (w + 8, None),
+        ];
         assert!(run(&g, &mut robots, 200).is_some());
     }
 

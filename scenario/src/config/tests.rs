@@ -121,6 +121,7 @@ fn overrides_win_over_the_file() {
         seed: Some(42),
         policy: Some("regret".into()),
         mode: Some(Mode::Realtime),
+        navigation: Some(NavMode::Grid),
         weights: None,
     };
     let s = Scenario::from_toml("[map]\npath = \"../maps/open_64.map\"\n", &path, &o).unwrap();
@@ -128,6 +129,23 @@ fn overrides_win_over_the_file() {
     assert_eq!(s.file.seed, 42);
     assert_eq!(s.file.policy.name, "regret");
     assert_eq!(s.file.sim.mode, Mode::Realtime);
+    assert_eq!(s.file.navigation.mode, NavMode::Grid);
+}
+
+#[test]
+fn grid_navigation_is_refused_on_cells_too_small_for_diagonal_neighbours() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/x.toml");
+    let toml = |cell: f32| {
+        format!(
+            "[map]\npath = \"../maps/open_64.map\"\ncell_size_m = {cell}\n[navigation]\nmode = \"grid\"\n"
+        )
+    };
+    // 0.125 m robots: diagonal neighbours are cell/sqrt(2) apart and need more than 0.25 m.
+    assert!(Scenario::from_toml(&toml(0.5), &path, &Overrides::default()).is_ok());
+    let e = Scenario::from_toml(&toml(0.35), &path, &Overrides::default()).unwrap_err();
+    assert!(e.to_string().contains("navigation.mode"), "{e}");
+    let free = "[map]\npath = \"../maps/open_64.map\"\ncell_size_m = 0.35\n";
+    assert!(Scenario::from_toml(free, &path, &Overrides::default()).is_ok());
 }
 
 #[test]
