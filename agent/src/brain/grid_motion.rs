@@ -18,9 +18,14 @@ impl Brain {
         goal: Option<Vec2>,
     ) -> Vec2 {
         let pos = Vec2::from(me.position);
-        let target = self
-            .grid
-            .step(&self.nav.cells, snap, me, goal, self.cfg.seed);
+        let target = self.grid.step(
+            &self.nav.cells,
+            snap,
+            me,
+            goal,
+            self.cfg.seed,
+            &self.nav.grid_steps,
+        );
         let dt = self.cfg.dt;
         let want = ((target - pos) / dt).clamp_length_max(self.cfg.max_speed);
         // Safety layer: only neighbours closer than the protocol ever lets two robots come

@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 use allocator::RobotView;
 use scenario::map::GridMap;
 
-use crate::grid::CellGraph;
+use crate::grid::{CellGraph, StepCache};
 use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
 use crate::orca::ObstacleSet;
@@ -26,6 +26,8 @@ pub struct NavContext {
     pub obstacles: ObstacleSet,
     /// The free cells and their side neighbours, for grid navigation.
     pub cells: CellGraph,
+    /// The grid protocol's tick shared by the brains of this context ([`StepCache`]).
+    pub grid_steps: StepCache,
     /// Distance fields of open tasks' origins, shared by the brains that use this context:
     /// one per process in `dcmrta run`, one for the whole fleet in `dcmrta sim`. A field
     /// depends on the origin alone, so sharing it changes no number.
@@ -56,6 +58,7 @@ impl NavContext {
             grid,
             obstacles: ObstacleSet::from_grid_map(map),
             cells: CellGraph::new(map),
+            grid_steps: StepCache::default(),
             origin_fields: Mutex::new(BTreeMap::new()),
         }
     }

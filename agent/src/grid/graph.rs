@@ -5,7 +5,6 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
-use ipc_schema::NO_CELL;
 use scenario::map::GridMap;
 
 /// One move of the grid protocol: stay, one cell along an axis, or one cell diagonally (only
@@ -286,44 +285,33 @@ impl CellGraph {
     }
 }
 
-/// The cost of the cheapest moves from every cell to one goal cell over a [`CellGraph`].
-#[derive(Clone, Debug, PartialEq)]
+/// The cost of the cheapest moves from every cell to one goal cell over a [`CellGraph`],
+/// searched lazily: a Dijkstra from the goal that runs only as far as the cells asked for (a
+/// robot heading for its goal asks about cells ever closer to it, so most of a large map is
+/// never searched).
+#[derive(Clone, Debug)]
 pub struct CellField {
     goal: u32,
     dist: Vec<u32>,
+    settled: Vec<bool>,
+    heap: BinaryHeap<Reverse<(u32, u32)>>,
 }
 
 impl CellField {
-    /// The field of `goal` ([`NO_CELL`] or a wall: every cell unreachable): Dijkstra over the
+    /// The field of `goal` ([`ipc_schema::NO_CELL`] or a wall: every cell unreachable): Dijkstra over the
     /// nine moves with costs [`SIDE_COST`] and [`DIAGONAL_COST`].
     pub fn new(graph: &CellGraph, goal: u32) -> Self {
-        let mut dist = vec![u32::MAX; graph.len()];
+        let mut f = Self {
+            goal,
+            dist: vec![u32::MAX; graph.len()],
+            settled: vec![false; graph.len()],
+            heap: BinaryHeap::new(),
+        };
         if graph.is_free(goal) {
-            let mut heap = BinaryHeap::new();
-            dist[goal as usize] = 0;
-            heap.push(Reverse((0u32, goal)));
-            while let Some(Reverse((d, c))) = heap.pop() {
-                if d > dist[c as usize] {
-                    continue;
-                }
-                for m in &Move::ALL[1..] {
-                    // Moves are symmetric: the reverse of a move from `c` is a move into it.
-                    let Some(n) = graph.step(c, *m) else {
-                        continue;
-                    };
-                    let nd = d + if m.is_diagonal() {
-                        DIAGONAL_COST
-                    } else {
-                        SIDE_COST
-                    };
-                    if nd < dist[n as usize] {
-                        dist[n as usize] = nd;
-                        heap.push(Reverse((nd, n)));
-                    }
-                }
-            }
+            f.dist[goal as usize] = 0;
+            f.heap.push(Reverse((0, goal)));
         }
-        Self { goal, dist }
+        f
     }
 
     /// The goal cell.
@@ -332,12 +320,37 @@ impl CellField {
     }
 
     /// Cost from `cell` to the goal ([`SIDE_COST`] a side move); [`u32::MAX`] where
-    /// unreachable.
-    pub fn distance(&self, cell: u32) -> u32 {
-        if cell == NO_CELL {
+    /// unreachable. Searches on until `cell` is settled.
+    pub fn distance(&mut self, graph: &CellGraph, cell: u32) -> u32 {
+        let i = cell as usize;
+        if i >= self.dist.len() {
             return u32::MAX;
         }
-        self.dist.get(cell as usize).copied().unwrap_or(u32::MAX)
+        while !self.settled[i] {
+            let Some(Reverse((d, c))) = self.heap.pop() else {
+                break;
+            };
+            if self.settled[c as usize] {
+                continue;
+            }
+            self.settled[c as usize] = true;
+            for m in &Move::ALL[1..] {
+                // Moves are symmetric: the reverse of a move from `c` is a move into it.
+                let Some(n) = graph.step(c, *m) else {
+                    continue;
+                };
+                let nd = d + if m.is_diagonal() {
+                    DIAGONAL_COST
+                } else {
+                    SIDE_COST
+                };
+                if nd < self.dist[n as usize] {
+                    self.dist[n as usize] = nd;
+                    self.heap.push(Reverse((nd, n)));
+                }
+            }
+        }
+        self.dist[i]
     }
 }
 
@@ -401,9 +414,25 @@ mod tests {
         // The corridor down (col 1, row 3) opens into the lower room: not a dead end.
         assert!(!g.is_dead_end(2 * w + 1, 3 * w + 1, 64));
         assert_eq!(g.parking_distance(w + 5), 3);
-        let f = CellField::new(&g, w + 5);
+        let mut f = CellField::new(&g, w + 5);
+        assert_eq!(f.distance(&g, w + 4), SIDE_COST, "next to the goal");
         // (0,0) → (1,1) diagonally, then four side moves.
-        assert_eq!(f.distance(0), DIAGONAL_COST + 4 * SIDE_COST);
-        assert_eq!(f.distance(NO_CELL), u32::MAX);
+        assert_eq!(f.distance(&g, 0), DIAGONAL_COST + 4 * SIDE_COST);
+        assert_eq!(f.distance(&g, ipc_schema::NO_CELL), u32::MAX);
+        assert_eq!(f.distance(&g, 3), u32::MAX, "a wall");
+        // The lazy search gives what a complete one gives, in any order of questions.
+        let mut full = CellField::new(&g, w + 5);
+        let all: Vec<u32> = (0..g.len() as u32)
+            .rev()
+            .map(|c| full.distance(&g, c))
+            .collect();
+        let mut lazy = CellField::new(&g, w + 5);
+        for c in 0..g.len() as u32 {
+            assert_eq!(
+                lazy.distance(&g, c),
+                all[g.len() - 1 - c as usize],
+                "cell {c}"
+            );
+        }
     }
 }

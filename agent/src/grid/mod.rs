@@ -27,6 +27,7 @@ pub mod graph;
 pub mod pibt;
 
 use std::collections::{HashMap, HashSet};
+use std::sync::Mutex;
 
 use allocator::rng::mix;
 use glam::Vec2;
@@ -73,8 +74,6 @@ pub struct GridNav {
     field: Option<CellField>,
     goal_since: u64,
     intent: Intent,
-    /// Whether the last step found this robot on its held cell (a mover).
-    pub was_mover: bool,
 }
 
 /// The tie-breaker of robot `id` in episode `seed` (every robot computes everyone's).
@@ -97,6 +96,7 @@ impl GridNav {
         me: &Body,
         goal: Option<Vec2>,
         seed: u64,
+        cache: &StepCache,
     ) -> Vec2 {
         let pos = Vec2::from(me.position);
         let goal_cell = goal.and_then(|g| graph.cell_at(g));
@@ -104,21 +104,8 @@ impl GridNav {
             self.field = goal_cell.map(|g| CellField::new(graph, g));
             self.goal_since = snap.tick;
         }
-        let settle = SETTLE_FRACTION * graph.cell_size();
-        let (movers, blocked, mine) = gather(graph, snap, me, settle, seed);
-        self.was_mover = mine.is_some();
-        let hold = match mine {
-            Some(k) => {
-                let group = linked(graph, &movers, k);
-                let local: Vec<Mover> = group.iter().map(|&i| movers[i]).collect();
-                let at = group
-                    .iter()
-                    .position(|&i| i == k)
-                    .expect("in its own group");
-                let is_blocked = |c: u32| blocked.contains(&c);
-                let next = Step::new(graph, &local, &is_blocked).solve(Some(at));
-                next[at].unwrap_or(movers[k].cell)
-            }
+        let hold = match cache.next_cell(graph, snap, me.id, seed) {
+            Some(next) => next,
             None => match me.hold_cell {
                 c if graph.is_free(c) => c,
                 _ => graph.cell_at(pos).unwrap_or(NO_CELL),
@@ -139,7 +126,7 @@ impl GridNav {
             moves: pack_moves(&preference(
                 graph,
                 hold,
-                self.field.as_ref(),
+                self.field.as_mut(),
                 mix(tie(seed, me.id) ^ mix(snap.tick)),
             )),
         };
@@ -157,18 +144,17 @@ impl GridNav {
 pub fn preference(
     graph: &CellGraph,
     cell: u32,
-    field: Option<&CellField>,
+    mut field: Option<&mut CellField>,
     h: u64,
 ) -> [Move; MOVES] {
-    let mut moves = Move::ALL;
     if cell == NO_CELL {
-        return moves;
+        return Move::ALL;
     }
-    moves.sort_by_key(|&m| {
+    let mut keyed = Move::ALL.map(|m| {
         let (d, blind) = match graph.step(cell, m) {
             None => (u32::MAX, true),
-            Some(c) => match field {
-                Some(f) => (f.distance(c), false),
+            Some(c) => match field.as_deref_mut() {
+                Some(f) => (f.distance(graph, c), false),
                 // An idle robot pushed off its spot would rather not go down a dead end,
                 // where it blocks whoever comes next.
                 None => (
@@ -179,35 +165,36 @@ pub fn preference(
         };
         // Staying wins a tie, then side moves over diagonals (they keep more room).
         (
-            d,
-            blind,
-            m != Move::Stay,
-            m.is_diagonal(),
-            mix(h ^ m as u64),
+            (
+                d,
+                blind,
+                m != Move::Stay,
+                m.is_diagonal(),
+                mix(h ^ m as u64),
+            ),
+            m,
         )
     });
-    moves
+    keyed.sort_unstable();
+    keyed.map(|(_, m)| m)
 }
 
-/// Every robot that can move now (distinct cells; `me`'s index if it is one) and the cells
-/// blocked by every other body. All of the snapshot is read, not just the sensing radius: a
-/// robot's group (see [`linked`]) may reach beyond it, and every member must see all of it to
-/// get the same answer.
+/// Every robot that can move now (distinct cells) and the cells blocked by every other body.
+/// All of the snapshot is read, not just the sensing radius: a robot's group (see [`linked`])
+/// may reach beyond it, and every member must see all of it to get the same answer.
 fn gather(
     graph: &CellGraph,
     snap: &WorldSnapshot,
-    me: &Body,
     settle: f32,
     seed: u64,
-) -> (Vec<Mover>, HashSet<u32>, Option<usize>) {
+) -> (Vec<Mover>, HashSet<u32>) {
     let mut movers: Vec<Mover> = Vec::new();
     let mut on: HashSet<u32> = HashSet::new();
     let mut blocked = HashSet::new();
-    let mut mine = None;
     // The bodies of the snapshot's index: the active ones and the dead bodies left as
     // obstacles, ascending by id within a cell.
     let mut present = Vec::new();
-    snap.for_each_near(me.position, f32::INFINITY, |id| present.push(id));
+    snap.for_each_near([0.0, 0.0], f32::INFINITY, |id| present.push(id));
     present.sort_unstable();
     present.dedup();
     let bodies = snap.bodies();
@@ -223,9 +210,6 @@ fn gather(
             && !on.contains(&b.hold_cell);
         if settled {
             on.insert(b.hold_cell);
-            if b.id == me.id {
-                mine = Some(movers.len());
-            }
             movers.push(Mover {
                 id: b.id,
                 cell: b.hold_cell,
@@ -240,7 +224,80 @@ fn gather(
             }
         }
     }
-    (movers, blocked, mine)
+    (movers, blocked)
+}
+
+/// What the robots of one process share within a tick: the snapshot's movers and the answers
+/// of the groups solved so far. In `dcmrta sim` every robot shares one, so each group is
+/// solved once a tick instead of once per member; an agent process holds one robot, solves
+/// its own group and gains nothing. Either way a robot's answer is the same: a group's
+/// solution does not depend on who asks.
+#[derive(Debug, Default)]
+pub struct StepCache(Mutex<Option<Solved>>);
+
+/// One tick's movers and answers, for the snapshot with digest `key`.
+#[derive(Debug)]
+struct Solved {
+    key: u64,
+    movers: Vec<Mover>,
+    blocked: HashSet<u32>,
+    /// Robot id → its next cell, for the members of the groups solved.
+    next: HashMap<u32, u32>,
+}
+
+impl StepCache {
+    /// Robot `id`'s next cell from `snap` if it is a mover (solving its group if no robot of
+    /// this process has yet), `None` if it cannot move now.
+    fn next_cell(
+        &self,
+        graph: &CellGraph,
+        snap: &WorldSnapshot,
+        id: u32,
+        seed: u64,
+    ) -> Option<u32> {
+        let key = snapshot_key(snap, seed);
+        let mut guard = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let solved = match guard.as_mut() {
+            Some(s) if s.key == key => s,
+            _ => {
+                let (movers, blocked) =
+                    gather(graph, snap, SETTLE_FRACTION * graph.cell_size(), seed);
+                guard.insert(Solved {
+                    key,
+                    movers,
+                    blocked,
+                    next: HashMap::new(),
+                })
+            }
+        };
+        if let Some(&n) = solved.next.get(&id) {
+            return Some(n);
+        }
+        let k = solved.movers.iter().position(|m| m.id == id)?;
+        let group = linked(graph, &solved.movers, k);
+        let local: Vec<Mover> = group.iter().map(|&i| solved.movers[i]).collect();
+        let blocked = &solved.blocked;
+        let is_blocked = |c: u32| blocked.contains(&c);
+        let next = Step::new(graph, &local, &is_blocked).solve(None);
+        for (m, n) in local.iter().zip(next) {
+            solved.next.insert(m.id, n.unwrap_or(m.cell));
+        }
+        solved.next.get(&id).copied()
+    }
+}
+
+/// A digest of everything in `snap` the protocol reads (and the seed), to tell one tick's
+/// snapshot from another's.
+fn snapshot_key(snap: &WorldSnapshot, seed: u64) -> u64 {
+    let mut h = mix(seed ^ snap.tick.rotate_left(17) ^ (snap.n_bodies as u64) << 40);
+    for b in snap.bodies() {
+        let p = (b.position[0].to_bits() as u64) << 32 | b.position[1].to_bits() as u64;
+        let g = (b.hold_cell as u64) << 32 | b.nav_priority as u64;
+        h = mix(h ^ p);
+        h = mix(h ^ g ^ (b.status as u64) << 56);
+        h = mix(h ^ b.moves);
+    }
+    h
 }
 
 /// The movers linked to mover `k` through cells at most two moves apart, `k` included.

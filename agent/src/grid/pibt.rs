@@ -229,11 +229,11 @@ mod tests {
     /// Robot `id` on `cell` heading for `goal` (idle if `None`), preferring moves as a robot
     /// of the runtime does.
     fn heading(g: &CellGraph, id: u32, cell: u32, goal: Option<u32>, priority: u32) -> Mover {
-        let field = goal.map(|c| CellField::new(g, c));
+        let mut field = goal.map(|c| CellField::new(g, c));
         Mover {
             id,
             cell,
-            moves: preference(g, cell, field.as_ref(), id as u64),
+            moves: preference(g, cell, field.as_mut(), id as u64),
             priority,
             tie: id as u64,
         }
