@@ -39,6 +39,8 @@ pub struct LorrImport {
     pub single: SingleLocation,
     /// Copy the map beside the scenario instead of referencing it.
     pub copy_map: bool,
+    /// Keep only the first this many agents; `None`: all `teamSize` (at most `MAX_ROBOTS`).
+    pub robots: Option<usize>,
 }
 
 /// What [`lorr`] wrote.
@@ -99,8 +101,14 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
         );
     }
     let defaults = scenario::ScenarioFile::default();
-    let problem = Problem::load(&opts.problem, defaults.map.cell_size_m)?;
+    let problem = Problem::load(&opts.problem, defaults.map.cell_size_m, opts.robots)?;
     let mut notes = Vec::new();
+    if problem.team_size < problem.problem_team_size {
+        notes.push(format!(
+            "robots capped by --robots: the first {} of teamSize {}",
+            problem.team_size, problem.problem_team_size
+        ));
+    }
     let mut pairs = problem.pickup_delivery(opts.single);
     let problem_tasks = problem.tasks.len();
     let dropped_errands: usize = problem

@@ -102,6 +102,27 @@ pub struct RunReport {
     pub leftovers: Vec<PathBuf>,
 }
 
+/// Makes the child get SIGTERM when this process dies (`PR_SET_PDEATHSIG`), even by SIGKILL:
+/// the world then writes its summary and removes the run's shared memory, and agents leave,
+/// instead of playing on without anyone to stop them.
+fn stop_with_parent(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt as _;
+    // SAFETY: getpid is async-signal-safe and runs before the fork.
+    let parent = unsafe { libc::getpid() };
+    // SAFETY: the closure runs in the child between fork and exec and calls only
+    // async-signal-safe functions (prctl, getppid, raise).
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong);
+            // The parent may have died between the fork and the prctl.
+            if libc::getppid() != parent {
+                libc::raise(libc::SIGTERM);
+            }
+            Ok(())
+        });
+    }
+}
+
 /// The command-line flags that must reach every child so all processes see the same scenario.
 pub fn override_args(o: &Overrides) -> Vec<String> {
     let mut a = Vec::new();
@@ -145,6 +166,7 @@ pub fn run(
     let args = override_args(overrides);
 
     let mut world = Command::new(&exe);
+    stop_with_parent(&mut world);
     world
         .arg("world")
         .arg(scenario_path)
@@ -178,7 +200,9 @@ pub fn run(
     let mut agents: Vec<Proc> = Vec::with_capacity(n);
     for id in 0..n {
         let log = File::create(logs.join(format!("agent-{id}.log")))?;
-        let child = Command::new(&exe)
+        let mut agent = Command::new(&exe);
+        stop_with_parent(&mut agent);
+        let child = agent
             .arg("agent")
             .arg(scenario_path)
             .args(["--run-id", &run_id, "--id", &id.to_string()])

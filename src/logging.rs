@@ -38,13 +38,17 @@ pub fn is_routine(line: &str) -> bool {
 struct Stderr;
 
 impl Write for Stderr {
+    /// A log line that cannot be written (stderr closed: the `run` that read it is gone) is
+    /// dropped: tracing-subscriber would report the error with `eprintln!`, which panics on a
+    /// closed stderr, and the process must still finish its episode and clean up.
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        crate::progress::above_bars(|| io::stderr().lock().write_all(buf))?;
+        let _ = crate::progress::above_bars(|| io::stderr().lock().write_all(buf));
         Ok(buf.len())
     }
 
     fn flush(&mut self) -> io::Result<()> {
-        io::stderr().flush()
+        let _ = io::stderr().flush();
+        Ok(())
     }
 }
 

@@ -1,6 +1,7 @@
 //! What several commands share: the scenario flags of `run`, `sim` and the role commands,
 //! seed lists, and the exit code of an episode.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -116,7 +117,11 @@ pub fn finished(outcome: &str) -> ExitCode {
     if outcome == "completed" {
         ExitCode::SUCCESS
     } else {
-        eprintln!("dcmrta: the episode did not complete: {outcome}");
+        // Not eprintln!: a role process whose `run` parent is gone has no stderr to panic on.
+        let _ = writeln!(
+            std::io::stderr(),
+            "dcmrta: the episode did not complete: {outcome}"
+        );
         ExitCode::from(1)
     }
 }

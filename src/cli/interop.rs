@@ -31,6 +31,10 @@ pub enum ImportCmd {
         /// Copy the map beside the scenario as OUT.map instead of referencing it.
         #[arg(long)]
         copy_map: bool,
+        /// Keep only the first N agents (default: all teamSize; at most 1024, the runtime's
+        /// robots).
+        #[arg(long)]
+        robots: Option<usize>,
     },
 }
 
@@ -65,6 +69,7 @@ pub fn import(cmd: ImportCmd) -> anyhow::Result<ExitCode> {
         tasks,
         single,
         copy_map,
+        robots,
     } = cmd;
     let report = crate::import::lorr(&crate::import::LorrImport {
         problem,
@@ -72,6 +77,7 @@ pub fn import(cmd: ImportCmd) -> anyhow::Result<ExitCode> {
         tasks,
         single,
         copy_map,
+        robots,
     })?;
     println!("{}", report.human());
     Ok(ExitCode::SUCCESS)

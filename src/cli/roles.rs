@@ -1,6 +1,7 @@
 //! The two process roles that `run` and `scripts/launch` start: `dcmrta world` and
 //! `dcmrta agent`.
 
+use std::io::Write as _;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -45,8 +46,17 @@ pub struct AgentArgs {
     world_timeout_s: f64,
 }
 
+/// A role process outlives its terminal or its `run` parent long enough to finish cleanly
+/// (summary written, shared memory removed): a write to a closed stderr or stdout then fails
+/// quietly instead of killing the process with SIGPIPE.
+fn survive_closed_pipes() {
+    // SAFETY: SIG_IGN is a valid disposition; no other code of the process handles SIGPIPE.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_IGN) };
+}
+
 /// Plays the episode as the world process.
 pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
+    survive_closed_pipes();
     let (scenario, out) = a.common.load(a.mode)?;
     let report = world::process::run_world(
         &scenario,
@@ -58,12 +68,14 @@ pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
         },
     )?;
     crate::replay::build_or_warn(&out);
-    println!("{}", report.summary.human());
+    // The summary is on disk already; a closed stdout only loses this copy.
+    let _ = writeln!(std::io::stdout(), "{}", report.summary.human());
     Ok(finished(&report.summary.outcome))
 }
 
 /// Drives robot `id` as an agent process; exit code 3 when the world fell silent.
 pub fn agent(a: AgentArgs) -> anyhow::Result<ExitCode> {
+    survive_closed_pipes();
     let (scenario, _) = a.common.load(a.mode)?;
     let f = &scenario.file;
     let policy = attention::build(&f.policy.name, f.policy.weights_path())?;

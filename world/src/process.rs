@@ -11,6 +11,7 @@
 //! [`PidWatch`] epoll fd (an agent process died), with the tick deadline as timeout. It never
 //! busy-polls, and a dead agent is noticed the moment it dies.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -279,7 +280,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             log.record(&world);
             if opts.progress_lines && last_line.elapsed() >= PROGRESS_LINE_PERIOD {
                 let p = EpisodeProgress::of(&world, started.elapsed().as_secs_f64());
-                eprintln!("{}", p.line());
+                // `run` reads these; if it is gone the episode goes on to its summary.
+                let _ = writeln!(std::io::stderr(), "{}", p.line());
                 last_line = Instant::now();
             }
             if let Some(every) = opts.progress_every_s

@@ -59,8 +59,10 @@ pub struct Problem {
     pub map_path: PathBuf,
     /// The map.
     pub map: GridMap,
-    /// `teamSize`: robots in the problem.
+    /// The robots imported: `teamSize`, or fewer when capped ([`Problem::load`]).
     pub team_size: usize,
+    /// `teamSize` as the problem file gives it.
+    pub problem_team_size: usize,
     /// `numTasksReveal`: the revealed task pool is `numTasksReveal × teamSize` tasks.
     pub num_tasks_reveal: f64,
     /// Start cells of the first `teamSize` agents.
@@ -119,7 +121,7 @@ impl From<MapError> for LorrError {
 impl Problem {
     /// Loads the problem at `path` with its map, agents and tasks; `cell_size_m` is the map's
     /// cell edge (metres, > 0), which only matters to the map this returns.
-    pub fn load(path: &Path, cell_size_m: f32) -> Result<Self, LorrError> {
+    pub fn load(path: &Path, cell_size_m: f32, robots: Option<usize>) -> Result<Self, LorrError> {
         const KIND: &str = "lorr problem";
         let text = FileError::read(KIND, path)?;
         let json: ProblemJson = serde_json::from_str(&text).map_err(|e| {
@@ -130,16 +132,24 @@ impl Problem {
                 .to_owned();
             FileError::at(KIND, path, e.line(), None, message)
         })?;
-        if json.team_size == 0 || json.team_size > ipc_schema::MAX_ROBOTS {
+        let team = robots.map_or(json.team_size, |n| n.min(json.team_size));
+        if team == 0 || team > ipc_schema::MAX_ROBOTS {
+            let hint = if robots.is_none() && json.team_size > ipc_schema::MAX_ROBOTS {
+                format!(
+                    "; keep the first N agents with --robots N (N <= {})",
+                    ipc_schema::MAX_ROBOTS
+                )
+            } else {
+                String::new()
+            };
             return Err(FileError::at(
                 KIND,
                 path,
                 0,
-                Some("teamSize"),
+                Some(if robots.is_some() { "--robots" } else { "teamSize" }),
                 format!(
-                    "must be in 1..={} (the runtime's robots), got {}",
+                    "must be in 1..={} (the runtime's robots), got {team}{hint}",
                     ipc_schema::MAX_ROBOTS,
-                    json.team_size
                 ),
             )
             .into());
@@ -169,7 +179,7 @@ impl Problem {
         };
 
         let agent_lines = counted_lines("lorr agents", &agent_path)?;
-        if agent_lines.len() < json.team_size {
+        if agent_lines.len() < team {
             return Err(FileError::at(
                 "lorr agents",
                 &agent_path,
@@ -179,14 +189,14 @@ impl Problem {
                     "has {} agents, teamSize in {} is {}",
                     agent_lines.len(),
                     path.display(),
-                    json.team_size
+                    team
                 ),
             )
             .into());
         }
-        let mut starts = Vec::with_capacity(json.team_size);
+        let mut starts = Vec::with_capacity(team);
         let mut taken = vec![0usize; map.width * map.height];
-        for (n, line) in &agent_lines[..json.team_size] {
+        for (n, line) in &agent_lines[..team] {
             let token = line.split(',').next().unwrap_or("").trim();
             let cell = locator.cell("lorr agents", &agent_path, *n, token)?;
             let idx = cell.1 * map.width + cell.0;
@@ -230,7 +240,8 @@ impl Problem {
             path: path.to_path_buf(),
             map_path,
             map,
-            team_size: json.team_size,
+            team_size: team,
+            problem_team_size: json.team_size,
             num_tasks_reveal: json.num_tasks_reveal,
             starts,
             agent_path,
@@ -386,7 +397,7 @@ mod tests {
     fn locations_are_row_major_and_errands_map_first_to_last() {
         let d = scratch("2024");
         let p = problem(&d, 2, "3\n0\n14\n5\n", "# 2024\n3\n1,13\n10,11,4\n6\n");
-        let pr = Problem::load(&p, 0.5).unwrap();
+        let pr = Problem::load(&p, 0.5, None).unwrap();
         assert_eq!(pr.starts, vec![(0, 0), (4, 2)]);
         assert_eq!(pr.tasks[1].errands, vec![(0, 2), (1, 2), (4, 0)]);
         assert_eq!(pr.tasks[1].line, 4);
@@ -396,13 +407,18 @@ mod tests {
             pr.pickup_delivery(SingleLocation::Visit),
             vec![((1, 0), (3, 2)), ((0, 2), (4, 0)), ((1, 1), (1, 1))]
         );
+        // --robots keeps the first agents, and the revealed pool shrinks with the team.
+        let capped = Problem::load(&p, 0.5, Some(1)).unwrap();
+        assert_eq!(capped.starts, vec![(0, 0)]);
+        assert_eq!((capped.team_size, capped.problem_team_size), (1, 2));
+        assert_eq!(capped.revealed_tasks(), 2);
     }
 
     #[test]
     fn single_location_tasks_visit_or_pair() {
         let d = scratch("2023");
         let p = problem(&d, 1, "1\n0\n", "3\n1\n13\n4\n");
-        let pr = Problem::load(&p, 0.5).unwrap();
+        let pr = Problem::load(&p, 0.5, None).unwrap();
         assert!(pr.single_location_tasks());
         assert_eq!(
             pr.pickup_delivery(SingleLocation::Visit),
@@ -419,7 +435,7 @@ mod tests {
         let d = scratch("errors");
         let load = |team, agents: &str, tasks: &str| {
             let p = problem(&d, team, agents, tasks);
-            Problem::load(&p, 0.5).unwrap_err().to_string()
+            Problem::load(&p, 0.5, None).unwrap_err().to_string()
         };
         let e = load(1, "1\n7\n", "1\n0\n");
         assert!(
@@ -448,12 +464,14 @@ mod tests {
             e.contains("p.json: field `teamSize`: must be in 1..=1024"),
             "{e}"
         );
+        let e = load(2000, "1\n0\n", "1\n0\n");
+        assert!(e.contains("got 2000; keep the first N agents with --robots N"), "{e}");
         std::fs::write(
             d.join("bad.json"),
             "{\"mapFile\": \"m\",\n \"teamSize\": \"x\"}",
         )
         .unwrap();
-        let e = Problem::load(&d.join("bad.json"), 0.5)
+        let e = Problem::load(&d.join("bad.json"), 0.5, None)
             .unwrap_err()
             .to_string();
         assert!(
