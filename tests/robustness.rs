@@ -213,8 +213,11 @@ fn children_of(parent: u32) -> Vec<u32> {
 
 /// Whether process `pid` still runs (exists and is not a zombie).
 fn running(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .is_ok_and(|s| !s[s.rfind(')').map_or(0, |i| i + 1)..].trim_start().starts_with('Z'))
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+        !s[s.rfind(')').map_or(0, |i| i + 1)..]
+            .trim_start()
+            .starts_with('Z')
+    })
 }
 
 /// `run` killed by SIGKILL mid-episode: the kernel sends its world and agents SIGTERM
@@ -241,7 +244,11 @@ fn killing_the_run_parent_stops_every_child_and_leaves_nothing() {
         if c.len() == 7 {
             break c;
         }
-        assert!(started.elapsed() < WATCHDOG, "run started {} of 7 children", c.len());
+        assert!(
+            started.elapsed() < WATCHDOG,
+            "run started {} of 7 children",
+            c.len()
+        );
         std::thread::sleep(Duration::from_millis(50));
     };
     let run_id = std::fs::read_to_string(format!("/proc/{}/cmdline", children[0]))

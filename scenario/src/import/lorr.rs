@@ -146,7 +146,11 @@ impl Problem {
                 KIND,
                 path,
                 0,
-                Some(if robots.is_some() { "--robots" } else { "teamSize" }),
+                Some(if robots.is_some() {
+                    "--robots"
+                } else {
+                    "teamSize"
+                }),
                 format!(
                     "must be in 1..={} (the runtime's robots), got {team}{hint}",
                     ipc_schema::MAX_ROBOTS,
@@ -465,7 +469,10 @@ mod tests {
             "{e}"
         );
         let e = load(2000, "1\n0\n", "1\n0\n");
-        assert!(e.contains("got 2000; keep the first N agents with --robots N"), "{e}");
+        assert!(
+            e.contains("got 2000; keep the first N agents with --robots N"),
+            "{e}"
+        );
         std::fs::write(
             d.join("bad.json"),
             "{\"mapFile\": \"m\",\n \"teamSize\": \"x\"}",
