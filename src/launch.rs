@@ -162,7 +162,9 @@ pub fn run(
     let space = RunSpace::new(&run_id).map_err(|e| anyhow::anyhow!("{e}"))?;
     let exe = std::env::current_exe().context("cannot find the dcmrta executable")?;
     let logs = out.join("logs");
-    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    // Before any process starts: an episode is not run to its end only to find that its
+    // results cannot be kept.
+    world::results::check_writable(&logs).context("--out")?;
     let args = override_args(overrides);
 
     let mut world = Command::new(&exe);

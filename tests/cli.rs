@@ -181,3 +181,25 @@ fn sim_writes_every_result_file_with_seed_and_scenario() {
         "{stdout}"
     );
 }
+
+/// An `--out` that cannot take files is refused before the episode, naming the path.
+#[test]
+fn an_unwritable_out_is_refused_before_the_episode() {
+    for cmd in ["sim", "run"] {
+        let mut c = dcmrta();
+        c.args([
+            cmd,
+            "scenarios/quick.toml",
+            "--quiet",
+            "--out",
+            "/proc/1/dcmrta-out",
+        ]);
+        let out = run_watched(c, Duration::from_secs(120));
+        assert_eq!(out.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--out: cannot write /proc/1/dcmrta-out"),
+            "{cmd}: {err}"
+        );
+    }
+}

@@ -66,6 +66,15 @@ pub enum Error {
         /// candle's reason.
         source: candle_core::Error,
     },
+    /// The tensor `tensor` of the weights file at `path` holds NaN or infinite values.
+    NonFinite {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name in the file.
+        tensor: String,
+        /// How many of its values are not finite.
+        values: usize,
+    },
     /// The variable `name` of the weights file at `path` is not one number.
     NotAScalar {
         /// The weights file.
@@ -176,6 +185,15 @@ impl fmt::Display for Error {
                 write!(f, "{}: no variable {name}", path.display())
             }
             Self::Variable { path, name, .. } => write!(f, "{}: {name}", path.display()),
+            Self::NonFinite {
+                path,
+                tensor,
+                values,
+            } => write!(
+                f,
+                "{}: tensor {tensor} has {values} NaN or infinite values",
+                path.display()
+            ),
             Self::NotAScalar { path, name, values } => write!(
                 f,
                 "{}: {name} has {values} values, expected 1",
@@ -215,6 +233,7 @@ impl std::error::Error for Error {
             Self::ConfigValue { .. }
             | Self::NoWaitSlot { .. }
             | Self::MissingVariable { .. }
+            | Self::NonFinite { .. }
             | Self::NotAScalar { .. }
             | Self::SameFleetSize { .. }
             | Self::BadReach { .. }

@@ -58,6 +58,7 @@ fn survive_closed_pipes() {
 pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
     survive_closed_pipes();
     let (scenario, out) = a.common.load(a.mode)?;
+    world::results::check_writable(&out).context("--out")?;
     let report = world::process::run_world(
         &scenario,
         &world::process::WorldOptions {

@@ -27,6 +27,7 @@ pub fn command(a: SimArgs) -> anyhow::Result<ExitCode> {
         return goals(&common, threads as usize, &text);
     }
     let (scenario, out) = common.load(None)?;
+    world::results::check_writable(&out).context("--out")?;
     let (world, summary) = crate::sim::simulate_logged(&scenario, common.progress(), Some(&out))?;
     world::results::write_all(&out, &world, &summary)?;
     crate::replay::build_or_warn(&out);

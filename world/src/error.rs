@@ -10,7 +10,6 @@
 
 use std::fmt;
 use std::io;
-use std::path::PathBuf;
 
 use iceoryx2::port::ReceiveError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
@@ -64,12 +63,10 @@ pub enum Error {
         /// `sim.join_timeout_s`.
         timeout_s: f64,
     },
-    /// Writing the result files into `dir` failed.
+    /// Writing a result file failed.
     WriteResults {
-        /// The results folder.
-        dir: PathBuf,
-        /// The system's reason.
-        source: io::Error,
+        /// The file that could not be written, and why.
+        source: crate::results::WriteError,
     },
 }
 
@@ -94,9 +91,7 @@ impl fmt::Display for Error {
                 f,
                 "only {joined} of {needed} agents joined within sim.join_timeout_s = {timeout_s} s"
             ),
-            Self::WriteResults { dir, .. } => {
-                write!(f, "cannot write the result files into {}", dir.display())
-            }
+            Self::WriteResults { source } => write!(f, "result files: {source}"),
         }
     }
 }
@@ -108,7 +103,8 @@ impl std::error::Error for Error {
             // this message already is).
             Self::Transport(e) => e.source(),
             Self::NoRoom(e) => e.source(),
-            Self::PidWatch { source } | Self::WriteResults { source, .. } => Some(source),
+            Self::PidWatch { source } => Some(source),
+            Self::WriteResults { source } => Some(&source.source),
             Self::CreateWaitSet { source } => Some(source),
             Self::Attach { source, .. } => Some(source),
             Self::Wait { source } => Some(source),
@@ -141,6 +137,7 @@ mod tests {
     use std::error::Error as _;
 
     use super::*;
+    use std::path::PathBuf;
 
     /// The whole chain as `main` prints it (`anyhow`'s `{:#}`).
     fn chain(e: impl std::error::Error + Send + Sync + 'static) -> String {
@@ -151,12 +148,14 @@ mod tests {
     fn each_cause_is_printed_once() {
         let io_text = io::Error::from(io::ErrorKind::PermissionDenied).to_string();
         let e = Error::WriteResults {
-            dir: PathBuf::from("/x/out"),
-            source: io::Error::from(io::ErrorKind::PermissionDenied),
+            source: crate::results::WriteError {
+                path: PathBuf::from("/x/out/summary.json"),
+                source: io::Error::from(io::ErrorKind::PermissionDenied),
+            },
         };
         assert_eq!(
             chain(e),
-            format!("cannot write the result files into /x/out: {io_text}")
+            format!("result files: cannot write /x/out/summary.json: {io_text}")
         );
 
         // Transparent: the transport error's message, then its cause, once each.

@@ -356,10 +356,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             let _ = wait(JOIN_PERIOD)?;
         }
     }
-    write_all(&opts.out, &world, &summary).map_err(|source| Error::WriteResults {
-        dir: opts.out.clone(),
-        source,
-    })?;
+    write_all(&opts.out, &world, &summary).map_err(|source| Error::WriteResults { source })?;
     tracing::info!(out = %opts.out.display(), "result files written");
     if notify_mismatches > 0 {
         tracing::warn!(

@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 use std::io;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -275,12 +275,108 @@ pub fn positions_csv(world: &World) -> String {
     s
 }
 
-/// Writes `summary.json`, `tasks.csv` and `positions.csv` into `dir` (created if missing).
-pub fn write_all(dir: &Path, world: &World, summary: &Summary) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let json = serde_json::to_string_pretty(summary).map_err(io::Error::other)?;
-    std::fs::write(dir.join("summary.json"), json + "\n")?;
-    std::fs::write(dir.join("tasks.csv"), tasks_csv(world))?;
-    std::fs::write(dir.join("positions.csv"), positions_csv(world))?;
+/// A result file that could not be written.
+#[derive(Debug)]
+pub struct WriteError {
+    /// The file (or folder) at fault.
+    pub path: PathBuf,
+    /// The system's reason.
+    pub source: io::Error,
+}
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write {}", self.path.display())
+    }
+}
+
+impl std::error::Error for WriteError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
+}
+
+/// Writes `bytes` to `path` as a whole or not at all: into a temporary file beside it, then
+/// renamed over it, so a full or read-only disk never leaves a truncated result behind.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(
+        ".{}.{}.tmp",
+        name.unwrap_or_default(),
+        std::process::id()
+    ));
+    let fail = |source| WriteError {
+        path: path.to_path_buf(),
+        source,
+    };
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        use std::io::Write as _;
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(fail(e));
+    }
     Ok(())
+}
+
+/// Writes `summary.json`, `tasks.csv` and `positions.csv` into `dir` (created if missing),
+/// each atomically ([`write_atomically`]).
+pub fn write_all(dir: &Path, world: &World, summary: &Summary) -> Result<(), WriteError> {
+    std::fs::create_dir_all(dir).map_err(|source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let json = serde_json::to_string_pretty(summary).expect("a summary serializes");
+    write_atomically(&dir.join("summary.json"), (json + "\n").as_bytes())?;
+    write_atomically(&dir.join("tasks.csv"), tasks_csv(world).as_bytes())?;
+    write_atomically(&dir.join("positions.csv"), positions_csv(world).as_bytes())?;
+    Ok(())
+}
+
+/// Checks before an episode that `dir` (created if missing) takes files: an episode is not run
+/// to its end only to find that its results cannot be kept.
+pub fn check_writable(dir: &Path) -> Result<(), WriteError> {
+    std::fs::create_dir_all(dir).map_err(|source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let probe = dir.join(format!(".write-check.{}", std::process::id()));
+    write_atomically(&probe, b"ok").map_err(|e| WriteError {
+        path: dir.to_path_buf(),
+        source: e.source,
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_atomic_write_replaces_the_file_whole_or_leaves_it_alone() {
+        let dir = std::env::temp_dir().join(format!("dcmrta-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.json");
+        write_atomically(&path, b"first").unwrap();
+        write_atomically(&path, b"second").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        // A folder in the way of the rename: the write fails naming the file, the old content
+        // stays, no temporary file is left.
+        let blocked = dir.join("blocked");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let e = write_atomically(&blocked, b"x").unwrap_err();
+        assert_eq!(e.path, blocked);
+        assert!(e.to_string().contains("cannot write"), "{e}");
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(!names.iter().any(|n| n.ends_with(".tmp")), "{names:?}");
+        assert!(check_writable(&dir.join("new")).is_ok());
+        assert!(check_writable(Path::new("/proc/1/dcmrta-out")).is_err());
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -64,6 +64,37 @@ pub const SHIPPED_CONFIG: &str = include_str!("../../../models/attention.json");
 /// The index of the wait slot in a decision (see [`AttentionModel::choices`]).
 pub const WAIT: usize = usize::MAX;
 
+/// Refuses a weights file with a NaN or infinite value, naming the first such tensor (by name
+/// order): such a network would give NaN scores and choose arbitrarily.
+fn check_finite(weights: &Path) -> std::result::Result<(), Error> {
+    let tensors =
+        candle_core::safetensors::load(weights, &Device::Cpu).map_err(|source| Error::Weights {
+            path: weights.to_path_buf(),
+            source,
+        })?;
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    for name in names {
+        let values = tensors[name]
+            .to_dtype(DType::F32)
+            .and_then(|t| t.flatten_all())
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(|source| Error::Weights {
+                path: weights.to_path_buf(),
+                source,
+            })?;
+        let bad = values.iter().filter(|v| !v.is_finite()).count();
+        if bad > 0 {
+            return Err(Error::NonFinite {
+                path: weights.to_path_buf(),
+                tensor: name.clone(),
+                values: bad,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The config file that belongs to a weights file: `NAME.json` beside `NAME.safetensors`.
 pub fn config_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
@@ -202,7 +233,9 @@ impl AttentionModel {
         let vb =
             unsafe { VarBuilder::from_mmaped_safetensors(&[weights], DType::F32, &Device::Cpu) }
                 .map_err(in_weights)?;
-        Self::new(&cfg, vb).map_err(in_weights)
+        let model = Self::new(&cfg, vb).map_err(in_weights)?;
+        check_finite(weights)?;
+        Ok(model)
     }
 
     /// Saves the variables of `varmap` to `weights` and `cfg` to the config path beside it.

@@ -175,6 +175,32 @@ fn same_seed_same_weights_and_save_load_round_trip() {
 }
 
 #[test]
+fn weights_with_nan_are_refused_naming_the_tensor() {
+    let cfg = small_cfg();
+    let (vm, _) = AttentionModel::init(&cfg, 42).unwrap();
+    let dir = std::env::temp_dir().join(format!("dcmrta-nan-{}", std::process::id()));
+    let path = dir.join("m.safetensors");
+    AttentionModel::save(&vm, &cfg, &path).unwrap();
+    let mut tensors = candle_core::safetensors::load(&path, &Device::Cpu).unwrap();
+    let name = tensors.keys().min().unwrap().clone();
+    let shape = tensors[&name].shape().clone();
+    let mut values = vec![0.5f32; shape.elem_count()];
+    values[0] = f32::NAN;
+    values[1] = f32::INFINITY;
+    tensors.insert(
+        name.clone(),
+        Tensor::from_vec(values, shape, &Device::Cpu).unwrap(),
+    );
+    candle_core::safetensors::save(&tensors, &path).unwrap();
+    let e = AttentionModel::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains(&format!("tensor {name} has 2 NaN or infinite values")),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn bad_config_and_missing_files_are_named() {
     let e = AttentionModel::load(Path::new("/nonexistent/w.safetensors")).unwrap_err();
     assert!(e.to_string().contains("/nonexistent/w.json"), "{e}");
