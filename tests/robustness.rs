@@ -278,6 +278,83 @@ fn killing_the_run_parent_stops_every_child_and_leaves_nothing() {
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }
 
+/// An agent stopped (SIGSTOP) for 10 s in a realtime episode: the command watchdog brakes its
+/// robot, the others treat it as an obstacle; then the world stopped for 5 s skips the ticks it
+/// missed instead of bursting through them. Neither causes a contact.
+#[test]
+fn a_stopped_agent_brakes_and_a_stopped_world_skips_ticks_without_contacts() {
+    let dir = scratch("sigstop");
+    let scn = dir.join("scenario.toml");
+    std::fs::write(
+        &scn,
+        format!(
+            "name = \"sigstop\"\nseed = 5\n[map]\npath = \"{}\"\n[robots]\ncount = 10\n\
+             [navigation]\nmode = \"grid\"\n[tasks]\ncount = 400\ngenerator = \"uniform\"\n\
+             [sim]\nmode = \"realtime\"\nmax_time_s = 3000.0\n",
+            repo("maps/narrow-rooms.map").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let mut parent = dcmrta()
+        .arg("run")
+        .arg(&scn)
+        .args(["--quiet", "--out"])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let children = loop {
+        let c = children_of(parent.id());
+        if c.len() == 11 {
+            break c;
+        }
+        assert!(
+            started.elapsed() < WATCHDOG,
+            "run started {} of 11 children",
+            c.len()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let role = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/cmdline"))
+            .unwrap_or_default()
+            .split('\0')
+            .nth(1)
+            .unwrap_or("")
+            .to_owned()
+    };
+    let world = *children.iter().find(|&&p| role(p) == "world").unwrap();
+    let agent = *children.iter().find(|&&p| role(p) == "agent").unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    kill(agent, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(10));
+    kill(agent, libc::SIGCONT);
+    std::thread::sleep(Duration::from_secs(1));
+    kill(world, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(5));
+    kill(world, libc::SIGCONT);
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(parent.try_wait().unwrap().is_none(), "run ended early");
+    kill(parent.id(), libc::SIGTERM);
+    let waited = Instant::now();
+    while parent.try_wait().unwrap().is_none() {
+        assert!(waited.elapsed() < WATCHDOG, "run did not stop");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "interrupted", "{s}");
+    assert_eq!(s["collisions_agent_agent"], 0, "{s}");
+    assert_eq!(s["collisions_agent_obstacle"], 0, "{s}");
+    // 10 s of a stopped agent at 4 ticks/s, and the world's 5 s stall skipped, not replayed.
+    assert!(s["deadline_misses"].as_u64().unwrap() >= 30, "{s}");
+    assert!(s["ticks_skipped"].as_u64().unwrap() >= 12, "{s}");
+    assert_eq!(s["robots_failed"], 0, "{s}");
+}
+
 #[test]
 fn agents_joining_mid_run_take_and_deliver_tasks() {
     let dir = scratch("join");

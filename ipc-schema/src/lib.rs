@@ -39,6 +39,11 @@ pub const NO_TASK: u32 = u32::MAX;
 /// "No robot" in robot-id fields.
 pub const NO_ROBOT: u32 = u32::MAX;
 
+/// [`Body::flags`]: the robot's agent missed its last answer, so the world moves the robot on
+/// its own (the last command, or braking once `sim.command_timeout_s` passed) and what the robot
+/// last published of its intent is stale.
+pub const BODY_STALE: u8 = 1;
+
 /// "No cell" in map-cell fields (a robot that is not on the grid protocol).
 pub const NO_CELL: u32 = u32::MAX;
 
@@ -194,8 +199,10 @@ pub struct Body {
     pub id: u32,
     /// [`BodyStatus`] booked by the world.
     pub status: u8,
+    /// Bits the world sets: [`BODY_STALE`].
+    pub flags: u8,
     /// Reserved, zero.
-    pub reserved: [u8; 3],
+    pub reserved: [u8; 2],
     /// Centre; metres, world frame.
     pub position: [f32; 2],
     /// Velocity integrated in the last tick; m/s, world frame.
@@ -227,7 +234,8 @@ impl Default for Body {
         Self {
             id: NO_ROBOT,
             status: BodyStatus::Waiting as u8,
-            reserved: [0; 3],
+            flags: 0,
+            reserved: [0; 2],
             position: [0.0; 2],
             velocity: [0.0; 2],
             radius: 0.0,

@@ -74,6 +74,8 @@ pub struct Metrics {
     pub max_obstacle_penetration_m: f32,
     /// Agent answers that missed their tick's deadline.
     pub deadline_misses: u64,
+    /// Realtime ticks the world skipped after it was stalled for more than a period.
+    pub ticks_skipped: u64,
     /// Violations by kind, in [`Violation::ALL`] order.
     pub violations: [u64; Violation::ALL.len()],
     /// Robots that failed during the run.
@@ -99,6 +101,7 @@ impl Default for Metrics {
             min_separation_m: f32::INFINITY,
             max_obstacle_penetration_m: 0.0,
             deadline_misses: 0,
+            ticks_skipped: 0,
             violations: [0; Violation::ALL.len()],
             robots_failed: 0,
             tasks_reopened: 0,

@@ -199,6 +199,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         let mut last_progress = Instant::now();
         let mut last_line = Instant::now();
         let mut interrupted = false;
+        // Realtime ticks skipped after stalls: the schedule moves on by as many periods.
+        let mut skipped: u64 = 0;
         loop {
             let tick_start = Instant::now();
             // Read before the publish: every answer to this snapshot is counted after it (what
@@ -215,7 +217,20 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             // stepping and publishing never accumulates into drift.
             let deadline = match f.sim.mode {
                 Mode::Lockstep => tick_start + deadline_len,
-                Mode::Realtime => started + period.mul_f64((world.tick() + 1) as f64),
+                Mode::Realtime => {
+                    let tick = world.tick();
+                    let due = |skipped: u64| started + period.mul_f64((tick + 1 + skipped) as f64);
+                    // A world that was stalled (stopped, starved of CPU) more than a period
+                    // skips the ticks it missed, counted, instead of bursting through them
+                    // with no time for the agents to answer.
+                    let late = tick_start.saturating_duration_since(due(skipped));
+                    if late > period {
+                        let k = (late.as_secs_f64() / period.as_secs_f64()).floor() as u64;
+                        skipped += k;
+                        world.skip_ticks(k);
+                    }
+                    due(skipped)
+                }
             };
             let lockstep = f.sim.mode == Mode::Lockstep;
             // Draining the state shards scans every publisher connection per sample, so it is

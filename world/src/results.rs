@@ -99,6 +99,10 @@ pub struct Summary {
     pub stalled_robot_s: f64,
     /// Agent answers that missed their deadline.
     pub deadline_misses: u64,
+    /// Realtime ticks skipped after the world was stalled. Absent (0) in summaries written
+    /// before it existed.
+    #[serde(default)]
+    pub ticks_skipped: u64,
     /// Violations by kind.
     pub violations: std::collections::BTreeMap<String, u64>,
     /// Robots that failed.
@@ -158,6 +162,7 @@ impl Summary {
             max_stall_s: m.max_stall_s,
             stalled_robot_s: m.stalled_robot_s,
             deadline_misses: m.deadline_misses,
+            ticks_skipped: m.ticks_skipped,
             violations: Violation::ALL
                 .iter()
                 .map(|v| (v.name().to_string(), m.violations[*v as usize]))
@@ -230,6 +235,9 @@ impl Summary {
             violations,
             self.robots_failed
         );
+        if self.ticks_skipped > 0 {
+            let _ = write!(s, ", {} ticks skipped", self.ticks_skipped);
+        }
         s
     }
 }

@@ -45,7 +45,8 @@ impl World {
             *b = Body {
                 id: id as u32,
                 status: r.status as u8,
-                reserved: [0; 3],
+                flags: if r.stale { ipc_schema::BODY_STALE } else { 0 },
+                reserved: [0; 2],
                 position: r.position.into(),
                 velocity: r.velocity.into(),
                 radius: r.radius,

@@ -31,13 +31,16 @@ use std::sync::Mutex;
 
 use allocator::rng::mix;
 use glam::Vec2;
-use ipc_schema::{Body, BodyStatus, NO_CELL, WorldSnapshot};
+use ipc_schema::{BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
 pub use graph::{CellField, CellGraph, MOVES, Move, pack_moves, unpack_moves};
 use pibt::{Mover, Step};
 
 /// A robot within this fraction of a cell of its held cell's centre has arrived there.
 pub const SETTLE_FRACTION: f32 = 0.05;
+
+/// A body within this fraction of a cell of a cell's centre stands in it ([`someone_at`]).
+pub const OCCUPIED_FRACTION: f32 = 0.35;
 
 /// Whether robots of `radius_m` on cells of `cell_size_m` keep clear of each other under the
 /// protocol alone: diagonal neighbours' centres (`cell/√2` apart) must be farther apart than
@@ -104,12 +107,29 @@ impl GridNav {
             self.field = goal_cell.map(|g| CellField::new(graph, g));
             self.goal_since = snap.tick;
         }
+        let mut stop = false;
         let hold = match cache.next_cell(graph, snap, me.id, seed) {
             Some(next) => next,
-            None => match me.hold_cell {
-                c if graph.is_free(c) => c,
-                _ => graph.cell_at(pos).unwrap_or(NO_CELL),
-            },
+            None => {
+                let hold = match me.hold_cell {
+                    c if graph.is_free(c) => c,
+                    _ => graph.cell_at(pos).unwrap_or(NO_CELL),
+                };
+                // A robot standing in the cell we drive to did not do its part of the step
+                // (its agent stalled, or it was stopped): back to the cell we are in if that
+                // is clear, else stop where we are.
+                if hold != NO_CELL && someone_at(graph, snap, me.id, hold) {
+                    match graph.cell_at(pos) {
+                        Some(c) if c != hold && !someone_at(graph, snap, me.id, c) => c,
+                        _ => {
+                            stop = true;
+                            hold
+                        }
+                    }
+                } else {
+                    hold
+                }
+            }
         };
         let priority = match goal_cell {
             Some(g) if g != hold => {
@@ -130,7 +150,7 @@ impl GridNav {
                 mix(tie(seed, me.id) ^ mix(snap.tick)),
             )),
         };
-        if hold == NO_CELL {
+        if hold == NO_CELL || stop {
             pos
         } else {
             graph.center(hold)
@@ -179,6 +199,23 @@ pub fn preference(
     keyed.map(|(_, m)| m)
 }
 
+/// Whether a body other than robot `me` stands in `cell`: its centre within
+/// [`OCCUPIED_FRACTION`] of a cell of the cell's centre (a robot leaving the cell in step is
+/// half a cell out by the next tick).
+fn someone_at(graph: &CellGraph, snap: &WorldSnapshot, me: u32, cell: u32) -> bool {
+    let c = graph.center(cell);
+    let r = OCCUPIED_FRACTION * graph.cell_size();
+    let bodies = snap.bodies();
+    let mut found = false;
+    snap.for_each_near(c.into(), r, |id| {
+        found |= id != me
+            && bodies
+                .get(id as usize)
+                .is_some_and(|b| Vec2::from(b.position).distance(c) <= r);
+    });
+    found
+}
+
 /// Every robot that can move now (distinct cells) and the cells blocked by every other body.
 /// All of the snapshot is read, not just the sensing radius: a robot's group (see [`linked`])
 /// may reach beyond it, and every member must see all of it to get the same answer.
@@ -204,7 +241,9 @@ fn gather(
             continue;
         }
         let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+        // A robot whose agent missed its answer did not publish an intent for this step.
         let settled = active
+            && b.flags & BODY_STALE == 0
             && graph.is_free(b.hold_cell)
             && p.distance(graph.center(b.hold_cell)) <= settle
             && !on.contains(&b.hold_cell);

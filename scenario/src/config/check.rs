@@ -91,6 +91,20 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
         " s",
     )?;
     within("sim.realtime_factor", f.sim.realtime_factor, 1e-3, 1e3, "")?;
+    within(
+        "robots.max_decel_mps2",
+        f.robots.max_decel_mps2 as f64,
+        1e-3,
+        1e3,
+        " m/s²",
+    )?;
+    if !(f.sim.command_timeout_s.is_finite() && (0.0..=60.0).contains(&f.sim.command_timeout_s)) {
+        return Err(invalid(
+            path,
+            "sim.command_timeout_s",
+            format!("must be in 0..=60 s, got {}", f.sim.command_timeout_s),
+        ));
+    }
     if f.sim.min_agents > f.robots.count {
         return Err(invalid(
             path,

@@ -52,6 +52,9 @@ pub struct RobotsSection {
     pub radius_m: f32,
     /// Max speed; m/s, > 0. Paper: 1.
     pub max_speed_mps: f32,
+    /// How hard the world brakes a robot whose agent fell silent (`sim.command_timeout_s`);
+    /// m/s², > 0. Default 4: a robot at 1 m/s stops within one 0.25 s tick.
+    pub max_decel_mps2: f32,
     /// Robots farther than this are not perceived (ORCA's neighbour distance); metres, > 0.
     /// Paper: 7.5.
     pub sensing_radius_m: f32,
@@ -159,6 +162,10 @@ pub struct SimSection {
     /// Realtime mode only: simulated seconds per wall-clock second (the wall period of a tick
     /// is `dt_s / realtime_factor`); > 0. 1 is real time.
     pub realtime_factor: f64,
+    /// The command watchdog: a robot whose agent has not answered for longer than this keeps
+    /// its last command no more and brakes at `robots.max_decel_mps2` to a stop (each miss is
+    /// counted in `deadline_misses`); seconds, 0..=60. 0: brake at the first late answer.
+    pub command_timeout_s: f64,
 }
 
 /// How tasks are drawn.
@@ -264,6 +271,7 @@ impl Default for RobotsSection {
             count: 10,
             radius_m: 0.125,
             max_speed_mps: 1.0,
+            max_decel_mps2: 4.0,
             sensing_radius_m: 7.5,
             scen: PathBuf::new(),
         }
@@ -292,6 +300,7 @@ impl Default for SimSection {
             join_timeout_s: 60.0,
             min_agents: 0,
             realtime_factor: 1.0,
+            command_timeout_s: 0.0,
         }
     }
 }

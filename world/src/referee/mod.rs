@@ -119,6 +119,8 @@ impl World {
                 claim: None,
                 busy_s: 0.0,
                 intent: GridIntent::default(),
+                stale: false,
+                silent_s: 0.0,
                 pid: 0,
                 dead_pid: 0,
                 spawn: p,
@@ -263,6 +265,12 @@ impl World {
     /// Records a violation found by the host (e.g. a message from a foreign publisher).
     pub fn record_violation(&mut self, v: Violation) {
         self.metrics.violation(v);
+    }
+
+    /// Counts `k` realtime ticks skipped after a stall (`metrics.ticks_skipped`); the
+    /// simulation itself does not advance for them.
+    pub fn skip_ticks(&mut self, k: u64) {
+        self.metrics.ticks_skipped += k;
     }
 
     /// Marks robot `id` failed (its process died): its task is re-opened and its body stays as an

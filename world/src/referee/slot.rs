@@ -48,6 +48,10 @@ pub struct RobotSlot {
     pub busy_s: f32,
     /// The robot's relayed grid-navigation intent (`hold_cell`, `nav_priority`, `moves`).
     pub intent: GridIntent,
+    /// Whether its agent missed the last answer (relayed as [`ipc_schema::BODY_STALE`]).
+    pub stale: bool,
+    /// How long its agent has not answered; seconds (0 after each answer).
+    pub silent_s: f64,
     /// Registered process id (0: none, e.g. in-process robots).
     pub pid: u32,
     /// The process id it had when it failed (0: none): that process's last messages, still

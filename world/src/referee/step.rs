@@ -32,10 +32,20 @@ impl World {
                 continue;
             }
             let Some(msg) = self.answers[id].take() else {
-                // Soft deadline: keep the last command.
+                // Soft deadline: keep the last command for up to `command_timeout_s`, then the
+                // command watchdog brakes the robot to a stop.
                 self.metrics.deadline_misses += 1;
+                slot.stale = true;
+                slot.silent_s += dt as f64;
+                if slot.silent_s > f.sim.command_timeout_s {
+                    let speed = slot.command.length();
+                    let slower = (speed - f.robots.max_decel_mps2 * dt).max(0.0);
+                    slot.command = slot.command.normalize_or_zero() * slower;
+                }
                 continue;
             };
+            slot.stale = false;
+            slot.silent_s = 0.0;
             if BodyStatus::from_u8(msg.status).is_none() {
                 self.metrics.violation(Violation::BadStatus);
             }
