@@ -203,3 +203,19 @@ fn an_unwritable_out_is_refused_before_the_episode() {
         );
     }
 }
+
+/// A scenario path that is a device (`/dev/zero` would read forever) is refused at once, named.
+#[test]
+fn a_device_as_scenario_is_refused_at_once() {
+    for cmd in ["sim", "run"] {
+        let mut c = dcmrta();
+        c.args([cmd, "/dev/zero", "--quiet"]);
+        let out = run_watched(c, Duration::from_secs(60));
+        assert_eq!(out.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("/dev/zero") && err.contains("not a regular file"),
+            "{cmd}: {err}"
+        );
+    }
+}

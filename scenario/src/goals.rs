@@ -202,7 +202,7 @@ impl GoalScenario {
         agents: Option<usize>,
         seed: Option<u64>,
     ) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = crate::text_file::read_text(path).map_err(|source| ScenarioError::Io {
             path: path.to_path_buf(),
             source,
         })?;

@@ -11,6 +11,7 @@
 //!   problems).
 //! - [`goals`]: the goal scenarios of the navigation benchmarks (RVO2's Circle and Blocks).
 //! - [`rng`]: one seeded random stream per purpose.
+//! - [`text_file`]: every input file is read through it, bounded (no `/dev/zero` forever).
 //!
 //! The crate knows nothing of processes, transport, the referee or the robots' code: the world
 //! (`world`) and the robot (`agent`) both depend on it, never on each other.
@@ -22,6 +23,7 @@ pub mod map;
 pub mod rng;
 pub mod task_list;
 pub mod task_stream;
+pub mod text_file;
 
 pub use config::*;
 pub use map::{Cell, GridMap, MapError};

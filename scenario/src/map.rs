@@ -97,7 +97,7 @@ impl std::error::Error for MapError {}
 impl GridMap {
     /// Reads a MovingAI `.map` file; `cell_size` in metres (> 0).
     pub fn load(path: &Path, cell_size: f32) -> Result<Self, MapError> {
-        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+        let text = crate::text_file::read_text(path).map_err(|source| MapError::Io {
             path: path.to_path_buf(),
             source,
         })?;

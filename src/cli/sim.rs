@@ -21,7 +21,7 @@ pub struct SimArgs {
 /// Simulates the scenario, writes the results and prints the summary.
 pub fn command(a: SimArgs) -> anyhow::Result<ExitCode> {
     let SimArgs { common, threads } = a;
-    let text = std::fs::read_to_string(&common.scenario)
+    let text = scenario::text_file::read_text(&common.scenario)
         .with_context(|| format!("{}: cannot read", common.scenario.display()))?;
     if scenario::goals::is_goal_scenario(&text) {
         return goals(&common, threads as usize, &text);

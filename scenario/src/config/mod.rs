@@ -124,7 +124,7 @@ impl From<MapError> for ScenarioError {
 impl Scenario {
     /// Reads, checks and completes the scenario at `path`.
     pub fn load(path: &Path, overrides: &Overrides) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = crate::text_file::read_text(path).map_err(|source| ScenarioError::Io {
             path: path.to_path_buf(),
             source,
         })?;

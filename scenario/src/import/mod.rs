@@ -35,7 +35,7 @@ pub struct FileError {
 impl FileError {
     /// Reads the whole file at `path`; a failure is a `kind` error naming it.
     pub fn read(kind: &'static str, path: &std::path::Path) -> Result<String, Self> {
-        std::fs::read_to_string(path)
+        crate::text_file::read_text(path)
             .map_err(|e| Self::at(kind, path, 0, None, format!("cannot read: {e}")))
     }
 
