@@ -30,6 +30,14 @@ pub enum Error {
         /// The refused id.
         run_id: String,
     },
+    /// The base folder of this user's runs is not a private folder of ours (another user's, a
+    /// symlink, a file, or open to others): nothing is created in it.
+    UnsafeRunSpace {
+        /// The base folder.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// iceoryx2 refuses `name` as a node name.
     NodeName {
         /// The refused name.
@@ -187,6 +195,12 @@ impl fmt::Display for Error {
                     "run id {run_id:?}: must be 1-24 characters of a-z, 0-9 and '-'"
                 )
             }
+            Self::UnsafeRunSpace { path, reason } => write!(
+                f,
+                "refusing the run space {}: {reason} (it must be a folder of this user, mode 0700; \
+                 remove it if it is not yours)",
+                path.display()
+            ),
             Self::NodeName { name, .. } => write!(f, "node name {name:?}"),
             Self::CreateNode { name, .. } => write!(f, "cannot create node {name}"),
             Self::ListNodes { run_id, .. } => write!(f, "cannot list the nodes of run {run_id}"),
@@ -262,6 +276,7 @@ impl std::error::Error for Error {
             Self::Notify { source, .. } => Some(source),
             Self::BellWake { source, .. } | Self::Io { source, .. } => Some(source),
             Self::RunId { .. }
+            | Self::UnsafeRunSpace { .. }
             | Self::ShardNotOpen { .. }
             | Self::BellLiveWorld { .. }
             | Self::BellTooShort { .. }

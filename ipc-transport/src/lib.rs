@@ -2,7 +2,7 @@
 //! file:
 //!
 //! - `run_space.rs` — [`RunSpace`]: where a run's files live. Every run has its own id, its own
-//!   root folder on tmpfs (under [`SHM_BASE`], for iceoryx2's files and sockets and the tick
+//!   root folder on tmpfs (under [`shm_base`], for iceoryx2's files and sockets and the tick
 //!   bell) and its own shared-memory prefix, so runs and tests never collide and "nothing left
 //!   behind" is a listing of two places. Cleanup is explicit and in one place
 //!   ([`RunSpace::remove_stale`], [`RunSpace::remove_all`]).
@@ -40,5 +40,5 @@ pub use error::Error;
 pub use os::{install_stop_handler, quiet_logs, raise_fd_limit, raise_priority, stop_requested};
 pub use pidfd::{PidFd, PidWatch};
 pub use ports::{AgentPorts, WorldPorts};
-pub use run_space::{RunSpace, SHM_BASE};
+pub use run_space::{RunSpace, SHM_BASE, shm_base};
 pub use services::{EVENT_READY, PORT_MARGIN, STATE_SHARDS, Services, state_shard};

@@ -1,10 +1,17 @@
 //! [`RunSpace`]: where one run's iceoryx2 resources live, and their removal.
 //!
-//! Every run has its own id, its own root folder on tmpfs (`/dev/shm/dcmrta/<run-id>/`, for
-//! iceoryx2's files and sockets and the tick bell) and its own shared-memory prefix
+//! Every run has its own id, its own root folder on tmpfs (`/dev/shm/dcmrta-<uid>/<run-id>/`,
+//! for iceoryx2's files and sockets and the tick bell) and its own shared-memory prefix
 //! (`dcmrta_<run-id>_`, since POSIX shm objects always live flat in `/dev/shm`), so runs and
 //! tests never collide and "nothing left behind" is a listing of two places. The root is on
 //! tmpfs because a node starts there in ~1 ms instead of ~0.5 s on disk.
+//!
+//! **Other users.** The base folder is per user (`dcmrta-<uid>`), created 0700 and checked
+//! before every use without following links: a folder of this user, not a symlink, open to
+//! nobody else ([`Error::UnsafeRunSpace`] otherwise), so another user can neither read, plant
+//! nor rename anything under it. Run ids carry 48 random bits, so the flat shm names cannot be
+//! planted ahead either. iceoryx2 creates its shm objects 0600, except its global management
+//! segment, which it makes 0666 on purpose; [`RunSpace::restrict`] takes that back to 0600.
 
 use std::path::{Path, PathBuf};
 
@@ -19,8 +26,58 @@ pub struct RunSpace {
     pub run_id: String,
 }
 
-/// Base folder of all runs' root folders (tmpfs).
+/// Prefix of the base folders of all users' runs (tmpfs): `/dev/shm/dcmrta-<uid>`.
 pub const SHM_BASE: &str = "/dev/shm/dcmrta";
+
+/// The base folder of this user's runs: `/dev/shm/dcmrta-<uid>`.
+pub fn shm_base() -> PathBuf {
+    // SAFETY: geteuid has no preconditions.
+    PathBuf::from(format!("{SHM_BASE}-{}", unsafe { libc::geteuid() }))
+}
+
+/// Creates this user's base folder (0700) if it is missing and checks it, without following
+/// links: a directory, owned by us, with no permission for group or others.
+fn ensure_base() -> Result<PathBuf, Error> {
+    use std::os::unix::fs::{DirBuilderExt as _, MetadataExt as _};
+    let base = shm_base();
+    match std::fs::DirBuilder::new().mode(0o700).create(&base) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(source) => {
+            return Err(Error::Io {
+                action: "create",
+                path: base,
+                source,
+            });
+        }
+    }
+    let unsafe_because = |reason: String| Error::UnsafeRunSpace {
+        path: base.clone(),
+        reason,
+    };
+    let meta = std::fs::symlink_metadata(&base).map_err(|e| unsafe_because(e.to_string()))?;
+    if meta.file_type().is_symlink() {
+        return Err(unsafe_because("it is a symbolic link".into()));
+    }
+    if !meta.is_dir() {
+        return Err(unsafe_because("it is not a folder".into()));
+    }
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    if meta.uid() != me {
+        return Err(unsafe_because(format!(
+            "it belongs to uid {}, not to this user (uid {me})",
+            meta.uid()
+        )));
+    }
+    if meta.mode() & 0o077 != 0 {
+        return Err(unsafe_because(format!(
+            "its mode is {:o}, open to others",
+            meta.mode() & 0o777
+        )));
+    }
+    Ok(base)
+}
 
 impl RunSpace {
     /// The space of run `run_id`; the id must be 1–24 characters of `[a-z0-9-]` (it becomes
@@ -36,23 +93,63 @@ impl RunSpace {
                 run_id: run_id.to_string(),
             });
         }
+        ensure_base()?;
         Ok(Self {
             run_id: run_id.to_string(),
         })
     }
 
-    /// A fresh run id from the process id and the clock.
+    /// A fresh run id: the process id and 48 random bits (from the kernel), so that no other
+    /// user can guess the names of a run's files ahead of it.
     pub fn fresh_id() -> String {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0);
-        format!("{:x}-{:x}", std::process::id(), (nanos as u64) & 0xff_ffff)
+        let mut bytes = [0u8; 8];
+        // SAFETY: getrandom writes at most `bytes.len()` bytes into the buffer.
+        let got = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
+        let random = if got == bytes.len() as isize {
+            u64::from_le_bytes(bytes)
+        } else {
+            // No entropy source: the clock, as before.
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos() as u64)
+                .unwrap_or(0)
+        };
+        format!(
+            "{:x}-{:012x}",
+            std::process::id(),
+            random & 0xffff_ffff_ffff
+        )
+    }
+
+    /// Takes every shm object of this run that is open to group or others back to 0600: the
+    /// one iceoryx2 creates so on purpose is its global management segment. Call after this
+    /// process created its node (the world does, before any agent joins).
+    pub fn restrict(&self) {
+        use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
+        let prefix = self.prefix();
+        // SAFETY: geteuid has no preconditions.
+        let me = unsafe { libc::geteuid() };
+        for e in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if !e.file_name().to_string_lossy().starts_with(&prefix) {
+                continue;
+            }
+            if let Ok(meta) = std::fs::symlink_metadata(e.path())
+                && meta.is_file()
+                && meta.uid() == me
+                && meta.mode() & 0o077 != 0
+            {
+                let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
+            }
+        }
     }
 
     /// The run's root folder for iceoryx2 files and sockets.
     pub fn root(&self) -> PathBuf {
-        Path::new(SHM_BASE).join(&self.run_id)
+        shm_base().join(&self.run_id)
     }
 
     /// The run's prefix of shared-memory objects in `/dev/shm`.
@@ -191,15 +288,15 @@ impl RunSpace {
                 source,
             })?;
         }
-        // The shared base folder goes when the last run's folder is gone.
-        let _ = std::fs::remove_dir(SHM_BASE);
+        // This user's base folder goes when the last run's folder is gone.
+        let _ = std::fs::remove_dir(shm_base());
         Ok(())
     }
 
     /// The ids of every run with a root folder on this machine (the names of shared-memory
     /// objects do not give the id back: their prefix has `_` for `-`).
     pub fn list_runs() -> Vec<String> {
-        let mut ids: Vec<String> = std::fs::read_dir(SHM_BASE)
+        let mut ids: Vec<String> = std::fs::read_dir(shm_base())
             .into_iter()
             .flatten()
             .flatten()
@@ -229,6 +326,11 @@ mod tests {
         }
         let s = RunSpace::new(&RunSpace::fresh_id()).unwrap();
         assert!(s.prefix().starts_with("dcmrta_"));
-        assert!(s.root().starts_with(SHM_BASE));
+        assert!(s.root().starts_with(shm_base()));
+        assert!(RunSpace::fresh_id().len() <= 24);
+        assert_ne!(RunSpace::fresh_id(), RunSpace::fresh_id());
+        use std::os::unix::fs::PermissionsExt as _;
+        let mode = std::fs::metadata(shm_base()).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o700, "{mode:o}");
     }
 }

@@ -82,7 +82,7 @@ pub fn shm_files_of(run_id: &str) -> Vec<PathBuf> {
             out.push(e.path());
         }
     }
-    let root = Path::new("/dev/shm/dcmrta").join(run_id);
+    let root = ipc_transport::shm_base().join(run_id);
     if root.exists() {
         out.push(root);
     }

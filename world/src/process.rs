@@ -87,6 +87,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let bell = TickBell::create(&space)?;
     let services = Services::open(&space, &node)?;
     let ports = WorldPorts::new(&services, bell)?;
+    // Before any agent joins: nothing of the run open to other users.
+    space.restrict();
     let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)

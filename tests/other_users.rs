@@ -1,0 +1,229 @@
+//! Another user against a run: the tests run as root (CI does) and play the other user as
+//! `nobody` (uid 65534) through `setpriv`. That user can neither list, read, write, rename nor
+//! clean a root run's files, nor join it; and a run space planted for a user (a symlink, a
+//! folder of someone else) is refused by that user's processes before they create anything.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+const WATCHDOG: Duration = Duration::from_secs(120);
+const NOBODY: u32 = 65534;
+
+/// Both tests use nobody's run space: one at a time.
+static NOBODYS_SPACE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Whether this test can switch users (root, with setpriv); if not it says so and does nothing.
+fn can_switch_users() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    let setpriv = Path::new("/usr/bin/setpriv").exists();
+    if !(root && setpriv) {
+        eprintln!("skipped: needs root and /usr/bin/setpriv to play another user");
+    }
+    root && setpriv
+}
+
+/// `program args` run as `nobody`, from the repository folder.
+fn as_nobody(program: &str, args: &[&str]) -> Output {
+    let mut c = Command::new("/usr/bin/setpriv");
+    c.args([
+        "--reuid",
+        &NOBODY.to_string(),
+        "--regid",
+        &NOBODY.to_string(),
+        "--clear-groups",
+        "--",
+        program,
+    ])
+    .args(args)
+    .current_dir(env!("CARGO_MANIFEST_DIR"))
+    .stdin(Stdio::null());
+    run_watched(c, WATCHDOG)
+}
+
+/// The child processes of `parent`, from /proc.
+fn children_of(parent: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+            continue;
+        };
+        let after = &stat[stat.rfind(')').map_or(0, |i| i + 1)..];
+        if after.split_whitespace().nth(1).and_then(|p| p.parse().ok()) == Some(parent) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+#[test]
+fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
+    if !can_switch_users() {
+        return;
+    }
+    let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch("other-user");
+    let out = dir.join("out");
+    let mut run = dcmrta()
+        .args([
+            "run",
+            "scenarios/quick.toml",
+            "--mode",
+            "realtime",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let run_id = loop {
+        let id = children_of(run.id()).into_iter().find_map(|pid| {
+            let cmd = std::fs::read_to_string(format!("/proc/{pid}/cmdline")).ok()?;
+            let mut args = cmd.split('\0');
+            args.find(|a| *a == "--run-id")?;
+            args.next().map(str::to_owned)
+        });
+        if let Some(id) = id
+            && children_of(run.id()).len() == 11
+        {
+            break id;
+        }
+        assert!(started.elapsed() < WATCHDOG, "the run did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    let base = ipc_transport::shm_base();
+    let files = shm_files_of(&run_id);
+    let flat: Vec<&PathBuf> = files
+        .iter()
+        .filter(|p| p.parent() == Some(Path::new("/dev/shm")))
+        .collect();
+    assert!(!flat.is_empty(), "the run has shm objects: {files:?}");
+    let denied = |o: &Output, what: &str| {
+        assert!(!o.status.success(), "nobody could {what}: {o:?}");
+    };
+    denied(
+        &as_nobody("/bin/ls", &[base.to_str().unwrap()]),
+        "list the run space",
+    );
+    for f in &flat {
+        denied(
+            &as_nobody("/bin/cat", &[f.to_str().unwrap()]),
+            "read a shm object",
+        );
+        denied(
+            &as_nobody("/bin/sh", &["-c", &format!("echo x >> {}", f.display())]),
+            "write a shm object",
+        );
+    }
+    denied(
+        &as_nobody("/bin/mv", &[base.to_str().unwrap(), "/dev/shm/stolen"]),
+        "rename the run space",
+    );
+    // `clean` as nobody looks in nobody's own space: it removes nothing of ours.
+    let clean = as_nobody(
+        env!("CARGO_BIN_EXE_dcmrta"),
+        &["clean", "--run-id", &run_id],
+    );
+    for f in &files {
+        assert!(
+            f.exists(),
+            "{} gone after nobody's clean: {clean:?}",
+            f.display()
+        );
+    }
+    // An agent started by nobody with our run id joins nobody's space, not our run, and
+    // gives up for want of a world there.
+    let agent = as_nobody(
+        env!("CARGO_BIN_EXE_dcmrta"),
+        &[
+            "agent",
+            "scenarios/quick.toml",
+            "--run-id",
+            &run_id,
+            "--id",
+            "3",
+            "--world-timeout-s",
+            "1",
+        ],
+    );
+    assert!(!agent.status.success(), "{agent:?}");
+    // SAFETY: kill(2) on the run this test started.
+    unsafe { libc::kill(run.id() as libc::pid_t, libc::SIGTERM) };
+    let waited = Instant::now();
+    while run.try_wait().unwrap().is_none() {
+        assert!(waited.elapsed() < WATCHDOG, "run did not stop");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "interrupted", "{s}");
+    let violations: u64 = s["violations"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(violations, 0, "{s}");
+    assert_eq!(s["robots_failed"], 0, "{s}");
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
+    let _ = std::fs::remove_dir_all(format!("/dev/shm/dcmrta-{NOBODY}"));
+}
+
+#[test]
+fn a_planted_run_space_is_refused_before_anything_is_created() {
+    if !can_switch_users() {
+        return;
+    }
+    let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
+    let planted = PathBuf::from(format!("/dev/shm/dcmrta-{NOBODY}"));
+    let target = scratch("planted-target");
+    let out = std::env::temp_dir().join(format!("dcmrta-nobody-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::set_permissions(&out, std::os::unix::fs::PermissionsExt::from_mode(0o777)).unwrap();
+    let run_as_nobody = || {
+        as_nobody(
+            env!("CARGO_BIN_EXE_dcmrta"),
+            &[
+                "run",
+                "scenarios/quick.toml",
+                "--quiet",
+                "--out",
+                out.join("r").to_str().unwrap(),
+            ],
+        )
+    };
+    // A symlink planted where nobody's runs would live.
+    let _ = std::fs::remove_dir_all(&planted);
+    let _ = std::fs::remove_file(&planted);
+    std::os::unix::fs::symlink(&target, &planted).unwrap();
+    let o = run_as_nobody();
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("it is a symbolic link"), "{err}");
+    assert_eq!(
+        std::fs::read_dir(&target).unwrap().count(),
+        0,
+        "created through the link"
+    );
+    std::fs::remove_file(&planted).unwrap();
+    // A folder of another user (root) in its place.
+    std::fs::create_dir(&planted).unwrap();
+    let o = run_as_nobody();
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("belongs to uid 0"), "{err}");
+    std::fs::remove_dir(&planted).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+}
