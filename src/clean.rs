@@ -7,8 +7,14 @@ use ipc_transport::RunSpace;
 /// What happened to one run.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Cleaned {
-    /// Every file of the run was removed (how many there were).
-    Removed(usize),
+    /// The run had no live process: its files were removed. `removed` counts the files that
+    /// are gone now, `left` those still there after the attempt (never claimed as removed).
+    Removed {
+        /// Files and folders that existed before and are gone.
+        removed: usize,
+        /// Files and folders that are still there.
+        left: usize,
+    },
     /// The run still has live processes; only dead ones were cleaned.
     Alive(usize),
 }
@@ -28,9 +34,13 @@ pub fn clean(run_id: Option<&str>) -> Result<Vec<(String, Cleaned)>> {
             out.push((id, Cleaned::Alive(alive)));
             continue;
         }
-        let n = space.leftovers().len();
-        space.remove_all().with_context(|| format!("run {id}"))?;
-        out.push((id, Cleaned::Removed(n)));
+        let before = space.leftovers();
+        let result = space.remove_all();
+        // Count what is really gone, whatever remove_all said.
+        let removed = before.iter().filter(|p| !p.exists()).count();
+        let left = space.leftovers().len();
+        result.with_context(|| format!("run {id}"))?;
+        out.push((id, Cleaned::Removed { removed, left }));
     }
     Ok(out)
 }

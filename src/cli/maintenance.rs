@@ -22,13 +22,18 @@ pub fn clean(run_id: Option<String>) -> anyhow::Result<ExitCode> {
     let report = crate::clean::clean(run_id.as_deref())?;
     for (id, what) in &report {
         match what {
-            crate::clean::Cleaned::Removed(n) => println!("run {id}: removed {n} files"),
+            crate::clean::Cleaned::Removed { removed, left: 0 } => {
+                println!("run {id}: removed {removed} files")
+            }
+            crate::clean::Cleaned::Removed { removed, left } => {
+                println!("run {id}: removed {removed} files, {left} could not be removed")
+            }
             crate::clean::Cleaned::Alive(n) => println!("run {id}: {n} live processes, skipped"),
         }
     }
     let removed = report
         .iter()
-        .filter(|(_, w)| matches!(w, crate::clean::Cleaned::Removed(_)))
+        .filter(|(_, w)| matches!(w, crate::clean::Cleaned::Removed { left: 0, .. }))
         .count();
     println!("cleaned {removed} runs");
     Ok(ExitCode::SUCCESS)
