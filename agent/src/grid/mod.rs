@@ -24,16 +24,17 @@
 //! motion never produces (a late or stalled robot can).
 
 pub mod graph;
+pub mod ids;
 pub mod pibt;
 
-use std::collections::{HashMap, HashSet};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use allocator::rng::mix;
 use glam::Vec2;
 use ipc_schema::{BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
 pub use graph::{CellField, CellGraph, MOVES, Move, pack_moves, unpack_moves};
+use ids::{IdMap, IdSet};
 use pibt::{Mover, Step};
 
 /// A robot within this fraction of a cell of its held cell's centre has arrived there.
@@ -219,15 +220,11 @@ fn someone_at(graph: &CellGraph, snap: &WorldSnapshot, me: u32, cell: u32) -> bo
 /// Every robot that can move now (distinct cells) and the cells blocked by every other body.
 /// All of the snapshot is read, not just the sensing radius: a robot's group (see [`linked`])
 /// may reach beyond it, and every member must see all of it to get the same answer.
-fn gather(
-    graph: &CellGraph,
-    snap: &WorldSnapshot,
-    settle: f32,
-    seed: u64,
-) -> (Vec<Mover>, HashSet<u32>) {
-    let mut movers: Vec<Mover> = Vec::new();
-    let mut on: HashSet<u32> = HashSet::new();
-    let mut blocked = HashSet::new();
+fn gather(graph: &CellGraph, snap: &WorldSnapshot, settle: f32, seed: u64) -> (Vec<Mover>, IdSet) {
+    let mut movers: Vec<Mover> = Vec::with_capacity(snap.bodies().len());
+    let n = snap.bodies().len();
+    let mut on = IdSet::with_capacity_and_hasher(n, Default::default());
+    let mut blocked = IdSet::with_capacity_and_hasher(n, Default::default());
     // The bodies of the snapshot's index: the active ones and the dead bodies left as
     // obstacles, ascending by id within a cell.
     let mut present = Vec::new();
@@ -274,19 +271,21 @@ fn gather(
 #[derive(Debug, Default)]
 pub struct StepCache(Mutex<Option<Solved>>);
 
-/// One tick's movers and answers, for the snapshot with digest `key`.
+/// One tick's movers and the steps of their groups, for the snapshot with digest `key`.
 #[derive(Debug)]
 struct Solved {
     key: u64,
     movers: Vec<Mover>,
-    blocked: HashSet<u32>,
-    /// Robot id → its next cell, for the members of the groups solved.
-    next: HashMap<u32, u32>,
+    blocked: Arc<IdSet>,
+    /// The step of every group asked about so far.
+    groups: Vec<Step>,
+    /// Robot id → (its group in `groups`, its index there).
+    member: IdMap<(usize, usize)>,
 }
 
 impl StepCache {
-    /// Robot `id`'s next cell from `snap` if it is a mover (solving its group if no robot of
-    /// this process has yet), `None` if it cannot move now.
+    /// Robot `id`'s next cell from `snap` if it is a mover (solving its group as far as needed,
+    /// from where another robot of this process left it), `None` if it cannot move now.
     fn next_cell(
         &self,
         graph: &CellGraph,
@@ -304,24 +303,31 @@ impl StepCache {
                 guard.insert(Solved {
                     key,
                     movers,
-                    blocked,
-                    next: HashMap::new(),
+                    blocked: Arc::new(blocked),
+                    groups: Vec::new(),
+                    member: IdMap::default(),
                 })
             }
         };
-        if let Some(&n) = solved.next.get(&id) {
-            return Some(n);
-        }
-        let k = solved.movers.iter().position(|m| m.id == id)?;
-        let group = linked(graph, &solved.movers, k);
-        let local: Vec<Mover> = group.iter().map(|&i| solved.movers[i]).collect();
-        let blocked = &solved.blocked;
-        let is_blocked = |c: u32| blocked.contains(&c);
-        let next = Step::new(graph, &local, &is_blocked).solve(None);
-        for (m, n) in local.iter().zip(next) {
-            solved.next.insert(m.id, n.unwrap_or(m.cell));
-        }
-        solved.next.get(&id).copied()
+        let (g, at) = match solved.member.get(&id) {
+            Some(&found) => found,
+            None => {
+                let k = solved.movers.iter().position(|m| m.id == id)?;
+                let group = linked(graph, &solved.movers, k);
+                let g = solved.groups.len();
+                let local: Vec<Mover> = group.iter().map(|&i| solved.movers[i]).collect();
+                for (at, m) in local.iter().enumerate() {
+                    solved.member.insert(m.id, (g, at));
+                }
+                solved
+                    .groups
+                    .push(Step::new(graph, local, Arc::clone(&solved.blocked)));
+                solved.member[&id]
+            }
+        };
+        let step = &mut solved.groups[g];
+        let stay = step.movers()[at].cell;
+        Some(step.solve_until(graph, Some(at)).unwrap_or(stay))
     }
 }
 
@@ -341,7 +347,7 @@ fn snapshot_key(snap: &WorldSnapshot, seed: u64) -> u64 {
 
 /// The movers linked to mover `k` through cells at most two moves apart, `k` included.
 fn linked(graph: &CellGraph, movers: &[Mover], k: usize) -> Vec<usize> {
-    let on: HashMap<u32, usize> = movers
+    let on: IdMap<usize> = movers
         .iter()
         .enumerate()
         .map(|(i, m)| (m.cell, i))

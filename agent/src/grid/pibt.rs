@@ -17,9 +17,10 @@
 //! Every robot of a connected group evaluates this on the same inputs (the snapshot) and gets
 //! the same answer: no central planner.
 
-use std::collections::HashMap;
-
 use super::graph::{CellGraph, MOVES, Move};
+use std::sync::Arc;
+
+use super::ids::{IdMap, IdSet};
 
 /// Corridor cells the dead-end test walks at most.
 pub const DEAD_END_LIMIT: usize = 256;
@@ -39,47 +40,56 @@ pub struct Mover {
     pub tie: u64,
 }
 
-/// The step being solved: who stands where, who is decided, what is reserved.
-pub struct Step<'a> {
-    graph: &'a CellGraph,
-    movers: &'a [Mover],
+/// The step being solved: who stands where, who is decided, what is reserved. It can be solved
+/// in parts ([`Step::solve_until`]): the robots of one process ask for their own moves one by
+/// one, and each answer is the one a full solve gives.
+#[derive(Debug)]
+pub struct Step {
+    movers: Vec<Mover>,
     /// Cells no mover may enter: held by robots that cannot move now.
-    blocked: &'a dyn Fn(u32) -> bool,
-    occupant: HashMap<u32, usize>,
-    reserved: HashMap<u32, usize>,
+    blocked: Arc<IdSet>,
+    occupant: IdMap<usize>,
+    reserved: IdMap<usize>,
     next: Vec<Option<u32>>,
     /// The diagonal moves taken: (mover, its cell, the two cells beside the diagonal).
     diagonals: Vec<(usize, u32, [u32; 2])>,
+    /// The order the movers are taken in ([`Step::order`]), and how far it was taken.
+    order: Vec<usize>,
+    taken: usize,
 }
 
-impl<'a> Step<'a> {
-    /// A step over `movers` (distinct cells) on `graph`; `blocked` tells the cells held by
-    /// robots that cannot move now.
-    pub fn new(
-        graph: &'a CellGraph,
-        movers: &'a [Mover],
-        blocked: &'a dyn Fn(u32) -> bool,
-    ) -> Self {
+impl Step {
+    /// A step over `movers` (distinct cells) on `graph`; `blocked` holds the cells of robots
+    /// that cannot move now.
+    pub fn new(graph: &CellGraph, movers: Vec<Mover>, blocked: Arc<IdSet>) -> Self {
         let occupant = movers
             .iter()
             .enumerate()
             .map(|(i, m)| (m.cell, i))
             .collect();
+        let order = Self::order(graph, &movers);
+        let n = movers.len();
         Self {
-            graph,
             movers,
             blocked,
             occupant,
-            reserved: HashMap::new(),
-            next: vec![None; movers.len()],
+            reserved: IdMap::with_capacity_and_hasher(n, Default::default()),
+            next: vec![None; n],
             diagonals: Vec::new(),
+            order,
+            taken: 0,
         }
+    }
+
+    /// The movers of the step.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
     }
 
     /// The movers' indices in the order the protocol takes them: those that must leave a dead
     /// end first ([`must_leave_dead_end`]), then by decreasing priority.
     pub fn order(graph: &CellGraph, movers: &[Mover]) -> Vec<usize> {
-        let on: HashMap<u32, usize> = movers
+        let on: IdMap<usize> = movers
             .iter()
             .enumerate()
             .map(|(i, m)| (m.cell, i))
@@ -96,17 +106,22 @@ impl<'a> Step<'a> {
         keyed.into_iter().map(|(_, i)| i).collect()
     }
 
-    /// Solves the step in priority order, stopping once mover `until` (an index) is decided,
-    /// if given; returns each mover's next cell (`None` for those not reached).
-    pub fn solve(mut self, until: Option<usize>) -> Vec<Option<u32>> {
-        for i in Self::order(self.graph, self.movers) {
+    /// Goes on with the step in priority order until mover `until` (an index) is decided, or to
+    /// the end if `None`; returns `until`'s next cell.
+    pub fn solve_until(&mut self, graph: &CellGraph, until: Option<usize>) -> Option<u32> {
+        while until.is_none_or(|u| self.next[u].is_none()) && self.taken < self.order.len() {
+            let i = self.order[self.taken];
+            self.taken += 1;
             if self.next[i].is_none() {
-                self.pibt(i, None);
-            }
-            if until.is_some_and(|u| self.next[u].is_some()) {
-                break;
+                self.pibt(graph, i, None);
             }
         }
+        until.and_then(|u| self.next[u])
+    }
+
+    /// Solves the whole step; each mover's next cell.
+    pub fn solve(mut self, graph: &CellGraph) -> Vec<Option<u32>> {
+        self.solve_until(graph, None);
         self.next
     }
 
@@ -115,7 +130,7 @@ impl<'a> Step<'a> {
     /// diagonal move (see [`Self::diagonal_clear`]).
     fn open_for(&self, i: usize, cell: u32, parent: Option<usize>) -> bool {
         let from = self.movers[i].cell;
-        !(self.blocked)(cell)
+        !self.blocked.contains(&cell)
             && !self.reserved.contains_key(&cell)
             && parent.is_none_or(|p| self.movers[p].cell != cell)
             && self.diagonals.iter().all(|&(g, origin, sides)| {
@@ -132,7 +147,7 @@ impl<'a> Step<'a> {
     fn diagonal_clear(&self, i: usize, sides: [u32; 2]) -> bool {
         let from = self.movers[i].cell;
         sides.iter().all(|&s| {
-            !(self.blocked)(s)
+            !self.blocked.contains(&s)
                 && self
                     .reserved
                     .get(&s)
@@ -158,16 +173,16 @@ impl<'a> Step<'a> {
     }
 
     /// PIBT for mover `i`, pushed by `parent`; false if it had to stay.
-    fn pibt(&mut self, i: usize, parent: Option<usize>) -> bool {
+    fn pibt(&mut self, graph: &CellGraph, i: usize, parent: Option<usize>) -> bool {
         let me = self.movers[i];
         for m in me.moves {
-            let Some(cell) = self.graph.step(me.cell, m) else {
+            let Some(cell) = graph.step(me.cell, m) else {
                 continue;
             };
             if !self.open_for(i, cell, parent) {
                 continue;
             }
-            let sides = self.graph.sides(me.cell, m);
+            let sides = graph.sides(me.cell, m);
             if let Some(sides) = sides {
                 if !self.diagonal_clear(i, sides) {
                     continue;
@@ -179,7 +194,7 @@ impl<'a> Step<'a> {
                 return true;
             }
             match self.undecided_on(cell, i) {
-                Some(k) if !self.pibt(k, Some(i)) => {
+                Some(k) if !self.pibt(graph, k, Some(i)) => {
                     // `k` stays on `cell` and now holds it.
                     if self.next[i] == Some(cell) {
                         self.next[i] = None;
@@ -257,8 +272,7 @@ mod tests {
                     heading(g, k as u32, c, goal, p)
                 })
                 .collect();
-            let blocked = |_: u32| false;
-            let next = Step::new(g, &movers, &blocked).solve(None);
+            let next = Step::new(g, movers, Arc::default()).solve(g);
             let next: Vec<u32> = next.into_iter().map(Option::unwrap).collect();
             for a in 0..next.len() {
                 let from = robots[a].0;
@@ -350,16 +364,20 @@ mod tests {
     }
 
     #[test]
-    fn only_the_asked_robot_needs_deciding() {
+    fn a_step_solved_in_parts_answers_as_a_whole_and_only_as_far_as_asked() {
         let g = graph(&["....."]);
-        let movers = [heading(&g, 0, 0, Some(4), 5), heading(&g, 1, 4, Some(0), 1)];
-        let blocked = |_: u32| false;
-        let next = Step::new(&g, &movers, &blocked).solve(Some(0));
-        assert_eq!(next[0], Some(1));
-        assert_eq!(next[1], None, "not needed for robot 0's answer");
+        let movers = vec![heading(&g, 0, 0, Some(4), 5), heading(&g, 1, 4, Some(0), 1)];
+        let mut step = Step::new(&g, movers.clone(), Arc::default());
+        assert_eq!(step.solve_until(&g, Some(0)), Some(1));
+        assert_eq!(step.next[1], None, "not needed for robot 0's answer");
+        assert_eq!(step.solve_until(&g, Some(1)), Some(3));
+        assert_eq!(
+            Step::new(&g, movers.clone(), Arc::default()).solve(&g),
+            vec![Some(1), Some(3)]
+        );
         // A blocked cell is never entered.
-        let blocked = |c: u32| c == 1;
-        let next = Step::new(&g, &movers, &blocked).solve(None);
+        let blocked: IdSet = [1].into_iter().collect();
+        let next = Step::new(&g, movers, Arc::new(blocked)).solve(&g);
         assert_eq!(next[0], Some(0));
     }
 }
