@@ -46,24 +46,6 @@ fn as_nobody(program: &str, args: &[&str]) -> Output {
     run_watched(c, WATCHDOG)
 }
 
-/// The child processes of `parent`, from /proc.
-fn children_of(parent: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
-            continue;
-        };
-        let after = &stat[stat.rfind(')').map_or(0, |i| i + 1)..];
-        if after.split_whitespace().nth(1).and_then(|p| p.parse().ok()) == Some(parent) {
-            out.push(pid);
-        }
-    }
-    out
-}
-
 #[test]
 fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
     if !can_switch_users() {
@@ -72,37 +54,13 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
     let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("other-user");
     let out = dir.join("out");
-    let mut run = dcmrta()
-        .args([
-            "run",
-            "scenarios/quick.toml",
-            "--mode",
-            "realtime",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let run_id = loop {
-        let id = children_of(run.id()).into_iter().find_map(|pid| {
-            let cmd = std::fs::read_to_string(format!("/proc/{pid}/cmdline")).ok()?;
-            let mut args = cmd.split('\0');
-            args.find(|a| *a == "--run-id")?;
-            args.next().map(str::to_owned)
-        });
-        if let Some(id) = id
-            && children_of(run.id()).len() == 11
-        {
-            break id;
-        }
-        assert!(started.elapsed() < WATCHDOG, "the run did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let mut run = spawn_run(
+        Path::new("scenarios/quick.toml"),
+        &["--mode", "realtime"],
+        &out,
+    );
+    let children = wait_for_children(&run, 11, WATCHDOG);
+    let run_id = arg_of(children[0], "--run-id").expect("a child names its run");
     std::thread::sleep(Duration::from_secs(1));
     let base = ipc_transport::shm_base();
     let files = shm_files_of(&run_id);

@@ -190,27 +190,6 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }
 
-/// The child processes of `parent`, from /proc.
-fn children_of(parent: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
-            continue;
-        };
-        // pid (comm) state ppid ...: comm may hold spaces, so read after the last ')'.
-        let after = &stat[stat.rfind(')').map_or(0, |i| i + 1)..];
-        let mut fields = after.split_whitespace();
-        let (state, ppid) = (fields.next(), fields.next());
-        if ppid.and_then(|p| p.parse::<u32>().ok()) == Some(parent) && state != Some("Z") {
-            out.push(pid);
-        }
-    }
-    out
-}
-
 /// Whether process `pid` still runs (exists and is not a zombie).
 fn running(pid: u32) -> bool {
     std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
@@ -228,36 +207,9 @@ fn killing_the_run_parent_stops_every_child_and_leaves_nothing() {
     let dir = scratch("parent-death");
     let scn = scenario(&dir, 6, 400, 10, "realtime_factor = 1.0");
     let out = dir.join("out");
-    let mut parent = dcmrta()
-        .arg("run")
-        .arg(&scn)
-        .args(["--quiet", "--out"])
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let children = loop {
-        let c = children_of(parent.id());
-        if c.len() == 7 {
-            break c;
-        }
-        assert!(
-            started.elapsed() < WATCHDOG,
-            "run started {} of 7 children",
-            c.len()
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let run_id = std::fs::read_to_string(format!("/proc/{}/cmdline", children[0]))
-        .unwrap()
-        .split('\0')
-        .skip_while(|a| *a != "--run-id")
-        .nth(1)
-        .expect("a child names its run")
-        .to_owned();
+    let mut parent = spawn_run(&scn, &[], &out);
+    let children = wait_for_children(&parent, 7, WATCHDOG);
+    let run_id = arg_of(children[0], "--run-id").expect("a child names its run");
     // Let the episode run a little (the agents join, ticks go on in real time).
     std::thread::sleep(Duration::from_secs(2));
     assert!(parent.try_wait().unwrap().is_none(), "run ended early");
@@ -296,29 +248,8 @@ fn a_stopped_agent_brakes_and_a_stopped_world_skips_ticks_without_contacts() {
     )
     .unwrap();
     let out = dir.join("out");
-    let mut parent = dcmrta()
-        .arg("run")
-        .arg(&scn)
-        .args(["--quiet", "--out"])
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let children = loop {
-        let c = children_of(parent.id());
-        if c.len() == 11 {
-            break c;
-        }
-        assert!(
-            started.elapsed() < WATCHDOG,
-            "run started {} of 11 children",
-            c.len()
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let mut parent = spawn_run(&scn, &[], &out);
+    let children = wait_for_children(&parent, 11, WATCHDOG);
     let role = |pid: u32| {
         std::fs::read_to_string(format!("/proc/{pid}/cmdline"))
             .unwrap_or_default()

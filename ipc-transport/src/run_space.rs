@@ -288,8 +288,9 @@ impl RunSpace {
                 source,
             })?;
         }
-        // This user's base folder goes when the last run's folder is gone.
-        let _ = std::fs::remove_dir(shm_base());
+        // This user's base folder stays, empty and private: removing it could race with a run
+        // starting beside us, whose files iceoryx2 would then create in a base folder of its
+        // own making (0750), which the checks refuse.
         Ok(())
     }
 

@@ -99,3 +99,64 @@ pub fn assert_ok(out: &Output, what: &str) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The live (not zombie) child processes of `parent`, from /proc.
+pub fn children_of(parent: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...: comm may hold spaces, so read after the last ')'.
+        let after = &stat[stat.rfind(')').map_or(0, |i| i + 1)..];
+        let mut fields = after.split_whitespace();
+        let (state, ppid) = (fields.next(), fields.next());
+        if ppid.and_then(|p| p.parse::<u32>().ok()) == Some(parent) && state != Some("Z") {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// `dcmrta run SCENARIO EXTRA... --quiet --out OUT` in the background, all output dropped.
+pub fn spawn_run(scenario: &Path, extra: &[&str], out: &Path) -> std::process::Child {
+    dcmrta()
+        .arg("run")
+        .arg(scenario)
+        .args(extra)
+        .args(["--quiet", "--out"])
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits (up to `limit`) until `run` has started `n` children (world and agents); their pids.
+pub fn wait_for_children(run: &std::process::Child, n: usize, limit: Duration) -> Vec<u32> {
+    let started = Instant::now();
+    loop {
+        let c = children_of(run.id());
+        if c.len() == n {
+            return c;
+        }
+        assert!(
+            started.elapsed() < limit,
+            "run started {} of {n} children",
+            c.len()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The word after `flag` on the command line of process `pid` (e.g. its `--run-id`).
+pub fn arg_of(pid: u32, flag: &str) -> Option<String> {
+    let cmd = std::fs::read_to_string(format!("/proc/{pid}/cmdline")).ok()?;
+    let mut args = cmd.split('\0');
+    args.find(|a| *a == flag)?;
+    args.next().map(str::to_owned)
+}
