@@ -276,6 +276,10 @@ pub struct StepCache(Mutex<Option<Solved>>);
 struct Solved {
     key: u64,
     movers: Vec<Mover>,
+    /// Cell → index in `movers`.
+    on: IdMap<usize>,
+    /// Robot id → index in `movers`.
+    index_of: IdMap<usize>,
     blocked: Arc<IdSet>,
     /// The step of every group asked about so far.
     groups: Vec<Step>,
@@ -300,9 +304,17 @@ impl StepCache {
             _ => {
                 let (movers, blocked) =
                     gather(graph, snap, SETTLE_FRACTION * graph.cell_size(), seed);
+                let on = movers
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| (m.cell, i))
+                    .collect();
+                let index_of = movers.iter().enumerate().map(|(i, m)| (m.id, i)).collect();
                 guard.insert(Solved {
                     key,
                     movers,
+                    on,
+                    index_of,
                     blocked: Arc::new(blocked),
                     groups: Vec::new(),
                     member: IdMap::default(),
@@ -312,8 +324,8 @@ impl StepCache {
         let (g, at) = match solved.member.get(&id) {
             Some(&found) => found,
             None => {
-                let k = solved.movers.iter().position(|m| m.id == id)?;
-                let group = linked(graph, &solved.movers, k);
+                let k = *solved.index_of.get(&id)?;
+                let group = linked(graph, &solved.movers, &solved.on, k);
                 let g = solved.groups.len();
                 let local: Vec<Mover> = group.iter().map(|&i| solved.movers[i]).collect();
                 for (at, m) in local.iter().enumerate() {
@@ -339,31 +351,26 @@ fn snapshot_key(snap: &WorldSnapshot, seed: u64) -> u64 {
         let p = (b.position[0].to_bits() as u64) << 32 | b.position[1].to_bits() as u64;
         let g = (b.hold_cell as u64) << 32 | b.nav_priority as u64;
         h = mix(h ^ p);
-        h = mix(h ^ g ^ (b.status as u64) << 56);
+        h = mix(h ^ g ^ (b.status as u64) << 56 ^ (b.flags as u64) << 48);
         h = mix(h ^ b.moves);
     }
     h
 }
 
-/// The movers linked to mover `k` through cells at most two moves apart, `k` included.
-fn linked(graph: &CellGraph, movers: &[Mover], k: usize) -> Vec<usize> {
-    let on: IdMap<usize> = movers
-        .iter()
-        .enumerate()
-        .map(|(i, m)| (m.cell, i))
-        .collect();
-    let mut seen = vec![false; movers.len()];
+/// The movers linked to mover `k` through cells at most two moves apart, `k` included; `on`
+/// maps the movers' cells to their indices.
+fn linked(graph: &CellGraph, movers: &[Mover], on: &IdMap<usize>, k: usize) -> Vec<usize> {
+    let mut seen = IdSet::default();
     let mut group = vec![k];
-    seen[k] = true;
+    seen.insert(k as u32);
     let mut at = 0;
     while at < group.len() {
         let cell = movers[group[at]].cell;
         at += 1;
         for c in graph.within_two(cell) {
             if let Some(&i) = on.get(&c)
-                && !seen[i]
+                && seen.insert(i as u32)
             {
-                seen[i] = true;
                 group.push(i);
             }
         }

@@ -14,6 +14,10 @@
 //! the ones that want in back out of the corridor, ahead of it, until it opens and those can
 //! step aside. Out before in, as at a lift door.
 //!
+//! **Diagonals.** A diagonal move passes the two cells beside it at `cell/√2`; it is taken only
+//! if nobody enters those cells in this step, nobody who cannot move stands on them, and nobody
+//! leaves them for the mover's cell (a robot cutting in behind a diagonal comes too close).
+//!
 //! Every robot of a connected group evaluates this on the same inputs (the snapshot) and gets
 //! the same answer: no central planner.
 
