@@ -83,3 +83,36 @@ fn a_busy_robot_that_stands_still_stalls_and_an_idle_one_does_not() {
     assert_eq!(w.robots()[0].stall_s, 0.0);
     assert!((w.metrics().max_stall_s - 8.0 * dt).abs() < 1e-9);
 }
+
+#[test]
+fn the_command_watchdog_brakes_a_silent_robot_after_its_timeout_and_flags_it_stale() {
+    let mut w = world_of_two();
+    w.scenario.file.sim.command_timeout_s = 0.5; // two ticks of 0.25 s
+    w.scenario.file.robots.max_decel_mps2 = 2.0; // 0.5 m/s less per tick
+    let tick = w.tick();
+    let moving = |tick| AgentState {
+        cmd_velocity: [1.0, 0.0],
+        ..answer(0, 4000, tick)
+    };
+    assert_eq!(w.receive(&moving(tick)), Receipt::Accepted);
+    assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Accepted);
+    w.step();
+    assert!(!w.robots()[0].stale);
+    // Robot 0 falls silent: its last command stands for the timeout, then it brakes.
+    let mut speeds = Vec::new();
+    for _ in 0..5 {
+        let tick = w.tick();
+        assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Accepted);
+        w.step();
+        assert!(w.robots()[0].stale && !w.robots()[1].stale);
+        speeds.push(w.robots()[0].velocity.length());
+    }
+    assert_eq!(speeds, vec![1.0, 1.0, 0.5, 0.0, 0.0]);
+    assert_eq!(w.metrics().deadline_misses, 5);
+    // It answers again: no longer stale.
+    let tick = w.tick();
+    assert_eq!(w.receive(&answer(0, 4000, tick)), Receipt::Accepted);
+    assert_eq!(w.receive(&answer(1, 4001, tick)), Receipt::Accepted);
+    w.step();
+    assert!(!w.robots()[0].stale);
+}
