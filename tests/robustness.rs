@@ -286,6 +286,59 @@ fn a_stopped_agent_brakes_and_a_stopped_world_skips_ticks_without_contacts() {
     assert_eq!(s["robots_failed"], 0, "{s}");
 }
 
+/// An agent in another pid namespace reports a pid that means nothing to the world (its own
+/// namespace's); killed, it is still seen dead through iceoryx2's node monitor, its robot
+/// fails and its task is re-opened. Needs root and `unshare`; otherwise it says so and passes.
+#[test]
+fn a_killed_agent_in_another_pid_namespace_fails_and_its_task_is_reopened() {
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 || !Path::new("/usr/bin/unshare").exists() {
+        eprintln!("skipped: needs root and /usr/bin/unshare for a pid namespace");
+        return;
+    }
+    let dir = scratch("pidns");
+    let scn = scenario(&dir, 2, 200, 4, "realtime_factor = 1.0");
+    let run_id = format!("pn{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let world = spawn_world(scn_s, &run_id, &out);
+    let agent0 = spawn_agent(scn_s, &run_id, 0);
+    let unshared = std::process::Command::new("/usr/bin/unshare")
+        .args(["-p", "-f", env!("CARGO_BIN_EXE_dcmrta"), "agent", scn_s])
+        .args(["--run-id", &run_id, "--id", "1"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let inner = wait_for_children(&unshared, 1, WATCHDOG)[0];
+    // Let both join and take tasks.
+    std::thread::sleep(Duration::from_secs(3));
+    kill(inner, libc::SIGKILL);
+    // The node monitor runs once a second off the tick path.
+    std::thread::sleep(Duration::from_secs(3));
+    let mut children = [world, agent0, unshared];
+    for c in &children[..2] {
+        kill(c.id(), libc::SIGTERM);
+    }
+    let stopped = Instant::now();
+    for c in &mut children {
+        while c.try_wait().unwrap().is_none() {
+            assert!(
+                stopped.elapsed() < WATCHDOG,
+                "a process of the run did not stop"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    let s = summary(&out);
+    assert_eq!(s["robots_failed"], 1, "{s}");
+    assert_eq!(s["tasks_reopened"], 1, "{s}");
+    assert_eq!(s["tasks_lost"], 0, "{s}");
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
+}
+
 #[test]
 fn agents_joining_mid_run_take_and_deliver_tasks() {
     let dir = scratch("join");

@@ -15,6 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
+use iceoryx2::node::NodeView as _;
 use iceoryx2::prelude::*;
 
 use crate::Error;
@@ -250,6 +251,56 @@ impl RunSpace {
             CallbackProgression::Continue
         })?;
         Ok(cleaned)
+    }
+
+    /// The robots whose agent process is dead by iceoryx2's node monitor (a lock the kernel
+    /// drops with the process, whatever pid namespace it ran in): every node named
+    /// `agent-K` is dead and none alive. Their stale resources are removed, so each death is
+    /// reported once.
+    pub fn dead_agents(&self) -> Result<Vec<u32>, Error> {
+        if !self.root().exists() {
+            return Ok(Vec::new());
+        }
+        let robot = |name: &str| {
+            name.strip_prefix("agent-")
+                .and_then(|k| k.parse::<u32>().ok())
+        };
+        let mut alive = std::collections::BTreeSet::new();
+        let mut dead = Vec::new();
+        self.list_nodes(|state| {
+            match state {
+                NodeState::Alive(view) => {
+                    if let Some(k) = view
+                        .details()
+                        .as_ref()
+                        .and_then(|d| robot(d.name().as_str()))
+                    {
+                        alive.insert(k);
+                    }
+                }
+                NodeState::Dead(view) => {
+                    if let Some(k) = view
+                        .details()
+                        .as_ref()
+                        .and_then(|d| robot(d.name().as_str()))
+                    {
+                        dead.push((k, view));
+                    }
+                }
+                _ => {}
+            }
+            CallbackProgression::Continue
+        })?;
+        let mut out = Vec::new();
+        for (k, view) in dead {
+            if !alive.contains(&k) {
+                let _ = view.try_remove_stale_resources();
+                out.push(k);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        Ok(out)
     }
 
     /// Number of alive nodes of this run (processes still attached).

@@ -104,6 +104,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         f.sim.min_agents
     };
     let janitor = Janitor::start(space.clone());
+    let node_watch = NodeWatch::start(space.clone());
     let mut notify_mismatches = 0;
     let summary;
     {
@@ -252,6 +253,22 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                     owners[id as usize] = None;
                     janitor.dead_node();
                 }
+                for id in node_watch.dead() {
+                    let active = world
+                        .robots()
+                        .get(id as usize)
+                        .is_some_and(|r| r.status.is_active());
+                    if active {
+                        tracing::warn!(
+                            robot = id,
+                            tick = world.tick(),
+                            "agent node died though its reported pid lives; robot failed"
+                        );
+                        pids.unwatch(id);
+                        world.fail(id);
+                        owners[id as usize] = None;
+                    }
+                }
                 if ipc_transport::stop_requested() {
                     interrupted = true;
                     break;
@@ -382,6 +399,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         );
     }
     drop(janitor);
+    drop(node_watch);
     let agents_left = pids.is_empty();
     drop(waitset);
     drop(ports);
@@ -437,6 +455,53 @@ impl Janitor {
 impl Drop for Janitor {
     fn drop(&mut self) {
         drop(self.tx.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Watches the run's agent nodes off the tick path ([`RunSpace::dead_agents`], once per
+/// [`NodeWatch::PERIOD`]): an agent whose pid means nothing to the world (it reported a pid of
+/// another pid namespace, or a false one) still dies in the kernel's eyes, and its robot fails.
+struct NodeWatch {
+    rx: std::sync::mpsc::Receiver<u32>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl NodeWatch {
+    const PERIOD: Duration = Duration::from_secs(1);
+
+    fn start(space: RunSpace) -> Self {
+        let (tx, rx) = std::sync::mpsc::channel::<u32>();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("node-watch".into())
+            .spawn(move || {
+                while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                    std::thread::sleep(Self::PERIOD);
+                    for k in space.dead_agents().unwrap_or_default() {
+                        if tx.send(k).is_err() {
+                            return;
+                        }
+                    }
+                }
+            })
+            .ok();
+        Self { rx, stop, thread }
+    }
+
+    /// The robots whose agent node died since the last call.
+    fn dead(&self) -> Vec<u32> {
+        self.rx.try_iter().collect()
+    }
+}
+
+impl Drop for NodeWatch {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
