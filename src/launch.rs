@@ -167,8 +167,11 @@ pub fn run(
     world::results::check_writable(&logs).context("--out")?;
     let args = override_args(overrides);
 
+    // Only this run's processes know it: a hello without it is refused (see `AgentState::run_token`).
+    let secret = format!("{:016x}", ipc_transport::fresh_secret());
     let mut world = Command::new(&exe);
     stop_with_parent(&mut world);
+    world.env(ipc_transport::RUN_SECRET_ENV, &secret);
     world
         .arg("world")
         .arg(scenario_path)
@@ -204,6 +207,7 @@ pub fn run(
         let log = File::create(logs.join(format!("agent-{id}.log")))?;
         let mut agent = Command::new(&exe);
         stop_with_parent(&mut agent);
+        agent.env(ipc_transport::RUN_SECRET_ENV, &secret);
         let child = agent
             .arg("agent")
             .arg(scenario_path)

@@ -339,6 +339,68 @@ fn a_killed_agent_in_another_pid_namespace_fails_and_its_task_is_reopened() {
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }
 
+/// A world given a run secret (as `dcmrta run` gives its world and agents) admits only hellos
+/// that carry it: an agent started without it is refused and counted (`bad_secret`), and its
+/// robot never joins.
+#[test]
+fn a_hello_without_the_run_secret_is_refused_and_counted() {
+    let dir = scratch("secret");
+    let scn = scenario(&dir, 3, 200, 4, "realtime_factor = 1.0\nmin_agents = 2");
+    let run_id = format!("se{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let out = dir.join("out");
+    let secret = "00000000c0ffee01";
+    let with_secret = |args: &[&str]| {
+        dcmrta()
+            .args(args)
+            .env(ipc_transport::RUN_SECRET_ENV, secret)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let world = with_secret(&[
+        "world",
+        scn_s,
+        "--quiet",
+        "--run-id",
+        &run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let a0 = with_secret(&["agent", scn_s, "--run-id", &run_id, "--id", "0"]);
+    let a1 = with_secret(&["agent", scn_s, "--run-id", &run_id, "--id", "1"]);
+    // No secret: a process `run` did not start.
+    let stranger = spawn_agent(scn_s, &run_id, 2);
+    std::thread::sleep(Duration::from_secs(4));
+    let mut children = [world, a0, a1, stranger];
+    for c in &children {
+        kill(c.id(), libc::SIGTERM);
+    }
+    let stopped = Instant::now();
+    for c in &mut children {
+        while c.try_wait().unwrap().is_none() {
+            assert!(
+                stopped.elapsed() < WATCHDOG,
+                "a process of the run did not stop"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    let s = summary(&out);
+    assert!(s["violations"]["bad_secret"].as_u64().unwrap() >= 1, "{s}");
+    let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
+    let robot2 = positions.lines().find(|l| l.starts_with("2,")).unwrap();
+    assert!(robot2.starts_with("2,Waiting"), "{robot2}");
+    assert!(
+        positions
+            .lines()
+            .any(|l| l.starts_with("0,") && !l.contains("Waiting"))
+    );
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
+}
+
 #[test]
 fn agents_joining_mid_run_take_and_deliver_tasks() {
     let dir = scratch("join");

@@ -99,12 +99,14 @@ pub fn run_agent(
     let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
     let pid = std::process::id();
     let digest = scenario.digest();
+    let run_token = ipc_transport::run_secret_from_env().unwrap_or(0);
     let hello = AgentState {
         schema_version: SCHEMA_VERSION,
         robot_id: opts.id,
         pid,
         status: BodyStatus::Waiting as u8,
         scenario_digest: digest,
+        run_token,
         ..AgentState::default()
     };
 
@@ -187,6 +189,7 @@ pub fn run_agent(
                         };
                         drop(sample);
                         state.pid = pid;
+                        state.run_token = run_token;
                         ports.send(&state)?;
                         last_answered = Some(state.tick);
                     }

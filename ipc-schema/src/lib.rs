@@ -165,6 +165,9 @@ pub struct AgentState {
     /// Grid navigation: the robot's preference over the nine moves from `hold_cell`, best
     /// first, 4 bits each (0 stay, 1 +x, 2 +y, 3 −x, 4 −y, 5 +x+y, 6 −x+y, 7 −x−y, 8 +x−y).
     pub moves: u64,
+    /// The run's secret, which `dcmrta run` gives its world and agents (environment variable
+    /// `DCMRTA_RUN_SECRET`); 0 for none. A world that has one admits no hello without it.
+    pub run_token: u64,
 }
 
 impl Default for AgentState {
@@ -186,6 +189,7 @@ impl Default for AgentState {
             hold_cell: NO_CELL,
             nav_priority: 0,
             moves: 0,
+            run_token: 0,
         }
     }
 }
@@ -412,7 +416,7 @@ mod tests {
     #[test]
     fn layouts_are_pinned_for_the_schema_version() {
         assert_eq!(SCHEMA_VERSION, 5);
-        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (80, 8));
+        assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (88, 8));
         assert_eq!((size_of::<Body>(), align_of::<Body>()), (72, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
         assert_eq!(

@@ -40,5 +40,7 @@ pub use error::Error;
 pub use os::{install_stop_handler, quiet_logs, raise_fd_limit, raise_priority, stop_requested};
 pub use pidfd::{PidFd, PidWatch};
 pub use ports::{AgentPorts, WorldPorts};
-pub use run_space::{RunSpace, SHM_BASE, shm_base};
+pub use run_space::{
+    RUN_SECRET_ENV, RunSpace, SHM_BASE, fresh_secret, run_secret_from_env, shm_base,
+};
 pub use services::{EVENT_READY, PORT_MARGIN, STATE_SHARDS, Services, state_shard};

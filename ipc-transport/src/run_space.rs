@@ -27,6 +27,32 @@ pub struct RunSpace {
     pub run_id: String,
 }
 
+/// The environment variable that carries a run's secret from `dcmrta run` to its processes.
+pub const RUN_SECRET_ENV: &str = "DCMRTA_RUN_SECRET";
+
+/// A fresh run secret: 64 random bits from the kernel (never 0, which means "none").
+pub fn fresh_secret() -> u64 {
+    let mut bytes = [0u8; 8];
+    // SAFETY: getrandom writes at most `bytes.len()` bytes into the buffer.
+    let got = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
+    let v = if got == bytes.len() as isize {
+        u64::from_le_bytes(bytes)
+    } else {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(1)
+    };
+    v.max(1)
+}
+
+/// This process's run secret, from [`RUN_SECRET_ENV`] (16 hex digits); `None` if unset or not
+/// one.
+pub fn run_secret_from_env() -> Option<u64> {
+    let v = std::env::var(RUN_SECRET_ENV).ok()?;
+    u64::from_str_radix(v.trim(), 16).ok().filter(|&s| s != 0)
+}
+
 /// Prefix of the base folders of all users' runs (tmpfs): `/dev/shm/dcmrta-<uid>`.
 pub const SHM_BASE: &str = "/dev/shm/dcmrta";
 

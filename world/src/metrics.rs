@@ -26,11 +26,14 @@ pub enum Violation {
     /// A hello whose scenario digest differs from the world's: the agent loaded another
     /// scenario (map, values, starts or tasks) and is not admitted.
     ScenarioMismatch,
+    /// A hello without the run's secret, to a world started by `dcmrta run`: not one of the
+    /// run's own agents, not admitted.
+    BadSecret,
 }
 
 impl Violation {
     /// Every kind, for reports.
-    pub const ALL: [Violation; 9] = [
+    pub const ALL: [Violation; 10] = [
         Violation::SchemaVersion,
         Violation::UnknownRobot,
         Violation::WrongTick,
@@ -40,6 +43,7 @@ impl Violation {
         Violation::BadStatus,
         Violation::ForeignSender,
         Violation::ScenarioMismatch,
+        Violation::BadSecret,
     ];
 
     /// Snake-case name used in result files.
@@ -54,6 +58,7 @@ impl Violation {
             Violation::BadStatus => "bad_status",
             Violation::ForeignSender => "foreign_sender",
             Violation::ScenarioMismatch => "scenario_mismatch",
+            Violation::BadSecret => "bad_secret",
         }
     }
 }

@@ -103,6 +103,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     } else {
         f.sim.min_agents
     };
+    // Set by `dcmrta run`: then only its own agents are admitted.
+    let secret = ipc_transport::run_secret_from_env();
     let janitor = Janitor::start(space.clone());
     let node_watch = NodeWatch::start(space.clone());
     let mut notify_mismatches = 0;
@@ -169,7 +171,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 last_publish = Instant::now();
             }
             let mark = ports.bell.answers();
-            drain(&ports, &mut world, &pids, &mut owners, false)?;
+            drain(&ports, &mut world, &pids, &mut owners, secret, false)?;
             for id in pids.exited() {
                 tracing::info!(robot = id, "agent process died while joining");
                 pids.unwatch(id);
@@ -278,7 +280,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 if due || drain_now {
                     // Read before the drain: every answer counted before it is drained.
                     mark = ports.bell.answers();
-                    drain(&ports, &mut world, &pids, &mut owners, true)?;
+                    drain(&ports, &mut world, &pids, &mut owners, secret, true)?;
                     if due || world.missing_answers() == 0 {
                         break;
                     }
@@ -515,6 +517,7 @@ fn drain(
     world: &mut World,
     pids: &PidWatch,
     owners: &mut [Option<UniquePublisherId>],
+    secret: Option<u64>,
     running: bool,
 ) -> Result<(), Error> {
     for (k, shard) in ports.state.iter().enumerate() {
@@ -532,6 +535,14 @@ fn drain(
             // its zombie pid would pass the pidfd check, so it must not re-admit the failed robot.
             let hello = msg.status == BodyStatus::Waiting as u8;
             if waiting && hello && msg.schema_version == ipc_schema::SCHEMA_VERSION {
+                if secret.is_some_and(|s| msg.run_token != s) {
+                    world.record_violation(Violation::BadSecret);
+                    tracing::error!(
+                        "robot {id} (pid {}): refused, its hello lacks this run's secret (not an agent `dcmrta run` started)",
+                        msg.pid
+                    );
+                    continue;
+                }
                 if msg.scenario_digest != world.scenario_digest() {
                     world.record_violation(Violation::ScenarioMismatch);
                     tracing::error!(
