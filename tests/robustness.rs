@@ -190,6 +190,24 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }
 
+/// Sends SIGTERM to `term`, then waits (under the watchdog) for them and for `wait` to exit,
+/// whatever their exit codes (an interrupted world exits 1).
+fn stop_all(term: &mut [Child], wait: &mut [Child]) {
+    for c in term.iter() {
+        kill(c.id(), libc::SIGTERM);
+    }
+    let stopped = Instant::now();
+    for c in term.iter_mut().chain(wait.iter_mut()) {
+        while c.try_wait().unwrap().is_none() {
+            assert!(
+                stopped.elapsed() < WATCHDOG,
+                "a process of the run did not stop"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
 /// Whether process `pid` still runs (exists and is not a zombie).
 fn running(pid: u32) -> bool {
     std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
@@ -318,20 +336,9 @@ fn a_killed_agent_in_another_pid_namespace_fails_and_its_task_is_reopened() {
     kill(inner, libc::SIGKILL);
     // The node monitor runs once a second off the tick path.
     std::thread::sleep(Duration::from_secs(3));
-    let mut children = [world, agent0, unshared];
-    for c in &children[..2] {
-        kill(c.id(), libc::SIGTERM);
-    }
-    let stopped = Instant::now();
-    for c in &mut children {
-        while c.try_wait().unwrap().is_none() {
-            assert!(
-                stopped.elapsed() < WATCHDOG,
-                "a process of the run did not stop"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
+    // SIGTERM reaches the unshared agent's namespace only through its `unshare` parent's
+    // exit, which follows the agent's death above.
+    stop_all(&mut [world, agent0], &mut [unshared]);
     let s = summary(&out);
     assert_eq!(s["robots_failed"], 1, "{s}");
     assert_eq!(s["tasks_reopened"], 1, "{s}");
@@ -374,20 +381,7 @@ fn a_hello_without_the_run_secret_is_refused_and_counted() {
     // No secret: a process `run` did not start.
     let stranger = spawn_agent(scn_s, &run_id, 2);
     std::thread::sleep(Duration::from_secs(4));
-    let mut children = [world, a0, a1, stranger];
-    for c in &children {
-        kill(c.id(), libc::SIGTERM);
-    }
-    let stopped = Instant::now();
-    for c in &mut children {
-        while c.try_wait().unwrap().is_none() {
-            assert!(
-                stopped.elapsed() < WATCHDOG,
-                "a process of the run did not stop"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
+    stop_all(&mut [world, a0, a1, stranger], &mut []);
     let s = summary(&out);
     assert!(s["violations"]["bad_secret"].as_u64().unwrap() >= 1, "{s}");
     let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
