@@ -30,20 +30,24 @@ pub struct RunSpace {
 /// The environment variable that carries a run's secret from `dcmrta run` to its processes.
 pub const RUN_SECRET_ENV: &str = "DCMRTA_RUN_SECRET";
 
-/// A fresh run secret: 64 random bits from the kernel (never 0, which means "none").
-pub fn fresh_secret() -> u64 {
+/// 64 random bits from the kernel (the clock if it has none).
+fn random_u64() -> u64 {
     let mut bytes = [0u8; 8];
     // SAFETY: getrandom writes at most `bytes.len()` bytes into the buffer.
     let got = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
-    let v = if got == bytes.len() as isize {
+    if got == bytes.len() as isize {
         u64::from_le_bytes(bytes)
     } else {
         std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(1)
-    };
-    v.max(1)
+    }
+}
+
+/// A fresh run secret: 64 random bits from the kernel (never 0, which means "none").
+pub fn fresh_secret() -> u64 {
+    random_u64().max(1)
 }
 
 /// This process's run secret, from [`RUN_SECRET_ENV`] (16 hex digits); `None` if unset or not
@@ -129,22 +133,10 @@ impl RunSpace {
     /// A fresh run id: the process id and 48 random bits (from the kernel), so that no other
     /// user can guess the names of a run's files ahead of it.
     pub fn fresh_id() -> String {
-        let mut bytes = [0u8; 8];
-        // SAFETY: getrandom writes at most `bytes.len()` bytes into the buffer.
-        let got = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
-        let random = if got == bytes.len() as isize {
-            u64::from_le_bytes(bytes)
-        } else {
-            // No entropy source: the clock, as before.
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos() as u64)
-                .unwrap_or(0)
-        };
         format!(
             "{:x}-{:012x}",
             std::process::id(),
-            random & 0xffff_ffff_ffff
+            random_u64() & 0xffff_ffff_ffff
         )
     }
 

@@ -18,7 +18,7 @@
 //! robot then holds its new cell and drives straight to its centre at up to its max speed.
 //!
 //! Moving cell to cell on a 4-connected grid without vertex or swap conflicts keeps two robot
-//! centres at least `cell/√2` apart; [`fits`] requires that to
+//! centres at least `cell/√2` apart; the scenario check (`navigation.mode`) requires that to
 //! exceed the two radii, so the protocol alone keeps bodies apart. ORCA stays on as the safety
 //! layer with a one-tick horizon against neighbours closer than that, which consistent grid
 //! motion never produces (a late or stalled robot can).
@@ -42,13 +42,6 @@ pub const SETTLE_FRACTION: f32 = 0.05;
 
 /// A body within this fraction of a cell of a cell's centre stands in it ([`someone_at`]).
 pub const OCCUPIED_FRACTION: f32 = 0.35;
-
-/// Whether robots of `radius_m` on cells of `cell_size_m` keep clear of each other under the
-/// protocol alone: diagonal neighbours' centres (`cell/√2` apart) must be farther apart than
-/// two radii.
-pub fn fits(cell_size_m: f32, radius_m: f32) -> bool {
-    cell_size_m * std::f32::consts::FRAC_1_SQRT_2 > 2.0 * radius_m
-}
 
 /// What a robot publishes about its next move (the wire fields of
 /// [`ipc_schema::AgentState`]).

@@ -98,13 +98,13 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
         1e3,
         " m/s²",
     )?;
-    if !(f.sim.command_timeout_s.is_finite() && (0.0..=60.0).contains(&f.sim.command_timeout_s)) {
-        return Err(invalid(
-            path,
-            "sim.command_timeout_s",
-            format!("must be in 0..=60 s, got {}", f.sim.command_timeout_s),
-        ));
-    }
+    within(
+        "sim.command_timeout_s",
+        f.sim.command_timeout_s,
+        0.0,
+        60.0,
+        " s",
+    )?;
     if f.sim.min_agents > f.robots.count {
         return Err(invalid(
             path,
