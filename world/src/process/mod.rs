@@ -21,6 +21,10 @@ use ipc_transport::iceoryx2::prelude::*;
 use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{PidWatch, RunSpace, Services, TickBell, WorldPorts};
 
+mod watchers;
+
+use watchers::{Janitor, NodeWatch};
+
 use crate::Error;
 use crate::metrics::Violation;
 use crate::progress::EpisodeProgress;
@@ -250,9 +254,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                         tick = world.tick(),
                         "agent process died; robot failed"
                     );
-                    pids.unwatch(id);
-                    world.fail(id);
-                    owners[id as usize] = None;
+                    fail_robot(&mut world, &pids, &mut owners, id);
                     janitor.dead_node();
                 }
                 for id in node_watch.dead() {
@@ -266,9 +268,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                             tick = world.tick(),
                             "agent node died though its reported pid lives; robot failed"
                         );
-                        pids.unwatch(id);
-                        world.fail(id);
-                        owners[id as usize] = None;
+                        fail_robot(&mut world, &pids, &mut owners, id);
                     }
                 }
                 if ipc_transport::stop_requested() {
@@ -417,97 +417,17 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     })
 }
 
-/// Removes the shared-memory resources of dead agents off the tick path: a background thread,
-/// woken when an agent dies, runs the (O(nodes)) dead-node cleanup at most once per
-/// [`Janitor::PERIOD`]. Without it the world would keep every dead agent's connection (and its
-/// file descriptors and mappings) until the end of the run.
-struct Janitor {
-    tx: Option<std::sync::mpsc::Sender<()>>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Janitor {
-    const PERIOD: Duration = Duration::from_secs(2);
-
-    fn start(space: RunSpace) -> Self {
-        let (tx, rx) = std::sync::mpsc::channel::<()>();
-        let thread = std::thread::Builder::new()
-            .name("janitor".into())
-            .spawn(move || {
-                while rx.recv().is_ok() {
-                    std::thread::sleep(Self::PERIOD);
-                    while rx.try_recv().is_ok() {}
-                    let _ = space.remove_stale();
-                }
-            })
-            .ok();
-        Self {
-            tx: Some(tx),
-            thread,
-        }
-    }
-
-    fn dead_node(&self) {
-        if let Some(tx) = &self.tx {
-            let _ = tx.send(());
-        }
-    }
-}
-
-impl Drop for Janitor {
-    fn drop(&mut self) {
-        drop(self.tx.take());
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-/// Watches the run's agent nodes off the tick path ([`RunSpace::dead_agents`], once per
-/// [`NodeWatch::PERIOD`]): an agent whose pid means nothing to the world (it reported a pid of
-/// another pid namespace, or a false one) still dies in the kernel's eyes, and its robot fails.
-struct NodeWatch {
-    rx: std::sync::mpsc::Receiver<u32>,
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl NodeWatch {
-    const PERIOD: Duration = Duration::from_secs(1);
-
-    fn start(space: RunSpace) -> Self {
-        let (tx, rx) = std::sync::mpsc::channel::<u32>();
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("node-watch".into())
-            .spawn(move || {
-                while !flag.load(std::sync::atomic::Ordering::Relaxed) {
-                    std::thread::sleep(Self::PERIOD);
-                    for k in space.dead_agents().unwrap_or_default() {
-                        if tx.send(k).is_err() {
-                            return;
-                        }
-                    }
-                }
-            })
-            .ok();
-        Self { rx, stop, thread }
-    }
-
-    /// The robots whose agent node died since the last call.
-    fn dead(&self) -> Vec<u32> {
-        self.rx.try_iter().collect()
-    }
-}
-
-impl Drop for NodeWatch {
-    fn drop(&mut self) {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
+/// Robot `id`'s process is gone: stop watching it, fail the robot (its task re-opens) and
+/// forget the publisher it spoke through.
+fn fail_robot(
+    world: &mut World,
+    pids: &PidWatch,
+    owners: &mut [Option<UniquePublisherId>],
+    id: u32,
+) {
+    pids.unwatch(id);
+    world.fail(id);
+    owners[id as usize] = None;
 }
 
 /// Takes every pending agent message: hellos admit robots (binding the robot to the sending
