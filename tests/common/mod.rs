@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// Flags every headless Chromium of the tests starts with: no sandbox (root in CI), no GPU, and
@@ -159,4 +159,68 @@ pub fn arg_of(pid: u32, flag: &str) -> Option<String> {
     let mut args = cmd.split('\0');
     args.find(|a| *a == flag)?;
     args.next().map(str::to_owned)
+}
+
+/// A realtime scenario file in `dir` on the open layout.
+pub fn scenario(
+    dir: &Path,
+    robots: usize,
+    tasks: usize,
+    window: usize,
+    extra_sim: &str,
+) -> PathBuf {
+    let path = dir.join("scenario.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"robustness\"\nseed = 3\n[map]\npath = \"{}\"\n[robots]\ncount = {robots}\n\
+             [tasks]\ncount = {tasks}\nwindow = {window}\n[sim]\nmode = \"realtime\"\n\
+             max_time_s = 3000.0\n{extra_sim}\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// `dcmrta ARGS...` in the background, stdout and stderr piped.
+pub fn spawn(args: &[&str]) -> Child {
+    dcmrta()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// A hand-started world of run `run_id` writing into `out`.
+pub fn spawn_world(scenario: &str, run_id: &str, out: &Path) -> Child {
+    spawn(&[
+        "world",
+        scenario,
+        "--quiet",
+        "--run-id",
+        run_id,
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+/// A hand-started agent for robot `id` of run `run_id`.
+pub fn spawn_agent(scenario: &str, run_id: &str, id: usize) -> Child {
+    spawn(&[
+        "agent",
+        scenario,
+        "--run-id",
+        run_id,
+        "--id",
+        &id.to_string(),
+    ])
+}
+
+/// Sends `signal` to process `pid`.
+pub fn kill(pid: u32, signal: i32) {
+    // SAFETY: kill(2) with a pid of a process this test started.
+    unsafe { libc::kill(pid as libc::pid_t, signal) };
 }
