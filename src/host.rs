@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use agent::brain::{Brain, BrainConfig, NavContext};
 use allocator::Policy;
-use ipc_schema::{EpisodeState, WorldSnapshot};
+use ipc_schema::{EpisodeState, SnapshotBuffer, WorldSnapshot};
 use scenario::Scenario;
 use world::referee::{Outcome, World};
 
@@ -17,7 +17,7 @@ pub struct InProcess {
     pub world: World,
     /// One brain per robot, by id.
     pub brains: Vec<Brain>,
-    snap: Box<WorldSnapshot>,
+    snap: SnapshotBuffer,
 }
 
 impl InProcess {
@@ -51,7 +51,7 @@ impl InProcess {
         Ok(Self {
             world,
             brains,
-            snap: WorldSnapshot::boxed(),
+            snap: SnapshotBuffer::new(f.robots.count),
         })
     }
 
@@ -63,14 +63,16 @@ impl InProcess {
     /// One lockstep tick: the snapshot of the current tick, every brain's answer to it (each
     /// computed from the same immutable snapshot, so the order robots are processed in cannot
     /// matter), then the referee's step. Returns the snapshot the brains answered.
-    pub fn tick(&mut self) -> &WorldSnapshot {
+    pub fn tick(&mut self) -> WorldSnapshot<'_> {
+        let snap = &mut self.snap;
         self.world
-            .write_snapshot(EpisodeState::Running, &mut self.snap);
+            .write_snapshot(EpisodeState::Running, &mut snap.header, &mut snap.bodies);
+        let view = snap.view();
         for brain in &mut self.brains {
-            let state = brain.step(&self.snap);
+            let state = brain.step(&view);
             self.world.receive(&state);
         }
         self.world.step();
-        &self.snap
+        self.snap.view()
     }
 }

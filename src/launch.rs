@@ -144,6 +144,32 @@ pub fn override_args(o: &Overrides) -> Vec<String> {
     a
 }
 
+/// Refuses, before any process starts, a run whose snapshot service would need more shared
+/// memory than `/dev/shm` has free: it grows with the square of the robot count
+/// ([`ipc_transport::snapshot_segment_bytes`]), so this is what bounds the processes of one run.
+fn check_shared_memory(robots: usize) -> Result<()> {
+    let need = ipc_transport::snapshot_segment_bytes(robots);
+    let path = c"/dev/shm";
+    // SAFETY: statvfs writes the struct it is given; the path is a valid C string.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(path.as_ptr(), &mut st) } != 0 {
+        // Nothing to measure against; iceoryx2 reports its own error if the segment fails.
+        return Ok(());
+    }
+    let free = st.f_bavail as u64 * st.f_frsize as u64;
+    if need > free {
+        anyhow::bail!(
+            "robots.count = {robots}: the snapshot service of a run with {robots} robot processes \
+             needs {:.1} GiB of shared memory and /dev/shm has {:.1} GiB free (it grows with the \
+             square of the robot count); run fewer robots, or play the scenario in one process \
+             with `dcmrta sim`",
+            need as f64 / (1u64 << 30) as f64,
+            free as f64 / (1u64 << 30) as f64,
+        );
+    }
+    Ok(())
+}
+
 /// Runs `scenario` (loaded from `scenario_path` with `overrides`, which every child gets again
 /// and checks by its digest) with world and agents as separate processes.
 pub fn run(
@@ -158,6 +184,7 @@ pub fn run(
     world::referee::World::new(scenario)
         .with_context(|| format!("scenario {}", scenario_path.display()))?;
     let n = scenario.file.robots.count;
+    check_shared_memory(n)?;
     let run_id = RunSpace::fresh_id();
     let space = RunSpace::new(&run_id).map_err(|e| anyhow::anyhow!("{e}"))?;
     let exe = std::env::current_exe().context("cannot find the dcmrta executable")?;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use agent::brain::Brain;
 use dcmrta::host::InProcess;
-use ipc_schema::{EpisodeState, NO_TASK, WorldSnapshot};
+use ipc_schema::{EpisodeState, NO_TASK, SnapshotBuffer};
 use scenario::{Overrides, Scenario};
 use world::referee::Outcome;
 
@@ -29,13 +29,14 @@ fn agents_and_world_agree_on_every_booking() {
     for policy in allocator::policy::POLICY_NAMES.iter().copied() {
         let (scenario, mut episode) = quick_episode(16, policy);
         let f = &scenario.file;
-        let mut snap = WorldSnapshot::boxed();
+        let mut buf = SnapshotBuffer::new(f.robots.count);
         let mut contested = 0;
         let mut booked = 0;
         while episode.running() {
             let open_before: Vec<u32> = episode.tick().tasks().iter().map(|t| t.id).collect();
             let world = &episode.world;
-            world.write_snapshot(EpisodeState::Running, &mut snap);
+            world.write_snapshot(EpisodeState::Running, &mut buf.header, &mut buf.bodies);
+            let snap = buf.view();
             for &task in &open_before {
                 let holder = snap
                     .bodies()

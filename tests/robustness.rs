@@ -195,7 +195,7 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
     let services = {
         let t = Instant::now();
         loop {
-            match Services::open(&space, &node) {
+            match Services::open(&space, &node, 10) {
                 Ok(s) => break s,
                 Err(_) if t.elapsed() < Duration::from_secs(30) => {
                     std::thread::sleep(Duration::from_millis(50))
@@ -229,10 +229,11 @@ fn hostile_messages_are_counted_and_the_episode_completes() {
             std::thread::sleep(Duration::from_millis(2));
             continue;
         };
+        let snap = ipc_transport::snapshot_view(&sample);
         let (episode, tick, my_status) = (
-            sample.episode,
-            sample.tick,
-            sample.bodies().get(9).map(|b| b.status),
+            snap.episode,
+            snap.tick,
+            snap.bodies().get(9).map(|b| b.status),
         );
         drop(sample);
         if episode == EpisodeState::Finished as u8 {

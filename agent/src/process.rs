@@ -77,7 +77,7 @@ pub fn run_agent(
     let opened = Instant::now();
     // The world creates the bell before the services, so both are there once the services are.
     let open = || -> Result<(Services, AgentPorts), ipc_transport::Error> {
-        let services = Services::open_for_robot(&space, &node, opts.id)?;
+        let services = Services::open_for_robot(&space, &node, f.robots.count, opts.id)?;
         let ports = AgentPorts::new(&services, opts.id)?;
         Ok((services, ports))
     };
@@ -139,7 +139,7 @@ pub fn run_agent(
         })?;
         if let Some(sample) = received {
             last_seen = now;
-            let snap = sample.payload();
+            let snap = ipc_transport::snapshot_view(&sample);
             if world.as_ref().map(|w| w.pid) != Some(snap.world_pid) {
                 world = PidFd::open(snap.world_pid).ok();
             }
@@ -185,7 +185,7 @@ pub fn run_agent(
                                 ..AgentState::default()
                             }
                         } else {
-                            brain.step(snap)
+                            brain.step(&snap)
                         };
                         drop(sample);
                         state.pid = pid;

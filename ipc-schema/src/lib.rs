@@ -5,15 +5,18 @@
 //! | service    | pattern            | writers → readers  | payload / meaning                 |
 //! |------------|--------------------|--------------------|-----------------------------------|
 //! | `state-K`  | publish-subscribe  | each agent → world | [`AgentState`] (robot K on shard K mod 16) |
-//! | `snapshot` | publish-subscribe  | world → all agents | [`WorldSnapshot`]                 |
+//! | `snapshot` | publish-subscribe  | world → all agents | [`SnapshotHeader`] + `[Body]`     |
 //! | `ready`    | event              | agents → world     | "the answers you wait for may all be in" |
 //!
 //! "Snapshot k is out" is not an iceoryx2 event: the world rings a futex word in a shared page
 //! (`ipc_transport::TickBell`), which wakes every agent with one system call.
 //!
-//! Every payload is `#[repr(C)]`, fixed size, without heap or pointers, so that it can live in
-//! shared memory and be read in place by any process. Sizes are pinned by a test; a change of
-//! layout must bump [`SCHEMA_VERSION`], which every message carries and every reader checks.
+//! Every payload is `#[repr(C)]`, without heap or pointers, so that it can live in shared memory
+//! and be read in place by any process. The snapshot is the one payload whose size depends on the
+//! run: an iceoryx2 *user header* ([`SnapshotHeader`]: tick, open tasks, grid index) and a slice
+//! of one [`Body`] per robot, sized by the run's robot count when the world creates the service;
+//! a reader sees both through [`WorldSnapshot`]. Sizes are pinned by a test; a change of layout
+//! must bump [`SCHEMA_VERSION`], which every message carries and every reader checks.
 //!
 //! The crate has no logic beyond layout, names and small conversions: it is the contract, and
 //! every other crate depends on it, never the other way.
@@ -22,10 +25,12 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the message layout; bumped on every change of any payload.
-pub const SCHEMA_VERSION: u32 = 5;
+pub const SCHEMA_VERSION: u32 = 6;
 
-/// Largest number of robots in one run (robot ids are `0..MAX_ROBOTS`).
-pub const MAX_ROBOTS: usize = 1024;
+/// Largest number of robots in one scenario (robot ids are `0..MAX_ROBOTS`). A `run` with real
+/// processes is bounded further by the shared memory its snapshot service needs, which grows with
+/// the square of the robot count (`ipc_transport::snapshot_segment_bytes`).
+pub const MAX_ROBOTS: usize = 16_384;
 
 /// Largest number of open tasks a snapshot carries (the visible window).
 pub const MAX_OPEN_TASKS: usize = 64;
@@ -128,7 +133,7 @@ impl EpisodeState {
 /// One agent's output for one tick (service [`service::STATE`]).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::AgentState::v5")]
+#[type_name("dcmrta::AgentState::v6")]
 pub struct AgentState {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -197,7 +202,7 @@ impl Default for AgentState {
 /// One robot's body as the world sees it.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::Body::v5")]
+#[type_name("dcmrta::Body::v6")]
 pub struct Body {
     /// Robot id; equals the index in [`WorldSnapshot::bodies`].
     pub id: u32,
@@ -229,8 +234,9 @@ pub struct Body {
     pub moves: u64,
     /// The relayed [`AgentState::nav_priority`].
     pub nav_priority: u32,
-    /// Reserved, zero.
-    pub reserved2: u32,
+    /// The next robot in this body's cell of the snapshot's [`GridIndex`], as its id + 1
+    /// (ascending ids); 0 ends the cell's list.
+    pub next_in_cell: u32,
 }
 
 impl Default for Body {
@@ -251,15 +257,38 @@ impl Default for Body {
             hold_cell: NO_CELL,
             nav_priority: 0,
             moves: 0,
-            reserved2: 0,
+            next_in_cell: 0,
         }
     }
+}
+
+impl Body {
+    /// All fields zero: the value of a body slot no robot wrote (robot id 0, status
+    /// [`BodyStatus::Waiting`]).
+    pub const ZERO: Self = Self {
+        id: 0,
+        status: 0,
+        flags: 0,
+        reserved: [0; 2],
+        position: [0.0; 2],
+        velocity: [0.0; 2],
+        radius: 0.0,
+        task_id: 0,
+        claim_task: 0,
+        claim_eta_s: 0.0,
+        claim_tick: 0,
+        busy_s: 0.0,
+        hold_cell: 0,
+        moves: 0,
+        nav_priority: 0,
+        next_in_cell: 0,
+    };
 }
 
 /// One open (released, unbooked) task.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::TaskEntry::v5")]
+#[type_name("dcmrta::TaskEntry::v6")]
 pub struct TaskEntry {
     /// Task id, unique in the episode.
     pub id: u32,
@@ -288,11 +317,13 @@ impl Default for TaskEntry {
     }
 }
 
-/// A uniform grid over the bodies: cell `c` holds `items[cell_start[c]..cell_start[c + 1]]`,
-/// robot ids sorted ascending. Cells are `cell_size` wide and cover the map from `origin`.
+/// A uniform grid over the bodies: the bodies in cell `c` are a list that starts at
+/// `cell_head[c]` and goes on through [`Body::next_in_cell`], robot ids ascending. Links are robot
+/// id + 1, so 0 ends a list and all-zero bytes are an empty index. Cells are `cell_size` wide and
+/// cover the map from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::GridIndex::v5")]
+#[type_name("dcmrta::GridIndex::v6")]
 pub struct GridIndex {
     /// Lower corner of cell (0, 0); metres, world frame.
     pub origin: [f32; 2],
@@ -304,17 +335,17 @@ pub struct GridIndex {
     pub rows: u32,
     /// Reserved, zero.
     pub reserved: u32,
-    /// Prefix offsets into `items`, `cols * rows + 1` of them used.
-    pub cell_start: [u32; MAX_GRID_CELLS + 1],
-    /// Robot ids grouped by cell.
-    pub items: [u32; MAX_ROBOTS],
+    /// The lowest robot id in each cell, + 1; 0 for an empty cell. `cols * rows` of them used.
+    pub cell_head: [u32; MAX_GRID_CELLS],
 }
 
-/// The world's broadcast for one tick (service [`service::SNAPSHOT`]).
+/// The fixed part of the world's broadcast for one tick (service [`service::SNAPSHOT`]), carried
+/// as the iceoryx2 user header of a sample whose payload is the slice of bodies, one per robot of
+/// the run. Read both through [`WorldSnapshot`].
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("dcmrta::WorldSnapshot::v5")]
-pub struct WorldSnapshot {
+#[type_name("dcmrta::SnapshotHeader::v6")]
+pub struct SnapshotHeader {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
     /// [`EpisodeState`].
@@ -327,7 +358,7 @@ pub struct WorldSnapshot {
     pub time_s: f64,
     /// Tick length; seconds.
     pub dt: f32,
-    /// Number of used entries of `bodies` (max robot id + 1).
+    /// Number of used bodies of the payload (max robot id + 1).
     pub n_bodies: u32,
     /// Number of used entries of `tasks`.
     pub n_tasks: u32,
@@ -336,36 +367,64 @@ pub struct WorldSnapshot {
     /// The digest of the world's scenario; an agent whose own differs leaves with an error
     /// naming both.
     pub scenario_digest: u64,
-    /// Every robot, indexed by id.
-    pub bodies: [Body; MAX_ROBOTS],
     /// The open tasks, ascending by id.
     pub tasks: [TaskEntry; MAX_OPEN_TASKS],
     /// Spatial index of the active bodies.
     pub grid: GridIndex,
 }
 
-impl WorldSnapshot {
-    /// A zeroed snapshot on the heap (it is ~94 KiB: never build one on the stack).
-    pub fn boxed() -> Box<Self> {
+impl Default for SnapshotHeader {
+    /// All zero (iceoryx2 writes it into every loaned sample; the world then fills it).
+    fn default() -> Self {
         // SAFETY: every field is an integer, float or array of them (or of such structs), for
         // which all-zero bytes are a valid value.
+        unsafe { std::mem::zeroed() }
+    }
+}
+
+impl SnapshotHeader {
+    /// A zeroed header on the heap (it is ~18 KiB).
+    pub fn boxed() -> Box<Self> {
+        // SAFETY: as in `default`: all-zero bytes are a valid header.
         unsafe { Box::<Self>::new_zeroed().assume_init() }
     }
+}
 
-    /// The used bodies.
-    pub fn bodies(&self) -> &[Body] {
-        &self.bodies[..(self.n_bodies as usize).min(MAX_ROBOTS)]
+/// One tick's snapshot as a reader sees it: the [`SnapshotHeader`] (its fields through `Deref`)
+/// and the bodies, indexed by robot id. It borrows an iceoryx2 sample in the processes, a
+/// [`SnapshotBuffer`] in `sim` and in tests.
+#[derive(Clone, Copy, Debug)]
+pub struct WorldSnapshot<'a> {
+    header: &'a SnapshotHeader,
+    bodies: &'a [Body],
+}
+
+impl<'a> WorldSnapshot<'a> {
+    /// The snapshot made of `header` and the payload `bodies`.
+    pub fn new(header: &'a SnapshotHeader, bodies: &'a [Body]) -> Self {
+        Self { header, bodies }
+    }
+
+    /// The header.
+    pub fn header(&self) -> &'a SnapshotHeader {
+        self.header
+    }
+
+    /// The used bodies (`n_bodies` of them, at most the payload's length).
+    pub fn bodies(&self) -> &'a [Body] {
+        &self.bodies[..(self.header.n_bodies as usize).min(self.bodies.len())]
     }
 
     /// The used open tasks.
-    pub fn tasks(&self) -> &[TaskEntry] {
-        &self.tasks[..(self.n_tasks as usize).min(MAX_OPEN_TASKS)]
+    pub fn tasks(&self) -> &'a [TaskEntry] {
+        &self.header.tasks[..(self.header.n_tasks as usize).min(MAX_OPEN_TASKS)]
     }
 
     /// Calls `f` with the id of every body in grid cells overlapping the disc `(center, r)`,
-    /// cell by cell; bodies outside the disc may be included, the caller filters by distance.
+    /// cell by cell, ids ascending within a cell; bodies outside the disc may be included, the
+    /// caller filters by distance. Hostile links end the walk, never index out of bounds.
     pub fn for_each_near(&self, center: [f32; 2], r: f32, mut f: impl FnMut(u32)) {
-        let g = &self.grid;
+        let g = &self.header.grid;
         if g.cols == 0 || g.rows == 0 || g.cell_size.is_nan() || g.cell_size <= 0.0 {
             return;
         }
@@ -385,19 +444,57 @@ impl WorldSnapshot {
             cell(center[1] - r, g.origin[1], g.rows),
             cell(center[1] + r, g.origin[1], g.rows),
         );
+        let bodies = self.bodies();
         for row in r0..=r1 {
             for col in c0..=c1 {
-                let c = (row * g.cols + col) as usize;
-                if c + 1 >= g.cell_start.len() {
+                let Some(&head) = g.cell_head.get((row as usize) * (g.cols as usize) + col as usize)
+                else {
                     continue;
-                }
-                let a = (g.cell_start[c] as usize).min(MAX_ROBOTS);
-                let b = (g.cell_start[c + 1] as usize).min(MAX_ROBOTS);
-                for &id in g.items.get(a..b).unwrap_or(&[]) {
-                    f(id);
+                };
+                // A list holds each body at most once; a longer walk is a hostile cycle.
+                let mut link = head;
+                for _ in 0..bodies.len() {
+                    let Some(body) = (link as usize).checked_sub(1).and_then(|i| bodies.get(i))
+                    else {
+                        break;
+                    };
+                    f(link - 1);
+                    link = body.next_in_cell;
                 }
             }
         }
+    }
+}
+
+impl std::ops::Deref for WorldSnapshot<'_> {
+    type Target = SnapshotHeader;
+
+    fn deref(&self) -> &SnapshotHeader {
+        self.header
+    }
+}
+
+/// A snapshot owned on the heap: what `sim` and tests fill and read in place of a sample.
+#[derive(Clone, Debug)]
+pub struct SnapshotBuffer {
+    /// The header.
+    pub header: Box<SnapshotHeader>,
+    /// One body per robot, indexed by id.
+    pub bodies: Vec<Body>,
+}
+
+impl SnapshotBuffer {
+    /// A zeroed snapshot with room for `robots` bodies.
+    pub fn new(robots: usize) -> Self {
+        Self {
+            header: SnapshotHeader::boxed(),
+            bodies: vec![Body::ZERO; robots],
+        }
+    }
+
+    /// The snapshot as readers see it.
+    pub fn view(&self) -> WorldSnapshot<'_> {
+        WorldSnapshot::new(&self.header, &self.bodies)
     }
 }
 
@@ -405,7 +502,8 @@ impl WorldSnapshot {
 const _: () = {
     const fn zero_copy<T: ZeroCopySend>() {}
     zero_copy::<AgentState>();
-    zero_copy::<WorldSnapshot>();
+    zero_copy::<SnapshotHeader>();
+    zero_copy::<Body>();
 };
 
 #[cfg(test)]
@@ -415,18 +513,15 @@ mod tests {
 
     #[test]
     fn layouts_are_pinned_for_the_schema_version() {
-        assert_eq!(SCHEMA_VERSION, 5);
+        assert_eq!(SCHEMA_VERSION, 6);
         assert_eq!((size_of::<AgentState>(), align_of::<AgentState>()), (88, 8));
         assert_eq!((size_of::<Body>(), align_of::<Body>()), (72, 8));
         assert_eq!((size_of::<TaskEntry>(), align_of::<TaskEntry>()), (32, 4));
+        assert_eq!(size_of::<GridIndex>(), 24 + 4 * MAX_GRID_CELLS);
+        assert_eq!(align_of::<SnapshotHeader>(), 8);
         assert_eq!(
-            size_of::<GridIndex>(),
-            24 + 4 * (MAX_GRID_CELLS + 1) + 4 * MAX_ROBOTS
-        );
-        assert_eq!(align_of::<WorldSnapshot>(), 8);
-        assert_eq!(
-            size_of::<WorldSnapshot>(),
-            48 + 72 * MAX_ROBOTS + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>() + 4
+            size_of::<SnapshotHeader>(),
+            48 + 32 * MAX_OPEN_TASKS + size_of::<GridIndex>()
         );
     }
 
@@ -434,8 +529,9 @@ mod tests {
     fn type_names_are_explicit_and_versioned() {
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v5");
-            assert_eq!(WorldSnapshot::type_name(), "dcmrta::WorldSnapshot::v5");
+            assert_eq!(AgentState::type_name(), "dcmrta::AgentState::v6");
+            assert_eq!(SnapshotHeader::type_name(), "dcmrta::SnapshotHeader::v6");
+            assert_eq!(Body::type_name(), "dcmrta::Body::v6");
         }
     }
 
@@ -457,25 +553,33 @@ mod tests {
 
     #[test]
     fn grid_query_visits_only_overlapping_cells_and_survives_garbage() {
-        let mut s = WorldSnapshot::boxed();
-        s.grid.origin = [0.0, 0.0];
-        s.grid.cell_size = 1.0;
-        s.grid.cols = 3;
-        s.grid.rows = 1;
-        // cell 0: robot 4, cell 1: none, cell 2: robot 7
-        s.grid.cell_start[..4].copy_from_slice(&[0, 1, 1, 2]);
-        s.grid.items[..2].copy_from_slice(&[4, 7]);
+        let mut s = SnapshotBuffer::new(8);
+        s.header.n_bodies = 8;
+        let g = &mut s.header.grid;
+        g.origin = [0.0, 0.0];
+        g.cell_size = 1.0;
+        g.cols = 3;
+        g.rows = 1;
+        // cell 0: robots 4 and 6, cell 1: none, cell 2: robot 7
+        g.cell_head[..3].copy_from_slice(&[5, 0, 8]);
+        s.bodies[4].next_in_cell = 7;
         let mut seen = Vec::new();
-        s.for_each_near([0.5, 0.5], 0.4, |id| seen.push(id));
-        assert_eq!(seen, vec![4]);
+        s.view().for_each_near([0.5, 0.5], 0.4, |id| seen.push(id));
+        assert_eq!(seen, vec![4, 6]);
         seen.clear();
-        s.for_each_near([1.5, 0.5], 1.0, |id| seen.push(id));
-        assert_eq!(seen, vec![4, 7]);
+        s.view().for_each_near([1.5, 0.5], 1.0, |id| seen.push(id));
+        assert_eq!(seen, vec![4, 6, 7]);
         seen.clear();
-        s.for_each_near([f32::NAN, 0.5], 1.0, |id| seen.push(id));
-        assert!(seen.len() <= 2);
-        // hostile offsets never index out of bounds
-        s.grid.cell_start[1] = u32::MAX;
-        s.for_each_near([0.5, 0.5], 5.0, |_| {});
+        s.view().for_each_near([f32::NAN, 0.5], 1.0, |id| seen.push(id));
+        assert!(seen.len() <= 3);
+        // A cycle (4 → 6 → 4 …) is walked at most once per body; a link past the bodies ends it.
+        s.bodies[6].next_in_cell = 5;
+        s.header.grid.cell_head[2] = 9;
+        seen.clear();
+        s.view().for_each_near([0.5, 0.5], 5.0, |id| seen.push(id));
+        assert_eq!(seen.len(), 8);
+        // n_bodies beyond the payload is clipped.
+        s.header.n_bodies = u32::MAX;
+        assert_eq!(s.view().bodies().len(), 8);
     }
 }

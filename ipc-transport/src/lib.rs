@@ -39,8 +39,10 @@ pub use bell::{Ring, TickBell};
 pub use error::Error;
 pub use os::{install_stop_handler, quiet_logs, raise_fd_limit, raise_priority, stop_requested};
 pub use pidfd::{PidFd, PidWatch};
-pub use ports::{AgentPorts, WorldPorts};
+pub use ports::{AgentPorts, SnapshotSample, WorldPorts, snapshot_view};
 pub use run_space::{
     RUN_SECRET_ENV, RunSpace, SHM_BASE, fresh_secret, run_secret_from_env, shm_base,
 };
-pub use services::{EVENT_READY, PORT_MARGIN, STATE_SHARDS, Services, state_shard};
+pub use services::{
+    EVENT_READY, PORT_MARGIN, STATE_SHARDS, Services, snapshot_segment_bytes, state_shard,
+};

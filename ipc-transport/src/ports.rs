@@ -6,18 +6,29 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::sample::Sample;
 use iceoryx2::prelude::*;
-use ipc_schema::{AgentState, WorldSnapshot};
+use ipc_schema::{AgentState, Body, SnapshotHeader, WorldSnapshot};
 
 use crate::services::EVENT_READY;
 use crate::{Error, Services, TickBell, state_shard};
+
+/// A received snapshot sample (read it through [`snapshot_view`]).
+pub type SnapshotSample = Sample<ipc::Service, [Body], SnapshotHeader>;
+
+/// The snapshot a received `sample` carries, read in place.
+pub fn snapshot_view(sample: &SnapshotSample) -> WorldSnapshot<'_> {
+    WorldSnapshot::new(sample.user_header(), sample.payload())
+}
 
 /// The world's ports.
 pub struct WorldPorts {
     /// Wakes the agents for a new snapshot; counts their answers.
     pub bell: TickBell,
-    /// Publishes snapshots.
-    pub snapshot: Publisher<ipc::Service, WorldSnapshot, ()>,
+    /// Publishes snapshots: a header and one body per robot.
+    pub snapshot: Publisher<ipc::Service, [Body], SnapshotHeader>,
+    /// Bodies in every snapshot (the run's robot count).
+    robots: usize,
     /// Receives agents' states, one subscriber per `state` shard.
     pub state: Vec<Subscriber<ipc::Service, AgentState, ()>>,
     /// Wakes the world when the answers it waits for may all be in ([`TickBell::want`]).
@@ -37,11 +48,13 @@ impl WorldPorts {
                 .snapshot
                 .publisher_builder()
                 .max_loaned_samples(1)
+                .initial_max_slice_len(services.robots)
                 .create()
                 .map_err(|source| Error::CreatePublisher {
                     service: snapshot_service.clone(),
                     source,
                 })?,
+            robots: services.robots,
             state: services
                 .state
                 .iter()
@@ -73,22 +86,32 @@ impl WorldPorts {
         })
     }
 
-    /// Publishes a snapshot written in place by `fill` (no copy of the snapshot, tens of KiB, on
-    /// the stack). `fill` gets a zeroed snapshot. Returns the number of subscribers reached.
-    pub fn publish(&self, fill: impl FnOnce(&mut WorldSnapshot)) -> Result<usize, Error> {
-        let mut sample = self.snapshot.loan_uninit().map_err(|source| Error::Loan {
-            service: self.snapshot_service.clone(),
-            source,
-        })?;
-        let p: *mut WorldSnapshot = sample.payload_mut().as_mut_ptr();
-        // SAFETY: the chunk is at least size_of::<WorldSnapshot>() and aligned for it; all-zero
-        // bytes are a valid WorldSnapshot (plain integers and floats only), so after the write it
-        // is initialised and `fill` may treat it as a normal value.
-        let sample = unsafe {
-            std::ptr::write_bytes(p, 0, 1);
-            fill(&mut *p);
+    /// Publishes a snapshot written in place by `fill` (no copy of the snapshot on the stack):
+    /// `fill` gets a zeroed header and the run's robot count of zeroed bodies. Returns the number
+    /// of subscribers reached.
+    pub fn publish(
+        &self,
+        fill: impl FnOnce(&mut SnapshotHeader, &mut [Body]),
+    ) -> Result<usize, Error> {
+        let mut sample =
+            self.snapshot
+                .loan_slice_uninit(self.robots)
+                .map_err(|source| Error::Loan {
+                    service: self.snapshot_service.clone(),
+                    source,
+                })?;
+        let bodies = sample.payload_mut();
+        let (p, len) = (bodies.as_mut_ptr().cast::<Body>(), bodies.len());
+        // SAFETY: the payload is `len` bodies, aligned for them; all-zero bytes are a valid Body
+        // (plain integers and floats only), so after the write the slice is initialised. The
+        // header was written by iceoryx2 (`SnapshotHeader::default`, zero).
+        let mut sample = unsafe {
+            std::ptr::write_bytes(p, 0, len);
             sample.assume_init()
         };
+        // SAFETY: the payload and the header are distinct parts of the sample's chunk.
+        let header: *mut SnapshotHeader = sample.user_header_mut();
+        fill(unsafe { &mut *header }, sample.payload_mut());
         sample.send().map_err(|source| Error::Send {
             service: self.snapshot_service.clone(),
             source,
@@ -105,8 +128,8 @@ impl WorldPorts {
 pub struct AgentPorts {
     /// Publishes this robot's state.
     pub state: Publisher<ipc::Service, AgentState, ()>,
-    /// Receives snapshots.
-    pub snapshot: Subscriber<ipc::Service, WorldSnapshot, ()>,
+    /// Receives snapshots (read them through [`snapshot_view`]).
+    pub snapshot: Subscriber<ipc::Service, [Body], SnapshotHeader>,
     /// Tells the world its missing answers may all be in (only the answer that completes them).
     pub ready: Notifier<ipc::Service>,
     /// The run's bell: wait on it for snapshots, count answers on it.
@@ -194,10 +217,10 @@ mod tests {
         {
             let node = space.node("world").unwrap();
             let bell = TickBell::create(&space).unwrap();
-            let services = Services::open(&space, &node).unwrap();
+            let services = Services::open(&space, &node, 20).unwrap();
             let world = WorldPorts::new(&services, bell).unwrap();
             let agent_node = space.node("agent-0").unwrap();
-            let agent_services = Services::open_for_robot(&space, &agent_node, 2).unwrap();
+            let agent_services = Services::open_for_robot(&space, &agent_node, 20, 2).unwrap();
             assert_eq!(agent_services.state.iter().flatten().count(), 1);
             let agent = AgentPorts::new(&agent_services, 2).unwrap();
             let e = AgentPorts::new(&agent_services, 3)
@@ -218,13 +241,19 @@ mod tests {
                 .expect("an agent's services lack shards");
             assert_eq!(e.to_string(), "state shard 0 is not open");
             world
-                .publish(|s| {
-                    s.tick = 7;
-                    s.n_bodies = 3;
+                .publish(|h, bodies| {
+                    assert_eq!(bodies.len(), 20, "one body per robot of the run");
+                    assert!(bodies.iter().all(|b| *b == ipc_schema::Body::ZERO));
+                    h.tick = 7;
+                    h.n_bodies = 3;
+                    bodies[2].position = [1.5, 2.5];
                 })
                 .unwrap();
             let got = agent.snapshot.receive().unwrap().expect("snapshot");
-            assert_eq!((got.tick, got.n_bodies), (7, 3));
+            let snap = snapshot_view(&got);
+            assert_eq!((snap.tick, snap.n_bodies), (7, 3));
+            assert_eq!(snap.bodies().len(), 3);
+            assert_eq!(snap.bodies()[2].position, [1.5, 2.5]);
             drop(got);
             let st = AgentState {
                 robot_id: 2,
@@ -250,7 +279,7 @@ mod tests {
         {
             let node = space.node("world").unwrap();
             let bell = TickBell::create(&space).unwrap();
-            let services = Services::open(&space, &node).unwrap();
+            let services = Services::open(&space, &node, 20).unwrap();
             let world = WorldPorts::new(&services, bell).unwrap();
             assert_eq!(world.state.len(), STATE_SHARDS);
             // Robots 2 and 18 share a shard, robot 3 has another.
@@ -259,7 +288,7 @@ mod tests {
             let mut agents = Vec::new();
             for id in [2u32, 18, 3] {
                 let agent_node = space.node(&format!("agent-{id}")).unwrap();
-                let agent_services = Services::open_for_robot(&space, &agent_node, id).unwrap();
+                let agent_services = Services::open_for_robot(&space, &agent_node, 20, id).unwrap();
                 let ports = AgentPorts::new(&agent_services, id).unwrap();
                 ports
                     .send(&AgentState {

@@ -1,9 +1,10 @@
-//! Writing the world's state into a [`WorldSnapshot`], including the uniform-grid index of bodies
-//! that lets each agent read only the cells its sensing radius overlaps.
+//! Writing the world's state into a snapshot (a [`SnapshotHeader`] and one [`Body`] per robot),
+//! including the uniform-grid index of bodies that lets each agent read only the cells its
+//! sensing radius overlaps.
 
 use ipc_schema::{
-    Body, EpisodeState, MAX_GRID_CELLS, MAX_OPEN_TASKS, NO_TASK, SCHEMA_VERSION, TaskEntry,
-    WorldSnapshot,
+    Body, EpisodeState, MAX_GRID_CELLS, MAX_OPEN_TASKS, NO_TASK, SCHEMA_VERSION, SnapshotHeader,
+    TaskEntry,
 };
 
 use crate::referee::World;
@@ -24,8 +25,14 @@ pub fn grid_shape(size: glam::Vec2, sensing_radius: f32) -> (f32, u32, u32) {
 }
 
 impl World {
-    /// Fills `out` with the state of the current tick; `episode` tells agents whether to go on.
-    pub fn write_snapshot(&self, episode: EpisodeState, out: &mut WorldSnapshot) {
+    /// Fills `out` and `bodies` (one slot per robot of the scenario; extra slots are left as
+    /// they are) with the state of the current tick; `episode` tells agents whether to go on.
+    pub fn write_snapshot(
+        &self,
+        episode: EpisodeState,
+        out: &mut SnapshotHeader,
+        bodies: &mut [Body],
+    ) {
         let f = &self.scenario().file;
         out.schema_version = SCHEMA_VERSION;
         out.episode = episode as u8;
@@ -36,8 +43,9 @@ impl World {
         out.world_pid = std::process::id();
         out.scenario_digest = self.scenario_digest();
         let robots = self.robots();
+        let robots = &robots[..robots.len().min(bodies.len())];
         out.n_bodies = robots.len() as u32;
-        for (id, (r, b)) in robots.iter().zip(out.bodies.iter_mut()).enumerate() {
+        for (id, (r, b)) in robots.iter().zip(bodies.iter_mut()).enumerate() {
             let (claim_task, claim_tick, claim_eta_s) = match r.claim {
                 Some((t, c)) => (t, c.tick, c.eta_s),
                 None => (NO_TASK, 0, 0.0),
@@ -58,7 +66,7 @@ impl World {
                 hold_cell: r.intent.hold_cell,
                 nav_priority: r.intent.priority,
                 moves: r.intent.moves,
-                reserved2: 0,
+                next_in_cell: 0,
             };
         }
         let open = self.book().open();
@@ -75,7 +83,7 @@ impl World {
                 reserved2: 0,
             };
         }
-        // Grid index: counting sort of present bodies by cell, ids ascending within a cell.
+        // Grid index: a list per cell, ids ascending (pushed in descending order).
         let keep_dead = f.failure.dead_body == DeadBody::Obstacle;
         let (cell, cols, rows) =
             grid_shape(self.scenario().map.size_m(), f.robots.sensing_radius_m);
@@ -94,18 +102,11 @@ impl World {
         let present = |r: &crate::referee::RobotSlot| {
             r.status.is_active() || (keep_dead && r.status == ipc_schema::BodyStatus::Failed)
         };
-        g.cell_start[..=ncell].fill(0);
-        for r in robots.iter().filter(|r| present(r)) {
-            g.cell_start[cell_of(r.position) + 1] += 1;
-        }
-        for c in 0..ncell {
-            g.cell_start[c + 1] += g.cell_start[c];
-        }
-        let mut fill = [0u32; MAX_GRID_CELLS];
-        for (id, r) in robots.iter().enumerate().filter(|(_, r)| present(r)) {
+        g.cell_head[..ncell].fill(0);
+        for (id, r) in robots.iter().enumerate().rev().filter(|(_, r)| present(r)) {
             let c = cell_of(r.position);
-            g.items[(g.cell_start[c] + fill[c]) as usize] = id as u32;
-            fill[c] += 1;
+            bodies[id].next_in_cell = g.cell_head[c];
+            g.cell_head[c] = id as u32 + 1;
         }
     }
 }

@@ -200,16 +200,16 @@ mod tests {
 
     use super::*;
     use crate::brain::{BrainConfig, NavContext};
-    use ipc_schema::NO_TASK;
+    use ipc_schema::{NO_TASK, SnapshotBuffer};
     use scenario::{Overrides, Scenario};
 
     /// Robot 0 idle at an open spot of the quick scenario's map, robot 1 standing still 0.05 m
     /// (surface to surface) east of it with status `other`; both in one grid cell.
-    fn standoff(other: BodyStatus, tick: u64) -> Box<WorldSnapshot> {
-        let mut snap = WorldSnapshot::boxed();
-        snap.tick = tick;
-        snap.dt = 0.25;
-        snap.n_bodies = 2;
+    fn standoff(other: BodyStatus, tick: u64) -> SnapshotBuffer {
+        let mut snap = SnapshotBuffer::new(2);
+        snap.header.tick = tick;
+        snap.header.dt = 0.25;
+        snap.header.n_bodies = 2;
         let at = |id: u32, status: BodyStatus, x: f32| Body {
             id,
             status: status as u8,
@@ -221,15 +221,13 @@ mod tests {
         };
         snap.bodies[0] = at(0, BodyStatus::Idle, 20.25);
         snap.bodies[1] = at(1, other, 20.25 + 0.3);
-        let g = &mut snap.grid;
+        snap.bodies[0].next_in_cell = 2;
+        let g = &mut snap.header.grid;
         g.origin = [0.0, 0.0];
         g.cell_size = 100.0;
         g.cols = 1;
         g.rows = 1;
-        g.cell_start[0] = 0;
-        g.cell_start[1] = 2;
-        g.items[0] = 0;
-        g.items[1] = 1;
+        g.cell_head[0] = 1;
         snap
     }
 
@@ -253,7 +251,7 @@ mod tests {
         let mut brain = idle_brain();
         let open = standoff(BodyStatus::Idle, 0);
         assert!(
-            open.bodies().iter().all(|b| brain
+            open.view().bodies().iter().all(|b| brain
                 .nav
                 .grid
                 .cell_of(Vec2::from(b.position))
@@ -263,7 +261,7 @@ mod tests {
         for tick in 0..STUCK_TICKS + 8 {
             let v = Vec2::from(
                 brain
-                    .step(&standoff(BodyStatus::ToDelivery, tick))
+                    .step(&standoff(BodyStatus::ToDelivery, tick).view())
                     .cmd_velocity,
             );
             if tick < STUCK_TICKS {
@@ -280,7 +278,7 @@ mod tests {
     fn an_idle_robot_does_not_step_away_from_an_idle_neighbour() {
         let mut brain = idle_brain();
         for tick in 0..STUCK_TICKS * 3 {
-            let v = Vec2::from(brain.step(&standoff(BodyStatus::Idle, tick)).cmd_velocity);
+            let v = Vec2::from(brain.step(&standoff(BodyStatus::Idle, tick).view()).cmd_velocity);
             assert!(v.length() < 1e-3, "tick {tick}: moved {v}");
         }
     }

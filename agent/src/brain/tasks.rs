@@ -252,6 +252,7 @@ mod tests {
     use crate::brain::{BrainConfig, NavContext};
     use crate::nav::field::DistanceField;
     use allocator::Policy;
+    use ipc_schema::SnapshotBuffer;
     use scenario::{Overrides, Scenario};
 
     /// A body relaying `claim_task` with status `status`, booked to `task_id`.
@@ -269,18 +270,18 @@ mod tests {
 
     #[test]
     fn the_winner_is_found_among_competing_claims_only() {
-        let mut snap = WorldSnapshot::boxed();
-        snap.n_bodies = 4;
+        let mut snap = SnapshotBuffer::new(4);
+        snap.header.n_bodies = 4;
         // The oldest claim is a failed robot's, the next one a robot's booked elsewhere: both
         // stay out, and the task's holder beats the newer claim of a free robot.
         snap.bodies[0] = relaying(0, BodyStatus::Failed, NO_TASK, 7, 1);
         snap.bodies[1] = relaying(1, BodyStatus::ToPickup, 3, 7, 2);
         snap.bodies[2] = relaying(2, BodyStatus::Idle, NO_TASK, 7, 5);
         snap.bodies[3] = relaying(3, BodyStatus::ToPickup, 7, 7, 4);
-        assert_eq!(Brain::claim_winner(&snap, 7), Some(3));
+        assert_eq!(Brain::claim_winner(&snap.view(), 7), Some(3));
         snap.bodies[3].claim_task = 8;
-        assert_eq!(Brain::claim_winner(&snap, 7), Some(2));
-        assert_eq!(Brain::claim_winner(&snap, 9), None);
+        assert_eq!(Brain::claim_winner(&snap.view(), 7), Some(2));
+        assert_eq!(Brain::claim_winner(&snap.view(), 9), None);
     }
 
     /// Records the answers of every observation's path oracle, every pair asked; claims nothing.
@@ -329,10 +330,10 @@ mod tests {
         let pick = |f: f32| free[((free.len() - 1) as f32 * f) as usize];
         let (me, other) = (pick(0.1), pick(0.9));
         let origins = [pick(0.35), pick(0.6)];
-        let mut snap = WorldSnapshot::boxed();
-        snap.tick = 1;
-        snap.dt = 0.25;
-        snap.n_bodies = 2;
+        let mut snap = SnapshotBuffer::new(2);
+        snap.header.tick = 1;
+        snap.header.dt = 0.25;
+        snap.header.n_bodies = 2;
         for (id, p) in [(0u32, me), (1, other)] {
             snap.bodies[id as usize] = Body {
                 id,
@@ -344,9 +345,9 @@ mod tests {
                 ..Body::default()
             };
         }
-        snap.n_tasks = 2;
+        snap.header.n_tasks = 2;
         for (i, o) in origins.iter().enumerate() {
-            snap.tasks[i] = ipc_schema::TaskEntry {
+            snap.header.tasks[i] = ipc_schema::TaskEntry {
                 id: 5 + i as u32,
                 origin: (*o).into(),
                 destination: me.into(),
@@ -366,8 +367,8 @@ mod tests {
                 Arc::clone(&nav),
                 policy,
             );
-            brain.decide(&snap, me);
-            brain.decide(&snap, me); // the second decision reads the kept fields
+            brain.decide(&snap.view(), me);
+            brain.decide(&snap.view(), me); // the second decision reads the kept fields
             let seen = seen.lock().unwrap();
             assert_eq!(seen.len(), 2);
             for table in seen.iter() {

@@ -89,7 +89,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let node = space.node("world")?;
     // The bell before the services: an agent that finds the services finds the bell.
     let bell = TickBell::create(&space)?;
-    let services = Services::open(&space, &node)?;
+    let services = Services::open(&space, &node, n)?;
     let ports = WorldPorts::new(&services, bell)?;
     // Before any agent joins: nothing of the run open to other users.
     space.restrict();
@@ -170,7 +170,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 });
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
-                ports.publish(|s| world.write_snapshot(EpisodeState::Starting, s))?;
+                ports.publish(|h, b| world.write_snapshot(EpisodeState::Starting, h, b))?;
                 ports.ring()?;
                 last_publish = Instant::now();
             }
@@ -215,7 +215,8 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             // Read before the publish: every answer to this snapshot is counted after it (what
             // else is counted after it, a late answer or a hello, can only wake the world early).
             let mut mark = ports.bell.answers();
-            let delivered = ports.publish(|s| world.write_snapshot(EpisodeState::Running, s))?;
+            let delivered =
+                ports.publish(|h, b| world.write_snapshot(EpisodeState::Running, h, b))?;
             ports.ring()?;
             // Running out of fds is silent in iceoryx2: robots just stop getting snapshots.
             // The snapshot must reach every live robot.
@@ -377,7 +378,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 break;
             }
             if last_publish.elapsed() >= JOIN_PERIOD {
-                ports.publish(|s| world.write_snapshot(EpisodeState::Finished, s))?;
+                ports.publish(|h, b| world.write_snapshot(EpisodeState::Finished, h, b))?;
                 ports.ring()?;
                 last_publish = Instant::now();
             }
