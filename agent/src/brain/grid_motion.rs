@@ -25,6 +25,7 @@ impl Brain {
             goal,
             self.cfg.seed,
             &self.nav.grid_steps,
+            &self.nav.goal_fields,
         );
         let dt = self.cfg.dt;
         let want = ((target - pos) / dt).clamp_length_max(self.cfg.max_speed);

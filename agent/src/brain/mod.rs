@@ -45,10 +45,9 @@ use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION, WorldSnapshot};
 
 pub use config::BrainConfig;
 pub use motion::{PERTURB_TICKS, PROGRESS_EPS_M, STUCK_TICKS, YIELD_GAP_M, YIELD_MIN_SPEED};
-pub use nav_context::{NavContext, PLANNING_MARGIN_M, SharedField};
+pub use nav_context::{NavContext, PLANNING_MARGIN_M, PlannerLease, SharedField};
 
 use crate::grid::GridNav;
-use crate::nav::astar::AStar;
 use crate::nav::path::GlobalPath;
 use crate::orca::{Neighbor, Orca};
 use tasks::Job;
@@ -58,7 +57,6 @@ pub struct Brain {
     cfg: BrainConfig,
     nav: Arc<NavContext>,
     policy: Box<dyn Policy>,
-    planner: AStar,
     orca: Orca,
     job: Option<Job>,
     path: Option<(Vec2, GlobalPath)>,
@@ -101,7 +99,6 @@ impl Brain {
             cfg,
             nav,
             policy,
-            planner: AStar::new(),
             orca: {
                 let mut orca = Orca::default();
                 orca.separation_guard = guard;

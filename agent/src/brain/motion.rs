@@ -141,7 +141,7 @@ impl Brain {
 
     /// Plans a fresh path from `pos` to `goal`; the new path's waypoint is in sight.
     fn plan(&mut self, pos: Vec2, goal: Vec2) {
-        self.path = plan_path(&mut self.planner, &self.nav.grid, pos, goal).map(|p| (goal, p));
+        self.path = plan_path(&mut self.nav.planner(), &self.nav.grid, pos, goal).map(|p| (goal, p));
         self.hidden_since = None;
     }
 

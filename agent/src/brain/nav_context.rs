@@ -1,14 +1,15 @@
-//! What every brain of one map shares: the planning grid, the obstacle edges and the distance
-//! fields of the open tasks' origins ([`NavContext`]), and the path oracle a decision reads
-//! from those fields ([`FieldPaths`]).
+//! What every brain of one map shares: the planning grid, the obstacle edges, the distance
+//! fields of the open tasks' origins and A*'s map-sized buffers ([`NavContext`]), and the path
+//! oracle a decision reads from those fields ([`FieldPaths`]).
 
 use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use allocator::RobotView;
 use scenario::map::GridMap;
 
-use crate::grid::{CellGraph, StepCache};
+use crate::grid::{CellGraph, FieldCache, StepCache};
+use crate::nav::astar::AStar;
 use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
 use crate::orca::ObstacleSet;
@@ -28,10 +29,44 @@ pub struct NavContext {
     pub cells: CellGraph,
     /// The grid protocol's tick shared by the brains of this context ([`StepCache`]).
     pub grid_steps: StepCache,
+    /// The goal fields of the grid protocol, shared by goal cell ([`FieldCache`]).
+    pub goal_fields: FieldCache,
     /// Distance fields of open tasks' origins, shared by the brains that use this context:
     /// one per process in `dcmrta run`, one for the whole fleet in `dcmrta sim`. A field
     /// depends on the origin alone, so sharing it changes no number.
     origin_fields: Mutex<OriginFields>,
+    /// A* planners, lent to one brain at a time ([`NavContext::planner`]). A planner's buffers
+    /// are map-sized (16 bytes a cell), so one per brain would not fit thousands of brains on a
+    /// large map in one `sim` process; a query's answer does not depend on the buffers it used.
+    planners: Mutex<Vec<AStar>>,
+}
+
+/// An A* planner lent by [`NavContext::planner`]; it goes back to the context when dropped.
+pub struct PlannerLease<'a> {
+    planner: Option<AStar>,
+    home: &'a Mutex<Vec<AStar>>,
+}
+
+impl std::ops::Deref for PlannerLease<'_> {
+    type Target = AStar;
+
+    fn deref(&self) -> &AStar {
+        self.planner.as_ref().expect("a lease holds its planner until dropped")
+    }
+}
+
+impl std::ops::DerefMut for PlannerLease<'_> {
+    fn deref_mut(&mut self) -> &mut AStar {
+        self.planner.as_mut().expect("a lease holds its planner until dropped")
+    }
+}
+
+impl Drop for PlannerLease<'_> {
+    fn drop(&mut self) {
+        if let Some(p) = self.planner.take() {
+            self.home.lock().unwrap_or_else(|e| e.into_inner()).push(p);
+        }
+    }
 }
 
 /// Distance fields by origin point (`f32` bits); `None` where the grid has no free cell.
@@ -39,6 +74,12 @@ type OriginFields = BTreeMap<(u32, u32), Option<SharedField>>;
 
 /// A distance field that brains of one process extend as they ask it.
 pub type SharedField = Arc<Mutex<DistanceField>>;
+
+/// The field behind a [`SharedField`] (a poisoned lock still holds a consistent field: a search
+/// step settles one cell at a time).
+pub(super) fn lock(field: &SharedField) -> MutexGuard<'_, DistanceField> {
+    field.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn origin_key(p: [f32; 2]) -> (u32, u32) {
     (p[0].to_bits(), p[1].to_bits())
@@ -59,7 +100,20 @@ impl NavContext {
             obstacles: ObstacleSet::from_grid_map(map),
             cells: CellGraph::new(map),
             grid_steps: StepCache::default(),
+            goal_fields: FieldCache::default(),
             origin_fields: Mutex::new(BTreeMap::new()),
+            planners: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// An A* planner for this context's grid: a free one of the context's, or a new one (as
+    /// many exist as brains plan at the same moment: one in a process of one robot, one for a
+    /// whole single-threaded `sim`).
+    pub fn planner(&self) -> PlannerLease<'_> {
+        let free = self.planners.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        PlannerLease {
+            planner: Some(free.unwrap_or_default()),
+            home: &self.planners,
         }
     }
 
@@ -110,9 +164,6 @@ impl allocator::PathOracle for FieldPaths<'_> {
             return f32::INFINITY;
         };
         let from = who.map_or(self.me, |j| self.others[j].position);
-        field
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .distance_from(self.grid, from)
+        lock(field).distance_from(self.grid, from)
     }
 }

@@ -11,7 +11,7 @@ use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, WorldSnapshot};
 
 use super::Brain;
-use super::nav_context::FieldPaths;
+use super::nav_context::{FieldPaths, SharedField, lock};
 use crate::nav::path::path_distance;
 
 /// A task the robot claims or works on, as it saw it in the open window.
@@ -119,10 +119,18 @@ impl Brain {
         }
         self.claimed_ids.sort_unstable();
         let my_cell = nav.grid.cell_of(pos);
+        // Grid navigation reads path distances from the process's shared fields of the open
+        // tasks' origins (one lookup each, no search per robot); free navigation plans each
+        // with A* and string pulling, as the paper's robots do.
+        let by_field = self.cfg.grid;
+        let along_path = self.policy.wants_paths();
+        if along_path || by_field {
+            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
+        }
         self.views.clear();
         self.exact.clear();
         self.origins.clear();
-        for t in snap.tasks() {
+        for (i, t) in snap.tasks().iter().enumerate() {
             let origin = Vec2::from(t.origin);
             let destination = Vec2::from(t.destination);
             // `k`: exact if known from this cell, else the straight line (a lower bound).
@@ -133,7 +141,8 @@ impl Brain {
             let l = if lazy {
                 origin.distance(destination)
             } else {
-                self.task_length_of(t.id, origin, destination)
+                let field = self.reach_fields.get(i).cloned().flatten();
+                self.task_length_of(t.id, origin, destination, field.as_ref())
             };
             self.views.push(TaskView {
                 id: t.id,
@@ -157,10 +166,6 @@ impl Brain {
                 });
             }
         }
-        let along_path = self.policy.wants_paths();
-        if along_path {
-            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
-        }
         let oracle = FieldPaths {
             fields: &self.reach_fields,
             grid: &nav.grid,
@@ -174,7 +179,8 @@ impl Brain {
             others: &self.others,
             paths: along_path.then_some(&oracle as &dyn allocator::PathOracle),
         };
-        let (planner, cache, origins) = (&mut self.planner, &mut self.pickup_cache, &self.origins);
+        let (cache, origins, fields) = (&mut self.pickup_cache, &self.origins, &self.reach_fields);
+        let mut planner = (!by_field).then(|| nav.planner());
         // Views are in snapshot order, so task i of the views is task i of the snapshot.
         let tasks = snap.tasks();
         let choice = choose_refining(
@@ -183,7 +189,13 @@ impl Brain {
             &mut self.views,
             &mut self.exact,
             |i| {
-                let k = path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY);
+                let k = match planner.as_mut() {
+                    Some(planner) => path_distance(planner, &nav.grid, pos, origins[i])
+                        .unwrap_or(f32::INFINITY),
+                    None => fields[i].as_ref().map_or(f32::INFINITY, |f| {
+                        lock(f).distance_from(&nav.grid, pos.into())
+                    }),
+                };
                 if let Some(cell) = my_cell {
                     cache.insert(tasks[i].id, (cell, k));
                 }
@@ -202,7 +214,16 @@ impl Brain {
         else {
             return; // a policy bug must not become a bad claim
         };
-        let length_m = self.task_length_of(task, Vec2::from(v.origin), Vec2::from(v.destination));
+        let field = tasks
+            .iter()
+            .position(|t| t.id == task)
+            .and_then(|i| self.reach_fields.get(i).cloned().flatten());
+        let length_m = self.task_length_of(
+            task,
+            Vec2::from(v.origin),
+            Vec2::from(v.destination),
+            field.as_ref(),
+        );
         self.job = Some(Job {
             task,
             origin: Vec2::from(v.origin),
@@ -216,13 +237,23 @@ impl Brain {
         self.reach_fields.clear();
     }
 
-    /// Path length from a task's origin to its destination, computed once per task.
-    fn task_length_of(&mut self, task: u32, origin: Vec2, destination: Vec2) -> f32 {
+    /// Path length from a task's origin to its destination, computed once per task: read from
+    /// the origin's shared `field` in grid navigation, planned with A* otherwise.
+    fn task_length_of(
+        &mut self,
+        task: u32,
+        origin: Vec2,
+        destination: Vec2,
+        field: Option<&SharedField>,
+    ) -> f32 {
         if let Some(&l) = self.task_length.get(&task) {
             return l;
         }
-        let l = path_distance(&mut self.planner, &self.nav.grid, origin, destination)
-            .unwrap_or(f32::INFINITY);
+        let l = match field {
+            Some(f) if self.cfg.grid => lock(f).distance_from(&self.nav.grid, destination.into()),
+            _ => path_distance(&mut self.nav.planner(), &self.nav.grid, origin, destination)
+                .unwrap_or(f32::INFINITY),
+        };
         self.task_length.insert(task, l);
         l
     }

@@ -147,6 +147,15 @@ impl CellGraph {
         g
     }
 
+    /// The cheapest possible cost between cells `a` and `b` on an open grid (octile with
+    /// [`SIDE_COST`] and [`DIAGONAL_COST`]): a consistent lower bound of the true cost.
+    pub fn octile(&self, a: u32, b: u32) -> u32 {
+        let w = self.width.max(1) as u32;
+        let (dx, dy) = ((a % w).abs_diff(b % w), (a / w).abs_diff(b / w));
+        let (lo, hi) = (dx.min(dy), dx.max(dy));
+        DIAGONAL_COST * lo + SIDE_COST * (hi - lo)
+    }
+
     /// Number of cells (free or not).
     pub fn len(&self) -> usize {
         self.free.len()
@@ -286,32 +295,56 @@ impl CellGraph {
 }
 
 /// The cost of the cheapest moves from every cell to one goal cell over a [`CellGraph`],
-/// searched lazily: a Dijkstra from the goal that runs only as far as the cells asked for (a
-/// robot heading for its goal asks about cells ever closer to it, so most of a large map is
-/// never searched).
+/// searched lazily from the goal, only as far as the cells asked for. [`CellField::toward`]
+/// aims the search at the robot (a resumable backwards A*, Silver's RRA*, "Cooperative
+/// Pathfinding", AIIDE 2005): every cell it settles has its exact cost, as a Dijkstra's would,
+/// but on a large map it settles a band around the robot's way instead of a disc around the
+/// goal. The distances, and so every move, are the same either way.
 #[derive(Clone, Debug)]
 pub struct CellField {
     goal: u32,
+    /// Cost + 1 per cell; 0 for a cell not reached yet (all-zero memory: nothing reached).
     dist: Vec<u32>,
-    settled: Vec<bool>,
+    /// One bit per cell.
+    settled: Vec<u64>,
+    /// `(cost + lower bound to the aim, cell)`.
     heap: BinaryHeap<Reverse<(u32, u32)>>,
+    /// The cell the search heads for ([`CellField::toward`]); `None`: a plain Dijkstra.
+    aim: Option<u32>,
 }
 
 impl CellField {
     /// The field of `goal` ([`ipc_schema::NO_CELL`] or a wall: every cell unreachable): Dijkstra over the
     /// nine moves with costs [`SIDE_COST`] and [`DIAGONAL_COST`].
     pub fn new(graph: &CellGraph, goal: u32) -> Self {
+        Self::aimed(graph, goal, None)
+    }
+
+    /// The field of `goal`, searched first toward cell `from` (where the robot stands): the
+    /// same distances as [`CellField::new`], for less search when asked about cells near
+    /// `from`.
+    pub fn toward(graph: &CellGraph, goal: u32, from: u32) -> Self {
+        Self::aimed(graph, goal, graph.is_free(from).then_some(from))
+    }
+
+    fn aimed(graph: &CellGraph, goal: u32, aim: Option<u32>) -> Self {
         let mut f = Self {
             goal,
-            dist: vec![u32::MAX; graph.len()],
-            settled: vec![false; graph.len()],
+            dist: vec![0; graph.len()],
+            settled: vec![0; graph.len().div_ceil(64)],
             heap: BinaryHeap::new(),
+            aim,
         };
         if graph.is_free(goal) {
-            f.dist[goal as usize] = 0;
-            f.heap.push(Reverse((0, goal)));
+            f.dist[goal as usize] = 1;
+            f.heap.push(Reverse((f.bound(graph, goal), goal)));
         }
         f
+    }
+
+    /// The lower bound of the cost from `cell` to the aim (0 without one).
+    fn bound(&self, graph: &CellGraph, cell: u32) -> u32 {
+        self.aim.map_or(0, |a| graph.octile(cell, a))
     }
 
     /// The goal cell.
@@ -326,14 +359,17 @@ impl CellField {
         if i >= self.dist.len() {
             return u32::MAX;
         }
-        while !self.settled[i] {
-            let Some(Reverse((d, c))) = self.heap.pop() else {
+        while !self.is_settled(i) {
+            let Some(Reverse((_, c))) = self.heap.pop() else {
                 break;
             };
-            if self.settled[c as usize] {
+            if self.is_settled(c as usize) {
                 continue;
             }
-            self.settled[c as usize] = true;
+            // The bound is consistent (no move costs less than the octile difference it
+            // makes), so the first time a cell comes off the heap its cost is final.
+            let d = self.dist[c as usize] - 1;
+            self.settled[c as usize / 64] |= 1 << (c % 64);
             for m in &Move::ALL[1..] {
                 // Moves are symmetric: the reverse of a move from `c` is a move into it.
                 let Some(n) = graph.step(c, *m) else {
@@ -344,13 +380,18 @@ impl CellField {
                 } else {
                     SIDE_COST
                 };
-                if nd < self.dist[n as usize] {
-                    self.dist[n as usize] = nd;
-                    self.heap.push(Reverse((nd, n)));
+                // 0 (not reached) reads as u32::MAX.
+                if nd < self.dist[n as usize].wrapping_sub(1) {
+                    self.dist[n as usize] = nd + 1;
+                    self.heap.push(Reverse((nd + self.bound(graph, n), n)));
                 }
             }
         }
-        self.dist[i]
+        self.dist[i].wrapping_sub(1)
+    }
+
+    fn is_settled(&self, i: usize) -> bool {
+        self.settled[i / 64] >> (i % 64) & 1 == 1
     }
 }
 
@@ -420,19 +461,66 @@ mod tests {
         assert_eq!(f.distance(&g, 0), DIAGONAL_COST + 4 * SIDE_COST);
         assert_eq!(f.distance(&g, ipc_schema::NO_CELL), u32::MAX);
         assert_eq!(f.distance(&g, 3), u32::MAX, "a wall");
-        // The lazy search gives what a complete one gives, in any order of questions.
+        // The lazy search gives what a complete one gives, in any order of questions, and so
+        // does the search aimed at any cell.
         let mut full = CellField::new(&g, w + 5);
         let all: Vec<u32> = (0..g.len() as u32)
             .rev()
             .map(|c| full.distance(&g, c))
             .collect();
-        let mut lazy = CellField::new(&g, w + 5);
-        for c in 0..g.len() as u32 {
-            assert_eq!(
-                lazy.distance(&g, c),
-                all[g.len() - 1 - c as usize],
-                "cell {c}"
-            );
+        for aim in [None, Some(0), Some(3 * w + 1), Some(w + 5)] {
+            let mut lazy = match aim {
+                None => CellField::new(&g, w + 5),
+                Some(a) => CellField::toward(&g, w + 5, a),
+            };
+            for c in 0..g.len() as u32 {
+                assert_eq!(
+                    lazy.distance(&g, c),
+                    all[g.len() - 1 - c as usize],
+                    "cell {c}, aim {aim:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_aimed_field_gives_the_dijkstra_distances_on_random_maps() {
+        // xorshift64*, seeded: the maps are the same every run.
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        };
+        for _ in 0..20 {
+            let (w, h) = (5 + next() as usize % 30, 5 + next() as usize % 30);
+            let rows: Vec<String> = (0..h)
+                .map(|_| {
+                    (0..w)
+                        .map(|_| if next() % 100 < 30 { '@' } else { '.' })
+                        .collect()
+                })
+                .collect();
+            let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+            let g = graph(&rows);
+            let n = g.len() as u32;
+            let goal = (next() % n as u64) as u32;
+            let mut dijkstra = CellField::new(&g, goal);
+            let want: Vec<u32> = (0..n).map(|c| dijkstra.distance(&g, c)).collect();
+            for _ in 0..5 {
+                let aim = (next() % n as u64) as u32;
+                let mut aimed = CellField::toward(&g, goal, aim);
+                // Near the aim first, as a robot asks, then everywhere in a scrambled order.
+                let near: Vec<u32> = g.neighbours(aim).chain([aim]).collect();
+                let mut order: Vec<u32> = (0..n).collect();
+                for k in (1..order.len()).rev() {
+                    order.swap(k, (next() % (k as u64 + 1)) as usize);
+                }
+                for c in near.into_iter().chain(order) {
+                    assert_eq!(aimed.distance(&g, c), want[c as usize], "cell {c}, aim {aim}");
+                }
+            }
         }
     }
 }

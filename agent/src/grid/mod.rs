@@ -23,6 +23,7 @@
 //! layer with a one-tick horizon against neighbours closer than that, which consistent grid
 //! motion never produces (a late or stalled robot can).
 
+pub mod fields;
 pub mod graph;
 pub mod ids;
 pub mod pibt;
@@ -33,6 +34,7 @@ use allocator::rng::mix;
 use glam::Vec2;
 use ipc_schema::{BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
+pub use fields::{FieldCache, SharedCellField};
 pub use graph::{CellField, CellGraph, MOVES, Move, pack_moves, unpack_moves};
 use ids::{IdMap, IdSet};
 use pibt::{Mover, Step};
@@ -68,7 +70,8 @@ impl Default for Intent {
 /// One robot's side of the grid protocol: its goal's distance field and its intent.
 #[derive(Debug, Default)]
 pub struct GridNav {
-    field: Option<CellField>,
+    /// The goal cell and its field (shared with the robots of this process heading there).
+    field: Option<(u32, SharedCellField)>,
     goal_since: u64,
     intent: Intent,
 }
@@ -94,11 +97,16 @@ impl GridNav {
         goal: Option<Vec2>,
         seed: u64,
         cache: &StepCache,
+        fields: &FieldCache,
     ) -> Vec2 {
         let pos = Vec2::from(me.position);
         let goal_cell = goal.and_then(|g| graph.cell_at(g));
-        if self.field.as_ref().map(|f| f.goal()) != goal_cell {
-            self.field = goal_cell.map(|g| CellField::new(graph, g));
+        if self.field.as_ref().map(|f| f.0) != goal_cell {
+            let from = match me.hold_cell {
+                c if graph.is_free(c) => c,
+                _ => graph.cell_at(pos).unwrap_or(NO_CELL),
+            };
+            self.field = goal_cell.map(|g| (g, fields.field(graph, g, from)));
             self.goal_since = snap.tick;
         }
         let mut stop = false;
@@ -134,16 +142,18 @@ impl GridNav {
             }
             _ => 0,
         };
+        let mut field = self.field.as_ref().map(|(_, f)| fields::lock(f));
         self.intent = Intent {
             hold_cell: hold,
             priority,
             moves: pack_moves(&preference(
                 graph,
                 hold,
-                self.field.as_mut(),
+                field.as_deref_mut(),
                 mix(tie(seed, me.id) ^ mix(snap.tick)),
             )),
         };
+        drop(field);
         if hold == NO_CELL || stop {
             pos
         } else {

@@ -197,12 +197,15 @@ pub fn obstacle_lines(
         // vertex. Legs extend cut-off line when non-convex vertex.
         let left_leg_direction;
         let right_leg_direction;
+        // Which vertex alone defines the velocity obstacle, when the edge is viewed obliquely.
+        let (mut oblique_left, mut oblique_right) = (false, false);
         if s < 0.0 && dist_sq_line <= radius_sq {
             // Obstacle viewed obliquely so that left vertex defines velocity obstacle.
             if !obstacle_1.is_convex {
                 continue; // Ignore obstacle.
             }
             obstacle_2 = obstacle_1;
+            oblique_left = true;
             left_leg_direction = left_leg(relative_position_1, radius, dist_sq_1);
             right_leg_direction = right_leg(relative_position_1, radius, dist_sq_1);
         } else if s > 1.0 && dist_sq_line <= radius_sq {
@@ -211,6 +214,7 @@ pub fn obstacle_lines(
                 continue; // Ignore obstacle.
             }
             obstacle_1 = obstacle_2;
+            oblique_right = true;
             left_leg_direction = left_leg(relative_position_2, radius, dist_sq_2);
             right_leg_direction = right_leg(relative_position_2, radius, dist_sq_2);
         } else {
@@ -231,7 +235,19 @@ pub fn obstacle_lines(
 
         // Legs can never point into neighbouring edge when convex vertex, take cut-off line of
         // neighbouring edge instead. If velocity projected on "foreign" leg, no constraint is
-        // added.
+        // added: the neighbouring edge gives it.
+        //
+        // Departure from RVO2: viewed obliquely, the edge compared against is this edge itself
+        // (the right leg of the left vertex against this edge's direction, the left leg of the
+        // right vertex against its predecessor, which is this edge), and such a leg is not
+        // foreign: it is this edge's own cut-off line, and no other edge adds it. It happens
+        // only when the agent is past the vertex at exactly its radius from the edge's line
+        // (one leg of the vertex then runs along that line, and rounding decides the test):
+        // RVO2 adds no line for this edge there, the other edge at the vertex defers back the
+        // same way, and an agent that slid along a wall past a corner gets no obstacle line at
+        // all and can walk into the obstacle (every penetration deeper than 5 mm of RVO2's
+        // Blocks, seeds 1-60, is this case). Elsewhere the test cannot pass for an edge the
+        // agent faces, so nothing else changes.
         let left_neighbor = &vertices[obstacle_1.prev as usize];
         let (mut left_leg_direction, mut right_leg_direction) =
             (left_leg_direction, right_leg_direction);
@@ -240,12 +256,12 @@ pub fn obstacle_lines(
         if obstacle_1.is_convex && det(left_leg_direction, -left_neighbor.unit_dir) >= 0.0 {
             // Left leg points into obstacle.
             left_leg_direction = -left_neighbor.unit_dir;
-            is_left_leg_foreign = true;
+            is_left_leg_foreign = !oblique_right;
         }
         if obstacle_2.is_convex && det(right_leg_direction, obstacle_2.unit_dir) <= 0.0 {
             // Right leg points into obstacle.
             right_leg_direction = obstacle_2.unit_dir;
-            is_right_leg_foreign = true;
+            is_right_leg_foreign = !oblique_left;
         }
 
         // Compute cut-off centres.

@@ -132,3 +132,52 @@ fn agents_in_a_grid_corridor_pass_without_touching_walls_or_each_other() {
         assert!(wall_distance(&map, *q) >= p.radius - 1e-3, "{q}");
     }
 }
+
+#[test]
+fn agent_touching_a_wall_line_just_past_a_corner_cannot_step_into_the_block() {
+    // RVO2's Blocks geometry: a 30 m square, radius 2 m, obstacle horizon 5 s, dt 0.25 s. An
+    // agent sliding along a wall settles at exactly its radius from the wall's line; just past
+    // a corner it then sees both edges of the corner obliquely, and RVO2's test that a leg is
+    // "foreign" (left to the neighbouring edge) made each edge leave it to the other, so no
+    // obstacle line was added and the agent walked 0.18 m into the block (Blocks seed 8).
+    let (lo, hi) = (Vec2::splat(10.0), Vec2::splat(40.0));
+    let square = vec![lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    let obstacles = ObstacleSet::from_polygons(&[square], None);
+    let p = OrcaParams {
+        neighbor_dist: 15.0,
+        max_neighbors: 10,
+        time_horizon: 5.0,
+        time_horizon_obst: 5.0,
+        radius: 2.0,
+        max_speed: 2.0,
+    };
+    let dt = 0.25;
+    let depth = |q: Vec2| p.radius - (q.clamp(lo, hi) - q).length();
+    let mut orca = Orca::new();
+    let mut checked = 0;
+    for corner in [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)] {
+        let out = (corner - (lo + hi) * 0.5).signum();
+        // The two edges at the corner: `normal` off the edge, `along` its extension past it.
+        for (normal, along) in [
+            (Vec2::new(out.x, 0.0), Vec2::new(0.0, out.y)),
+            (Vec2::new(0.0, out.y), Vec2::new(out.x, 0.0)),
+        ] {
+            for k in 0..=60 {
+                let h = k as f32 * 2.5e-5;
+                let pos = corner + p.radius * normal + h * along;
+                for speed in [0.0, 0.01, 0.066, 0.3] {
+                    // Sliding back along the wall, wanting to go straight into the block.
+                    let vel = -speed * along;
+                    let v = orca.compute_velocity(pos, vel, -normal, &[], &obstacles, &p, dt);
+                    let d = depth(pos + v * dt);
+                    assert!(
+                        d <= 1e-4,
+                        "at {pos} moving {vel}: v {v} steps {d} m into the block"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 4 * 2 * 61 * 4);
+}
