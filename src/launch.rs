@@ -148,7 +148,6 @@ pub fn override_args(o: &Overrides) -> Vec<String> {
 /// memory than `/dev/shm` has free: it grows with the square of the robot count
 /// ([`ipc_transport::snapshot_segment_bytes`]), so this is what bounds the processes of one run.
 fn check_shared_memory(robots: usize) -> Result<()> {
-    let need = ipc_transport::snapshot_segment_bytes(robots);
     let path = c"/dev/shm";
     // SAFETY: statvfs writes the struct it is given; the path is a valid C string.
     let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
@@ -156,7 +155,12 @@ fn check_shared_memory(robots: usize) -> Result<()> {
         // Nothing to measure against; iceoryx2 reports its own error if the segment fails.
         return Ok(());
     }
-    let free = st.f_bavail as u64 * st.f_frsize as u64;
+    shared_memory_fits(robots, st.f_bavail as u64 * st.f_frsize as u64)
+}
+
+/// [`check_shared_memory`] against `free` bytes.
+fn shared_memory_fits(robots: usize, free: u64) -> Result<()> {
+    let need = ipc_transport::snapshot_segment_bytes(robots);
     if need > free {
         anyhow::bail!(
             "robots.count = {robots}: the snapshot service of a run with {robots} robot processes \
@@ -375,5 +379,23 @@ fn wait_forwarding_signals(world: &mut Proc, agents: &mut [Proc]) -> i32 {
             a.reap(false);
         }
         std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_too_large_for_the_shared_memory_is_refused_naming_the_count() {
+        const GIB: u64 = 1 << 30;
+        assert!(
+            shared_memory_fits(1000, GIB).is_ok(),
+            "1000 robots need about 0.18 GiB"
+        );
+        let e = shared_memory_fits(4000, GIB).unwrap_err().to_string();
+        assert!(e.starts_with("robots.count = 4000:"), "{e}");
+        assert!(e.contains("2.3 GiB") && e.contains("1.0 GiB free"), "{e}");
+        assert!(e.contains("dcmrta sim"), "{e}");
     }
 }

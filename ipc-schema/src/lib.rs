@@ -447,7 +447,9 @@ impl<'a> WorldSnapshot<'a> {
         let bodies = self.bodies();
         for row in r0..=r1 {
             for col in c0..=c1 {
-                let Some(&head) = g.cell_head.get((row as usize) * (g.cols as usize) + col as usize)
+                let Some(&head) = g
+                    .cell_head
+                    .get((row as usize) * (g.cols as usize) + col as usize)
                 else {
                     continue;
                 };
@@ -570,7 +572,8 @@ mod tests {
         s.view().for_each_near([1.5, 0.5], 1.0, |id| seen.push(id));
         assert_eq!(seen, vec![4, 6, 7]);
         seen.clear();
-        s.view().for_each_near([f32::NAN, 0.5], 1.0, |id| seen.push(id));
+        s.view()
+            .for_each_near([f32::NAN, 0.5], 1.0, |id| seen.push(id));
         assert!(seen.len() <= 3);
         // A cycle (4 → 6 → 4 …) is walked at most once per body; a link past the bodies ends it.
         s.bodies[6].next_in_cell = 5;

@@ -6,8 +6,8 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::sample::Sample;
 use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
 use ipc_schema::{AgentState, Body, SnapshotHeader, WorldSnapshot};
 
 use crate::services::EVENT_READY;
@@ -93,13 +93,13 @@ impl WorldPorts {
         &self,
         fill: impl FnOnce(&mut SnapshotHeader, &mut [Body]),
     ) -> Result<usize, Error> {
-        let mut sample =
-            self.snapshot
-                .loan_slice_uninit(self.robots)
-                .map_err(|source| Error::Loan {
-                    service: self.snapshot_service.clone(),
-                    source,
-                })?;
+        let mut sample = self
+            .snapshot
+            .loan_slice_uninit(self.robots)
+            .map_err(|source| Error::Loan {
+                service: self.snapshot_service.clone(),
+                source,
+            })?;
         let bodies = sample.payload_mut();
         let (p, len) = (bodies.as_mut_ptr().cast::<Body>(), bodies.len());
         // SAFETY: the payload is `len` bodies, aligned for them; all-zero bytes are a valid Body

@@ -31,7 +31,7 @@ pub enum ImportCmd {
         /// Copy the map beside the scenario as OUT.map instead of referencing it.
         #[arg(long)]
         copy_map: bool,
-        /// Keep only the first N agents (default: all teamSize; at most 1024, the runtime's
+        /// Keep only the first N agents (default: all teamSize; at most 16384, the runtime's
         /// robots).
         #[arg(long)]
         robots: Option<usize>,

@@ -24,8 +24,7 @@ impl Brain {
             me,
             goal,
             self.cfg.seed,
-            &self.nav.grid_steps,
-            &self.nav.goal_fields,
+            &self.nav.grid_share,
         );
         let dt = self.cfg.dt;
         let want = ((target - pos) / dt).clamp_length_max(self.cfg.max_speed);

@@ -141,7 +141,8 @@ impl Brain {
 
     /// Plans a fresh path from `pos` to `goal`; the new path's waypoint is in sight.
     fn plan(&mut self, pos: Vec2, goal: Vec2) {
-        self.path = plan_path(&mut self.nav.planner(), &self.nav.grid, pos, goal).map(|p| (goal, p));
+        self.path =
+            plan_path(&mut self.nav.planner(), &self.nav.grid, pos, goal).map(|p| (goal, p));
         self.hidden_since = None;
     }
 
@@ -278,7 +279,11 @@ mod tests {
     fn an_idle_robot_does_not_step_away_from_an_idle_neighbour() {
         let mut brain = idle_brain();
         for tick in 0..STUCK_TICKS * 3 {
-            let v = Vec2::from(brain.step(&standoff(BodyStatus::Idle, tick).view()).cmd_velocity);
+            let v = Vec2::from(
+                brain
+                    .step(&standoff(BodyStatus::Idle, tick).view())
+                    .cmd_velocity,
+            );
             assert!(v.length() < 1e-3, "tick {tick}: moved {v}");
         }
     }

@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use allocator::RobotView;
 use scenario::map::GridMap;
 
-use crate::grid::{CellGraph, FieldCache, StepCache};
+use crate::grid::{CellGraph, GridShare};
 use crate::nav::astar::AStar;
 use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
@@ -27,10 +27,9 @@ pub struct NavContext {
     pub obstacles: ObstacleSet,
     /// The free cells and their side neighbours, for grid navigation.
     pub cells: CellGraph,
-    /// The grid protocol's tick shared by the brains of this context ([`StepCache`]).
-    pub grid_steps: StepCache,
-    /// The goal fields of the grid protocol, shared by goal cell ([`FieldCache`]).
-    pub goal_fields: FieldCache,
+    /// What the brains of this context share in the grid protocol: the tick's steps and the
+    /// goal fields ([`GridShare`]).
+    pub grid_share: GridShare,
     /// Distance fields of open tasks' origins, shared by the brains that use this context:
     /// one per process in `dcmrta run`, one for the whole fleet in `dcmrta sim`. A field
     /// depends on the origin alone, so sharing it changes no number.
@@ -51,13 +50,17 @@ impl std::ops::Deref for PlannerLease<'_> {
     type Target = AStar;
 
     fn deref(&self) -> &AStar {
-        self.planner.as_ref().expect("a lease holds its planner until dropped")
+        self.planner
+            .as_ref()
+            .expect("a lease holds its planner until dropped")
     }
 }
 
 impl std::ops::DerefMut for PlannerLease<'_> {
     fn deref_mut(&mut self) -> &mut AStar {
-        self.planner.as_mut().expect("a lease holds its planner until dropped")
+        self.planner
+            .as_mut()
+            .expect("a lease holds its planner until dropped")
     }
 }
 
@@ -99,8 +102,7 @@ impl NavContext {
             grid,
             obstacles: ObstacleSet::from_grid_map(map),
             cells: CellGraph::new(map),
-            grid_steps: StepCache::default(),
-            goal_fields: FieldCache::default(),
+            grid_share: GridShare::default(),
             origin_fields: Mutex::new(BTreeMap::new()),
             planners: Mutex::new(Vec::new()),
         }
@@ -110,7 +112,11 @@ impl NavContext {
     /// many exist as brains plan at the same moment: one in a process of one robot, one for a
     /// whole single-threaded `sim`).
     pub fn planner(&self) -> PlannerLease<'_> {
-        let free = self.planners.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let free = self
+            .planners
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop();
         PlannerLease {
             planner: Some(free.unwrap_or_default()),
             home: &self.planners,

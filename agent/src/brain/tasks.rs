@@ -190,8 +190,9 @@ impl Brain {
             &mut self.exact,
             |i| {
                 let k = match planner.as_mut() {
-                    Some(planner) => path_distance(planner, &nav.grid, pos, origins[i])
-                        .unwrap_or(f32::INFINITY),
+                    Some(planner) => {
+                        path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY)
+                    }
                     None => fields[i].as_ref().map_or(f32::INFINITY, |f| {
                         lock(f).distance_from(&nav.grid, pos.into())
                     }),

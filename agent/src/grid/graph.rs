@@ -518,7 +518,11 @@ mod tests {
                     order.swap(k, (next() % (k as u64 + 1)) as usize);
                 }
                 for c in near.into_iter().chain(order) {
-                    assert_eq!(aimed.distance(&g, c), want[c as usize], "cell {c}, aim {aim}");
+                    assert_eq!(
+                        aimed.distance(&g, c),
+                        want[c as usize],
+                        "cell {c}, aim {aim}"
+                    );
                 }
             }
         }

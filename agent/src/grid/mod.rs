@@ -67,6 +67,16 @@ impl Default for Intent {
     }
 }
 
+/// What the robots of one process share in the grid protocol (one process per robot in
+/// `dcmrta run`, the whole fleet in `dcmrta sim`): the tick's group steps and the goal fields.
+#[derive(Debug, Default)]
+pub struct GridShare {
+    /// Each group's step of this tick, solved once ([`StepCache`]).
+    pub steps: StepCache,
+    /// Goal fields by goal cell ([`FieldCache`]).
+    pub fields: FieldCache,
+}
+
 /// One robot's side of the grid protocol: its goal's distance field and its intent.
 #[derive(Debug, Default)]
 pub struct GridNav {
@@ -96,9 +106,9 @@ impl GridNav {
         me: &Body,
         goal: Option<Vec2>,
         seed: u64,
-        cache: &StepCache,
-        fields: &FieldCache,
+        share: &GridShare,
     ) -> Vec2 {
+        let (cache, fields) = (&share.steps, &share.fields);
         let pos = Vec2::from(me.position);
         let goal_cell = goal.and_then(|g| graph.cell_at(g));
         if self.field.as_ref().map(|f| f.0) != goal_cell {

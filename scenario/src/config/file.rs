@@ -46,7 +46,7 @@ pub struct MapSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotsSection {
-    /// Number of robots (agent processes); 1..=1024.
+    /// Number of robots (agent processes); 1..=`ipc_schema::MAX_ROBOTS` (16 384).
     pub count: usize,
     /// Disc radius; metres, > 0 and < 2 cells. Paper: 0.125.
     pub radius_m: f32,

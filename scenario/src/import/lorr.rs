@@ -465,12 +465,12 @@ mod tests {
         );
         let e = load(0, "1\n0\n", "1\n0\n");
         assert!(
-            e.contains("p.json: field `teamSize`: must be in 1..=1024"),
+            e.contains("p.json: field `teamSize`: must be in 1..=16384"),
             "{e}"
         );
-        let e = load(2000, "1\n0\n", "1\n0\n");
+        let e = load(20000, "1\n0\n", "1\n0\n");
         assert!(
-            e.contains("got 2000; keep the first N agents with --robots N"),
+            e.contains("got 20000; keep the first N agents with --robots N"),
             "{e}"
         );
         std::fs::write(
