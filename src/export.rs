@@ -11,6 +11,14 @@
 //! - [`PLAN_NAME`]: one line per logged frame of `trajectory.bin` (every tick up to 256 robots,
 //!   see `world::trajectory`), labelled with the frame's tick, robots in id order.
 //!
+//! The visualizer's reader (`src/main.cpp` of that repository) finds each `(x,y),` with a regex
+//! search and then moves on by the *length* of the match, not to its end, so it stays as many
+//! characters behind as the line's label `t:` is long; a pair no longer than the label is read
+//! twice (from tick 10 000 on, a robot in a cell `(3,4)` became two agents). Coordinates are
+//! therefore written with leading zeros to a width that keeps every pair longer than its line's
+//! label ([`coordinate_width`]): `10000:(03,04),…`, which the reader parses exactly; below tick
+//! 10 000 nothing changes.
+//!
 //! A robot's continuous position is rounded to the cell containing its centre
 //! (`GridMap::cell_of`, the same cells as everywhere in the runtime), clamped into the map.
 //! The visualizer has no vertex for a blocked cell, so a centre inside an obstacle (only during a
@@ -109,13 +117,12 @@ pub fn mapf_visualizer(dir: &Path) -> Result<ExportReport> {
         .with_context(|| format!("cannot read {}", log.display()))?
     {
         line.clear();
-        let _ = write!(line, "{}:", frame.tick);
-        for r in &frame.robots {
+        let cells = frame.robots.iter().map(|r| {
             let (cell, was_blocked) = plan_cell(&map, Vec2::from(r.position));
             moved += was_blocked as usize;
-            let _ = write!(line, "({},{}),", cell.0, cell.1);
-        }
-        line.push('\n');
+            cell
+        });
+        plan_line(&mut line, frame.tick, cells);
         out.write_all(line.as_bytes())?;
         lines += 1;
     }
@@ -128,6 +135,26 @@ pub fn mapf_visualizer(dir: &Path) -> Result<ExportReport> {
         moved_off_obstacles: moved,
         truncated: reader.truncated(),
     })
+}
+
+/// The digits every coordinate of the line of tick `tick` is written with (leading zeros): the
+/// fewest that make a pair `(x,y),` (4 + 2 × width characters) longer than the label `tick:`,
+/// at least 1.
+pub fn coordinate_width(tick: u32) -> usize {
+    let label = tick.checked_ilog10().unwrap_or(0) as usize + 2;
+    // 4 + 2w > label  <=>  w > (label - 4) / 2
+    (label.saturating_sub(4) / 2 + 1).max(1)
+}
+
+/// Appends the plan line of tick `tick` with robots in `cells` (in id order) to `line`,
+/// newline included.
+pub fn plan_line(line: &mut String, tick: u32, cells: impl Iterator<Item = Cell>) {
+    let w = coordinate_width(tick);
+    let _ = write!(line, "{tick}:");
+    for (x, y) in cells {
+        let _ = write!(line, "({x:0w$},{y:0w$}),");
+    }
+    line.push('\n');
 }
 
 /// The map of a log's header.
@@ -202,6 +229,89 @@ pub fn plan_cell(map: &GridMap, p: Vec2) -> (Cell, bool) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cells Kei18/mapf-visualizer's plan loop reads from `line`, by its algorithm: search
+    /// for the first `(x,y),` that ends within 128 characters of the cursor, then move the cursor
+    /// on by the match's length (not to its end); stop when nothing matches.
+    fn read_like_mapf_visualizer(line: &str) -> Vec<(usize, usize)> {
+        // One match of `\((\d+),(\d+)\),` starting at `p` (our lines have no orientation).
+        fn match_at(b: &[u8], p: usize) -> Option<(usize, (usize, usize))> {
+            let digits = |mut i: usize| {
+                let s = i;
+                while i < b.len() && b[i].is_ascii_digit() {
+                    i += 1;
+                }
+                (i > s).then_some(i)
+            };
+            let num = |a: usize, z: usize| -> usize {
+                std::str::from_utf8(&b[a..z]).unwrap().parse().unwrap()
+            };
+            if b.get(p) != Some(&b'(') {
+                return None;
+            }
+            let x_end = digits(p + 1)?;
+            (b.get(x_end) == Some(&b',')).then_some(())?;
+            let y_end = digits(x_end + 1)?;
+            (b.get(y_end..y_end + 2) == Some(b"),")).then_some(())?;
+            Some((y_end + 2 - p, (num(p + 1, x_end), num(x_end + 1, y_end))))
+        }
+        if !line.contains(":(") {
+            return Vec::new();
+        }
+        let b = line.as_bytes();
+        let (mut iter, mut out) = (0, Vec::new());
+        while iter < b.len() {
+            let end = (iter + 128).min(b.len());
+            let Some((len, cell)) = (iter..end).find_map(|p| match_at(&b[..end], p)) else {
+                break;
+            };
+            out.push(cell);
+            iter += len;
+        }
+        out
+    }
+
+    #[test]
+    fn the_visualizers_reader_reads_every_line_back_exactly_at_any_tick() {
+        let cells = vec![(0, 0), (3, 4), (9, 9), (10, 2), (123, 7), (5, 4567)];
+        let ticks = [
+            0,
+            9,
+            10,
+            99,
+            999,
+            1000,
+            9999,
+            10_000,
+            25_876,
+            99_999,
+            100_000,
+            1_234_567,
+            u32::MAX,
+        ];
+        for tick in ticks {
+            let mut line = String::new();
+            plan_line(&mut line, tick, cells.iter().copied());
+            assert!(line.ends_with("),\n"), "{line}");
+            assert_eq!(
+                read_like_mapf_visualizer(line.trim_end()),
+                cells,
+                "tick {tick}: {line}"
+            );
+            // The label is the tick itself.
+            let label = line.split_once(':').unwrap().0;
+            assert_eq!(label.parse::<u32>().unwrap(), tick);
+        }
+        // Below tick 10 000 the lines are the plain format.
+        let mut line = String::new();
+        plan_line(&mut line, 9999, [(3, 4)].into_iter());
+        assert_eq!(line, "9999:(3,4),\n");
+        // What the plain format gave at tick 10 000: the first single-digit pair read twice.
+        assert_eq!(
+            read_like_mapf_visualizer("10000:(3,4),(5,6),"),
+            vec![(3, 4), (3, 4), (5, 6)]
+        );
+    }
 
     #[test]
     fn centre_cells_are_col_row_and_clamped() {
