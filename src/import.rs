@@ -109,18 +109,23 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
             problem.team_size, problem.problem_team_size
         ));
     }
-    let mut pairs = problem.pickup_delivery(opts.single);
-    let problem_tasks = problem.tasks.len();
-    let dropped_errands: usize = problem
-        .tasks
-        .iter()
-        .map(|t| t.errands.len().saturating_sub(2))
-        .sum();
-    if dropped_errands > 0 {
+    if let Some(size) = problem.agent_size {
         notes.push(format!(
-            "{dropped_errands} intermediate errands dropped (a task is pickup at its first errand, delivery at its last)"
+            "agentSize = {size} cells is not used: robots have the scenario's radius ({} m on {} m cells)",
+            defaults.robots.radius_m, defaults.map.cell_size_m
         ));
     }
+    if let Some(d) = &problem.delay_config {
+        let num = |v: Option<f64>| v.map_or("?".to_string(), |v| v.to_string());
+        notes.push(format!(
+            "delayConfig is not reproduced: LoRR pauses a robot for {}-{} steps with probability {} a step; robots here never pause (kill or stop agents to test delays: docs/performance.md)",
+            num(d.min_delay),
+            num(d.max_delay),
+            num(d.p_delay)
+        ));
+    }
+    let mut pairs = problem.pickup_delivery(opts.single);
+    let problem_tasks = problem.tasks.len();
     if problem.single_location_tasks() {
         notes.push(match opts.single {
             SingleLocation::Visit => {
@@ -147,6 +152,19 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
             }
         ));
         pairs.truncate(keep);
+    }
+    // Counted over the tasks kept (a multi-errand task gives one pair; single-location tasks
+    // have no intermediate errands).
+    let dropped_errands: usize = problem
+        .tasks
+        .iter()
+        .take(pairs.len())
+        .map(|t| t.errands.len().saturating_sub(2))
+        .sum();
+    if dropped_errands > 0 {
+        notes.push(format!(
+            "{dropped_errands} intermediate errands dropped (a task is pickup at its first errand, delivery at its last)"
+        ));
     }
     if pairs.is_empty() {
         bail!(

@@ -179,6 +179,36 @@ fn import(problem: &Path, out: &Path, extra: &[&str]) -> String {
 }
 
 #[test]
+fn lorr_import_notes_count_what_was_kept_and_name_what_is_not_reproduced() {
+    // The multi-errand task is the second: keeping one task drops no errand.
+    let dir = scratch("lorrnotes");
+    let p = lorr_problem(&dir, "3\n23,42\n33,36,6\n24\n");
+    let stdout = import(&p, &dir.join("a.toml"), &["--tasks", "1"]);
+    assert!(stdout.contains("kept the first 1 of 3 tasks"), "{stdout}");
+    assert!(!stdout.contains("errands dropped"), "{stdout}");
+    let stdout = import(&p, &dir.join("b.toml"), &["--tasks", "2"]);
+    assert!(
+        stdout.contains("1 intermediate errands dropped"),
+        "{stdout}"
+    );
+    // The 2026 format's agentSize and delayConfig are named, not silently ignored.
+    let json = std::fs::read_to_string(&p).unwrap().replace(
+        "\"numTasksReveal\": 1.5,",
+        "\"numTasksReveal\": 1.5, \"agentSize\": 1.0, \"delayConfig\": {\"seed\": 0, \"minDelay\": 10, \"maxDelay\": 30, \"pDelay\": 0.01},",
+    );
+    std::fs::write(&p, json).unwrap();
+    let stdout = import(&p, &dir.join("c.toml"), &[]);
+    assert!(
+        stdout.contains("agentSize = 1 cells is not used"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("delayConfig is not reproduced: LoRR pauses a robot for 10-30 steps with probability 0.01"),
+        "{stdout}"
+    );
+}
+
+#[test]
 fn lorr_problems_import_in_both_task_formats() {
     let map = map();
     let starts = [(0, 0), (7, 5), (5, 3)];

@@ -35,6 +35,27 @@ struct ProblemJson {
     team_size: usize,
     #[serde(default = "one")]
     num_tasks_reveal: f64,
+    /// 2026 format: the robots' size in cells (the import keeps the scenario's radius).
+    #[serde(default)]
+    agent_size: Option<f64>,
+    /// 2026 format: random pauses of the robots (not reproduced).
+    #[serde(default)]
+    delay_config: Option<DelayConfig>,
+}
+
+/// The 2026 format's `delayConfig`, as far as the import reports it.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(rename_all = "camelCase")]
+pub struct DelayConfig {
+    /// Probability that a robot starts a pause in a step.
+    #[serde(default)]
+    pub p_delay: Option<f64>,
+    /// Shortest pause; steps.
+    #[serde(default)]
+    pub min_delay: Option<f64>,
+    /// Longest pause; steps.
+    #[serde(default)]
+    pub max_delay: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -65,6 +86,10 @@ pub struct Problem {
     pub problem_team_size: usize,
     /// `numTasksReveal`: the revealed task pool is `numTasksReveal × teamSize` tasks.
     pub num_tasks_reveal: f64,
+    /// `agentSize` of the 2026 format (robots' size in cells), if given.
+    pub agent_size: Option<f64>,
+    /// `delayConfig` of the 2026 format, if given.
+    pub delay_config: Option<DelayConfig>,
     /// Start cells of the first `teamSize` agents.
     pub starts: Vec<Cell>,
     /// The agent file.
@@ -247,6 +272,8 @@ impl Problem {
             team_size: team,
             problem_team_size: json.team_size,
             num_tasks_reveal: json.num_tasks_reveal,
+            agent_size: json.agent_size,
+            delay_config: json.delay_config,
             starts,
             agent_path,
             tasks,
