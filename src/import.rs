@@ -41,6 +41,8 @@ pub struct LorrImport {
     pub copy_map: bool,
     /// Keep only the first this many agents; `None`: all `teamSize` (at most `MAX_ROBOTS`).
     pub robots: Option<usize>,
+    /// Start the robots on seeded random free cells instead of the agent file's.
+    pub random_starts: Option<u64>,
 }
 
 /// What [`lorr`] wrote.
@@ -101,8 +103,19 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
         );
     }
     let defaults = scenario::ScenarioFile::default();
-    let problem = Problem::load(&opts.problem, defaults.map.cell_size_m, opts.robots)?;
+    let problem = Problem::load_starting(
+        &opts.problem,
+        defaults.map.cell_size_m,
+        opts.robots,
+        opts.random_starts,
+    )?;
     let mut notes = Vec::new();
+    if let Some(seed) = opts.random_starts {
+        notes.push(format!(
+            "starts drawn at random (--random-starts {seed}), not the problem's: {} was not read",
+            problem.agent_path.display()
+        ));
+    }
     if problem.team_size < problem.problem_team_size {
         notes.push(format!(
             "robots capped by --robots: the first {} of teamSize {}",

@@ -179,6 +179,53 @@ fn import(problem: &Path, out: &Path, extra: &[&str]) -> String {
 }
 
 #[test]
+fn lorr_random_starts_replace_a_missing_agent_file_reproducibly() {
+    let dir = scratch("lorrrandom");
+    let p = lorr_problem(&dir, "3\n23,42\n33,36,6\n24\n");
+    std::fs::remove_file(dir.join("p.agents")).unwrap();
+    // Without the agent file the import names it.
+    let mut c = dcmrta();
+    c.args(["import", "lorr"])
+        .arg(&p)
+        .arg("--out")
+        .arg(dir.join("x.toml"));
+    let o = run_watched(c, WATCHDOG);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("p.agents: cannot read"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // With --random-starts: distinct free cells of the largest region, the same for a seed.
+    let starts = |name: &str, seed: &str| {
+        let out = dir.join(name);
+        let stdout = import(&p, &out, &["--random-starts", seed]);
+        assert!(
+            stdout.contains(&format!("starts drawn at random (--random-starts {seed})")),
+            "{stdout}"
+        );
+        Scenario::load(&out, &Overrides::default())
+            .unwrap()
+            .starts
+            .unwrap()
+    };
+    let (a, b, other) = (
+        starts("a.toml", "7"),
+        starts("b.toml", "7"),
+        starts("c.toml", "8"),
+    );
+    assert_eq!(a, b, "one seed, one draw");
+    assert_ne!(a, other, "another seed, another draw");
+    let map = map();
+    let region = map.largest_component();
+    let mut seen = a.clone();
+    seen.sort_unstable();
+    seen.dedup();
+    assert_eq!(seen.len(), 3, "distinct cells: {a:?}");
+    assert!(a.iter().all(|c| region.contains(c)), "{a:?}");
+}
+
+#[test]
 fn lorr_import_notes_count_what_was_kept_and_name_what_is_not_reproduced() {
     // The multi-errand task is the second: keeping one task drops no errand.
     let dir = scratch("lorrnotes");

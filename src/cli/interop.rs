@@ -35,6 +35,12 @@ pub enum ImportCmd {
         /// robots).
         #[arg(long)]
         robots: Option<usize>,
+        /// Start the robots on distinct free cells of the map's largest region drawn with this
+        /// seed instead of the problem's agent file (which is then not read). Not the problem's
+        /// starts: for problems shipped without their agent file, e.g. the 2024 kit's
+        /// warehouse_large_5000.
+        #[arg(long, value_name = "SEED")]
+        random_starts: Option<u64>,
     },
 }
 
@@ -70,6 +76,7 @@ pub fn import(cmd: ImportCmd) -> anyhow::Result<ExitCode> {
         single,
         copy_map,
         robots,
+        random_starts,
     } = cmd;
     let report = crate::import::lorr(&crate::import::LorrImport {
         problem,
@@ -78,6 +85,7 @@ pub fn import(cmd: ImportCmd) -> anyhow::Result<ExitCode> {
         single,
         copy_map,
         robots,
+        random_starts,
     })?;
     println!("{}", report.human());
     Ok(ExitCode::SUCCESS)

@@ -147,6 +147,18 @@ impl Problem {
     /// Loads the problem at `path` with its map, agents and tasks; `cell_size_m` is the map's
     /// cell edge (metres, > 0), which only matters to the map this returns.
     pub fn load(path: &Path, cell_size_m: f32, robots: Option<usize>) -> Result<Self, LorrError> {
+        Self::load_starting(path, cell_size_m, robots, None)
+    }
+
+    /// [`Problem::load`], but with `random_starts = Some(seed)` the robots start on distinct
+    /// free cells of the map's largest region drawn with `seed` instead of the agent file's
+    /// cells (which is then not read: the 2024 kit's `warehouse_large_5000` ships without it).
+    pub fn load_starting(
+        path: &Path,
+        cell_size_m: f32,
+        robots: Option<usize>,
+        random_starts: Option<u64>,
+    ) -> Result<Self, LorrError> {
         const KIND: &str = "lorr problem";
         let text = FileError::read(KIND, path)?;
         let json: ProblemJson = serde_json::from_str(&text).map_err(|e| {
@@ -207,41 +219,20 @@ impl Problem {
             reachable: &reachable,
         };
 
-        let agent_lines = counted_lines("lorr agents", &agent_path)?;
-        if agent_lines.len() < team {
-            return Err(FileError::at(
-                "lorr agents",
-                &agent_path,
-                0,
-                None,
-                format!(
-                    "has {} agents, teamSize in {} is {}",
-                    agent_lines.len(),
-                    path.display(),
-                    team
-                ),
-            )
-            .into());
-        }
-        let mut starts = Vec::with_capacity(team);
-        let mut taken = vec![0usize; map.width * map.height];
-        for (n, line) in &agent_lines[..team] {
-            let token = line.split(',').next().unwrap_or("").trim();
-            let cell = locator.cell("lorr agents", &agent_path, *n, token)?;
-            let idx = cell.1 * map.width + cell.0;
-            if taken[idx] > 0 {
-                return Err(FileError::at(
-                    "lorr agents",
-                    &agent_path,
-                    *n,
-                    Some("location"),
-                    format!("{token} is also the start on line {}", taken[idx]),
+        let starts = match random_starts {
+            Some(seed) => random_cells(&map, team, seed).ok_or_else(|| {
+                FileError::at(
+                    KIND,
+                    path,
+                    0,
+                    Some("teamSize"),
+                    format!(
+                        "{team} robots do not fit on the free cells of the map's largest region"
+                    ),
                 )
-                .into());
-            }
-            taken[idx] = *n;
-            starts.push(cell);
-        }
+            })?,
+            None => Self::agent_starts(&locator, &agent_path, path, team)?,
+        };
 
         let task_lines = counted_lines("lorr tasks", &task_path)?;
         let tasks = task_lines
@@ -279,6 +270,53 @@ impl Problem {
             tasks,
             task_path,
         })
+    }
+
+    /// The first `team` starts of the agent file `agent_path` of the problem at `path`.
+    fn agent_starts(
+        locator: &Locator,
+        agent_path: &Path,
+        path: &Path,
+        team: usize,
+    ) -> Result<Vec<Cell>, LorrError> {
+        let map = locator.map;
+        let agent_lines = counted_lines("lorr agents", agent_path)?;
+        if agent_lines.len() < team {
+            return Err(FileError::at(
+                "lorr agents",
+                agent_path,
+                0,
+                None,
+                format!(
+                    "has {} agents, teamSize in {} is {}",
+                    agent_lines.len(),
+                    path.display(),
+                    team
+                ),
+            )
+            .into());
+        }
+        let mut starts = Vec::with_capacity(team);
+        let mut taken = vec![0usize; map.width * map.height];
+        for (n, line) in &agent_lines[..team] {
+            let token = line.split(',').next().unwrap_or("").trim();
+            let cell = locator.cell("lorr agents", agent_path, *n, token)?;
+            let idx = cell.1 * map.width + cell.0;
+            if taken[idx] > 0 {
+                return Err(FileError::at(
+                    "lorr agents",
+                    agent_path,
+                    *n,
+                    Some("location"),
+                    format!("{token} is also the start on line {}", taken[idx]),
+                )
+                .into());
+            }
+            taken[idx] = *n;
+            starts.push(cell);
+        }
+
+        Ok(starts)
     }
 
     /// The tasks as `(origin, destination)` cells, in task-file order (see the module doc).
@@ -392,6 +430,22 @@ fn counted_lines(kind: &'static str, path: &Path) -> Result<Vec<(usize, String)>
     }
     Ok(entries)
 }
+
+/// `n` distinct cells of `map`'s largest free region, drawn with `seed` (a seeded shuffle);
+/// `None` when the region has fewer.
+fn random_cells(map: &GridMap, n: usize, seed: u64) -> Option<Vec<Cell>> {
+    use rand::seq::SliceRandom;
+    let mut cells = map.largest_component();
+    if cells.len() < n {
+        return None;
+    }
+    cells.shuffle(&mut crate::rng::rng_for(seed, RANDOM_STARTS_STREAM));
+    cells.truncate(n);
+    Some(cells)
+}
+
+/// The RNG stream of [`random_cells`].
+const RANDOM_STARTS_STREAM: u64 = 0x1077_57a7;
 
 #[cfg(test)]
 mod tests {
