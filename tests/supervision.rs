@@ -127,8 +127,9 @@ fn a_stopped_agent_brakes_and_a_stopped_world_skips_ticks_without_contacts() {
 }
 
 /// An agent in another pid namespace reports a pid that means nothing to the world (its own
-/// namespace's); killed, it is still seen dead through iceoryx2's node monitor, its robot
-/// fails and its task is re-opened. Needs root and `unshare`; otherwise it says so and passes.
+/// namespace's, 1); the world takes the pid the kernel says holds the agent's iceoryx2 node
+/// instead (counted as `wrong_pid`), so killed, the agent is seen dead, its robot fails and its
+/// task is re-opened. Needs root and `unshare`; otherwise it says so and passes.
 #[test]
 fn a_killed_agent_in_another_pid_namespace_fails_and_its_task_is_reopened() {
     // SAFETY: geteuid has no preconditions.
@@ -165,6 +166,10 @@ fn a_killed_agent_in_another_pid_namespace_fails_and_its_task_is_reopened() {
     assert_eq!(s["robots_failed"], 1, "{s}");
     assert_eq!(s["tasks_reopened"], 1, "{s}");
     assert_eq!(s["tasks_lost"], 0, "{s}");
+    // The namespaced agent's hellos (it says hello until admitted): its reported pid is not
+    // the kernel's; the agent in this namespace reports its own truly.
+    assert!(s["violations"]["wrong_pid"].as_u64().unwrap() >= 1, "{s}");
+    assert_eq!(s["violations"]["unknown_node"], 0, "{s}");
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }
 

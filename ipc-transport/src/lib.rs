@@ -27,6 +27,7 @@
 
 mod bell;
 mod error;
+mod node_owner;
 mod os;
 mod pidfd;
 mod ports;

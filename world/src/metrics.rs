@@ -29,11 +29,17 @@ pub enum Violation {
     /// A hello without the run's secret, to a world started by `dcmrta run`: not one of the
     /// run's own agents, not admitted.
     BadSecret,
+    /// A hello whose reported pid is not the pid the kernel says holds the sending iceoryx2
+    /// node (a lie, or an agent in another pid namespace): admitted, and watched under the
+    /// kernel's pid.
+    WrongPid,
+    /// A hello from a node that no live process holds, as the kernel reports it: not admitted.
+    UnknownNode,
 }
 
 impl Violation {
     /// Every kind, for reports.
-    pub const ALL: [Violation; 10] = [
+    pub const ALL: [Violation; 12] = [
         Violation::SchemaVersion,
         Violation::UnknownRobot,
         Violation::WrongTick,
@@ -44,6 +50,8 @@ impl Violation {
         Violation::ForeignSender,
         Violation::ScenarioMismatch,
         Violation::BadSecret,
+        Violation::WrongPid,
+        Violation::UnknownNode,
     ];
 
     /// Snake-case name used in result files.
@@ -59,6 +67,8 @@ impl Violation {
             Violation::ForeignSender => "foreign_sender",
             Violation::ScenarioMismatch => "scenario_mismatch",
             Violation::BadSecret => "bad_secret",
+            Violation::WrongPid => "wrong_pid",
+            Violation::UnknownNode => "unknown_node",
         }
     }
 }

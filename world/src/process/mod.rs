@@ -99,9 +99,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         .create::<ipc::Service>()
         .map_err(|source| Error::CreateWaitSet { source })?;
 
-    // The publisher each admitted robot speaks through: a message for robot K from any other
-    // publisher is a foreign sender, whatever pid it claims.
-    let mut owners: Vec<Option<UniquePublisherId>> = vec![None; n];
+    // The publisher each admitted robot speaks through and the pid the kernel says holds its
+    // node: a message for robot K from any other publisher is a foreign sender, whatever pid it
+    // claims. Kept after the robot fails (its last messages are then stale), replaced by the
+    // next admission.
+    let mut owners: Vec<Option<Owner>> = vec![None; n];
     let need = if f.sim.min_agents == 0 {
         n
     } else {
@@ -175,12 +177,19 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 last_publish = Instant::now();
             }
             let mark = ports.bell.answers();
-            drain(&ports, &mut world, &pids, &mut owners, secret, false)?;
+            drain(
+                &space,
+                &ports,
+                &mut world,
+                &pids,
+                &mut owners,
+                secret,
+                false,
+            )?;
             for id in pids.exited() {
                 tracing::info!(robot = id, "agent process died while joining");
                 pids.unwatch(id);
                 world.fail(id);
-                owners[id as usize] = None;
                 janitor.dead_node();
             }
             // The next hello wakes the world.
@@ -255,7 +264,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                         tick = world.tick(),
                         "agent process died; robot failed"
                     );
-                    fail_robot(&mut world, &pids, &mut owners, id);
+                    fail_robot(&mut world, &pids, id);
                     janitor.dead_node();
                 }
                 for id in node_watch.dead() {
@@ -269,7 +278,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                             tick = world.tick(),
                             "agent node died though its reported pid lives; robot failed"
                         );
-                        fail_robot(&mut world, &pids, &mut owners, id);
+                        fail_robot(&mut world, &pids, id);
                     }
                 }
                 if ipc_transport::stop_requested() {
@@ -281,7 +290,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
                 if due || drain_now {
                     // Read before the drain: every answer counted before it is drained.
                     mark = ports.bell.answers();
-                    drain(&ports, &mut world, &pids, &mut owners, secret, true)?;
+                    drain(&space, &ports, &mut world, &pids, &mut owners, secret, true)?;
                     if due || world.missing_answers() == 0 {
                         break;
                     }
@@ -418,26 +427,28 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     })
 }
 
-/// Robot `id`'s process is gone: stop watching it, fail the robot (its task re-opens) and
-/// forget the publisher it spoke through.
-fn fail_robot(
-    world: &mut World,
-    pids: &PidWatch,
-    owners: &mut [Option<UniquePublisherId>],
-    id: u32,
-) {
+/// Who speaks for an admitted robot: the publisher its messages come through, and its
+/// process as the kernel knows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Owner {
+    publisher: UniquePublisherId,
+    pid: u32,
+}
+
+/// Robot `id`'s process is gone: stop watching it and fail the robot (its task re-opens).
+fn fail_robot(world: &mut World, pids: &PidWatch, id: u32) {
     pids.unwatch(id);
     world.fail(id);
-    owners[id as usize] = None;
 }
 
 /// Takes every pending agent message: hellos admit robots (binding the robot to the sending
 /// publisher and watching the sender's pid), answers go to the referee.
 fn drain(
+    space: &RunSpace,
     ports: &WorldPorts,
     world: &mut World,
     pids: &PidWatch,
-    owners: &mut [Option<UniquePublisherId>],
+    owners: &mut [Option<Owner>],
     secret: Option<u64>,
     running: bool,
 ) -> Result<(), Error> {
@@ -446,8 +457,9 @@ fn drain(
             .receive()
             .map_err(|source| Error::Receive { shard: k, source })?
         {
-            let msg: AgentState = *sample.payload();
+            let mut msg: AgentState = *sample.payload();
             let origin = sample.origin();
+            let node = sample.header().node_id().value();
             drop(sample);
             let id = msg.robot_id;
             let slot = world.robots().get(id as usize).map(|r| r.status);
@@ -474,18 +486,40 @@ fn drain(
                     );
                     continue;
                 }
-                if pids.watch(id, msg.pid).is_ok() && world.join(id, msg.pid).is_ok() {
-                    owners[id as usize] = Some(origin);
+                // The sender is the process the kernel says holds the sending node, whatever
+                // pid it reports about itself.
+                let Some(pid) = space.node_holder(node) else {
+                    world.record_violation(Violation::UnknownNode);
+                    tracing::error!(
+                        "robot {id} (reports pid {}): refused, no live process holds its iceoryx2 node",
+                        msg.pid
+                    );
+                    continue;
+                };
+                if pid != msg.pid {
+                    world.record_violation(Violation::WrongPid);
+                    tracing::warn!(
+                        "robot {id}: reports pid {}, the kernel says its node is held by pid {pid}; watching {pid}",
+                        msg.pid
+                    );
+                }
+                if pids.watch(id, pid).is_ok() && world.join(id, pid).is_ok() {
+                    owners[id as usize] = Some(Owner {
+                        publisher: origin,
+                        pid,
+                    });
                 } else {
                     pids.unwatch(id);
                 }
                 continue;
             }
-            if let Some(owner) = owners.get(id as usize).copied().flatten()
-                && owner != origin
-            {
-                world.record_violation(Violation::ForeignSender);
-                continue;
+            if let Some(owner) = owners.get(id as usize).copied().flatten() {
+                if owner.publisher != origin {
+                    world.record_violation(Violation::ForeignSender);
+                    continue;
+                }
+                // The referee knows the robot by the kernel's pid, not by the one it reports.
+                msg.pid = owner.pid;
             }
             if running {
                 let _: Receipt = world.receive(&msg);
