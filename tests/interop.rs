@@ -166,6 +166,16 @@ fn lorr_problem(dir: &Path, tasks: &str) -> std::path::PathBuf {
     p
 }
 
+/// `dcmrta import lorr PROBLEM --out OUT`, whatever its outcome.
+fn import_output(problem: &Path, out: &Path) -> std::process::Output {
+    let mut c = dcmrta();
+    c.args(["import", "lorr"])
+        .arg(problem)
+        .arg("--out")
+        .arg(out);
+    run_watched(c, WATCHDOG)
+}
+
 fn import(problem: &Path, out: &Path, extra: &[&str]) -> String {
     let mut c = dcmrta();
     c.args(["import", "lorr"])
@@ -184,12 +194,7 @@ fn lorr_random_starts_replace_a_missing_agent_file_reproducibly() {
     let p = lorr_problem(&dir, "3\n23,42\n33,36,6\n24\n");
     std::fs::remove_file(dir.join("p.agents")).unwrap();
     // Without the agent file the import names it.
-    let mut c = dcmrta();
-    c.args(["import", "lorr"])
-        .arg(&p)
-        .arg("--out")
-        .arg(dir.join("x.toml"));
-    let o = run_watched(c, WATCHDOG);
+    let o = import_output(&p, &dir.join("x.toml"));
     assert!(!o.status.success());
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("p.agents: cannot read"),
@@ -355,12 +360,7 @@ fn bad_lorr_problem_is_named_with_file_line_and_field() {
     let dir = scratch("lorrbad");
     // Location 11 = (3, 1) is in the wall.
     let p = lorr_problem(&dir, "2\n33\n11\n");
-    let mut c = dcmrta();
-    c.args(["import", "lorr"])
-        .arg(&p)
-        .arg("--out")
-        .arg(dir.join("x.toml"));
-    let o = run_watched(c, WATCHDOG);
+    let o = import_output(&p, &dir.join("x.toml"));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
