@@ -292,28 +292,40 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
         } else {
             String::new()
         };
+        // A mean over no completed run is "—", not NaN.
+        let ci = |(m, h): (f64, f64), digits: usize| {
+            if m.is_nan() {
+                "—".to_string()
+            } else {
+                format!("{m:.digits$} ± {h:.digits$}")
+            }
+        };
+        let one = |x: f64| {
+            if x.is_nan() {
+                "—".to_string()
+            } else {
+                format!("{x:.1}")
+            }
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} ({}){} | {:.1} ± {:.1} | {} | {:.0} ± {:.0} | {} | {}/{} | {} | {:.1} ± {:.1} | {:.1} ({:.1}) | {:.0} |",
+            "| {} | {} | {} | {} ({}){} | {} | {} | {} | {} | {}/{} | {} | {} | {} ({}) | {:.0} |",
             r.scenario,
             r.agents,
             r.policy,
             r.runs,
             r.completed,
             flag,
-            r.makespan_s.0,
-            r.makespan_s.1,
+            ci(r.makespan_s, 1),
             pct(r.makespan_vs_nearest_pct),
-            r.ttd_s.0,
-            r.ttd_s.1,
+            ci(r.ttd_s, 0),
             pct(r.ttd_vs_nearest_pct),
             r.ttd_wins,
             r.runs,
             pct(r.pickup_delay_vs_nearest_pct),
-            r.collisions.0,
-            r.collisions.1,
-            r.max_stall_s.0,
-            r.worst_stall_s,
+            ci(r.collisions, 1),
+            one(r.max_stall_s.0),
+            one(r.worst_stall_s),
             r.decision_us_mean
         );
     }
@@ -447,5 +459,13 @@ mod tests {
         let md = summary_markdown(&s);
         assert!(md.contains("3 (2) ⚠ 1 out"), "{md}");
         assert!(md.contains("left out of every mean"), "{md}");
+        // A row none of whose runs completed shows "—" for its means, never NaN.
+        let none = summarize(&[RunRow {
+            outcome: "timed_out".into(),
+            ..row("nearest", 1, 5.0)
+        }]);
+        let md = summary_markdown(&none);
+        assert!(md.contains("1 (0) ⚠ 1 out | — |"), "{md}");
+        assert!(!md.contains("NaN"), "{md}");
     }
 }
