@@ -20,6 +20,7 @@ pub mod host;
 pub mod import;
 pub mod launch;
 pub mod logging;
+pub mod ls;
 pub mod malloc;
 pub mod outdir;
 pub mod plot;

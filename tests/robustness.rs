@@ -104,6 +104,25 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
     let mut agents: Vec<Child> = (0..6).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
     std::thread::sleep(Duration::from_secs(2));
     assert!(world.try_wait().unwrap().is_none(), "world ended early");
+    // `dcmrta ls` shows the run live: its world's pid, mode, robots and scenario.
+    let line_of = |run_id: &str| {
+        let mut c = dcmrta();
+        c.arg("ls");
+        let o = run_watched(c, WATCHDOG);
+        assert_ok(&o, "ls");
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        out.lines()
+            .find(|l| l.starts_with(run_id))
+            .map(str::to_string)
+    };
+    let live = line_of(&run_id).expect("the run is listed");
+    let fields: Vec<&str> = live.split_whitespace().collect();
+    assert_eq!(fields[1], world.id().to_string(), "{live}");
+    assert_eq!(
+        (fields[2], fields[3], fields[4], fields.last().copied()),
+        ("live", "realtime", "6", Some("robustness")),
+        "{live}"
+    );
     world.kill().unwrap();
     world.wait().unwrap();
     let killed_at = Instant::now();
@@ -129,9 +148,12 @@ fn killing_the_world_makes_agents_leave_and_clean_removes_everything() {
         !space.leftovers().is_empty(),
         "a killed world leaves files to clean"
     );
+    let stale = line_of(&run_id).expect("a killed run is still listed");
+    assert!(stale.contains("stale (`dcmrta clean`)"), "{stale}");
     let mut c = dcmrta();
     c.args(["clean", "--run-id", &run_id]);
     assert_ok(&run_watched(c, WATCHDOG), "clean");
+    assert_eq!(line_of(&run_id), None, "a cleaned run is gone");
     assert_eq!(space.leftovers(), Vec::<PathBuf>::new());
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }

@@ -1,4 +1,4 @@
-//! `dcmrta replay` and `dcmrta clean`: what is done to a run after it ended.
+//! `dcmrta replay`, `dcmrta ls` and `dcmrta clean`: looking at runs and what they left.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,6 +14,12 @@ pub fn replay(dir: PathBuf) -> anyhow::Result<ExitCode> {
         r.bytes.div_ceil(1024),
         if r.truncated { " (log truncated)" } else { "" }
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Lists this user's runs.
+pub fn ls() -> anyhow::Result<ExitCode> {
+    print!("{}", crate::ls::table(&crate::ls::list()));
     Ok(ExitCode::SUCCESS)
 }
 

@@ -47,6 +47,9 @@ pub enum Cmd {
     World(roles::WorldArgs),
     /// One agent (robot) process of a run.
     Agent(roles::AgentArgs),
+    /// List this user's runs on this machine: id, world pid, live or stale, mode, robots,
+    /// ticks so far, scenario.
+    Ls,
     /// Remove shared memory left by crashed runs (all runs without live processes, or one).
     Clean {
         /// Only this run.
@@ -84,6 +87,7 @@ pub fn dispatch(cmd: Cmd) -> anyhow::Result<ExitCode> {
         Cmd::World(a) => roles::world(a),
         Cmd::Agent(a) => roles::agent(a),
         Cmd::Clean { run_id } => maintenance::clean(run_id),
+        Cmd::Ls => maintenance::ls(),
         Cmd::Replay { dir } => maintenance::replay(dir),
         Cmd::Train(a) => train::command(a),
         Cmd::Eval(a) => eval::command(a),

@@ -93,6 +93,13 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     let ports = WorldPorts::new(&services, bell)?;
     // Before any agent joins: nothing of the run open to other users.
     space.restrict();
+    // For `dcmrta ls` and clients looking for live runs.
+    space.write_card(&ipc_transport::RunCard {
+        pid: std::process::id(),
+        mode: f.sim.mode.to_string(),
+        robots: n,
+        scenario: f.name.clone(),
+    })?;
     let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
