@@ -24,6 +24,9 @@
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
+mod c_header;
+pub use c_header::c_header;
+
 /// Version of the message layout; bumped on every change of any payload.
 pub const SCHEMA_VERSION: u32 = 6;
 
