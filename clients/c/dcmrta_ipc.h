@@ -1,6 +1,6 @@
 /* DC-MRTA message layouts, schema version 6. Generated from the Rust crate
  * ipc-schema by ipc_schema::c_header() — do not edit; regenerate with
- *   DCMRTA_BLESS=1 cargo test -p ipc-schema the_checked_in_c_header_is_the_generated_one
+ *   DCMRTA_BLESS=1 cargo test -p ipc-schema checked_in
  * Every struct is what iceoryx2 carries in shared memory (see docs/clients.md): the `state-K`
  * services carry one dcmrta_agent_state per sample; the `snapshot` service carries a
  * dcmrta_snapshot_header as its user header and a slice of dcmrta_body, one per robot. Sizes

@@ -24,8 +24,8 @@
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
-mod c_header;
-pub use c_header::c_header;
+mod layouts;
+pub use layouts::{c_header, python_layouts};
 
 /// Version of the message layout; bumped on every change of any payload.
 pub const SCHEMA_VERSION: u32 = 6;

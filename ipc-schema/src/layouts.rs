@@ -1,8 +1,10 @@
-//! The message layouts as a C header ([`c_header`]), generated from this crate's structs:
-//! every field's offset and every struct's size come from the Rust compiler (`offset_of!`,
-//! `size_of`), and the header asserts them (`_Static_assert`), so a C compiler that lays a struct
-//! out differently refuses to compile it. `clients/c/dcmrta_ipc.h` is this output, checked by a
-//! test in CI (and compiled there with `cc -std=c11 -Wall -Werror`).
+//! The message layouts for other languages, generated from this crate's structs: a C header
+//! ([`c_header`]) and Python `ctypes` classes ([`python_layouts`]). Every field's offset and
+//! every struct's size come from the Rust compiler (`offset_of!`, `size_of`), and both outputs
+//! assert them (C: `_Static_assert`; Python: at import), so a compiler or interpreter that lays
+//! a struct out differently refuses it. `clients/c/dcmrta_ipc.h` and
+//! `clients/python/dcmrta_client/layouts.py` are these outputs, checked by tests in CI (the
+//! header is also compiled there with `cc -std=c11 -Wall -Werror`).
 
 use std::fmt::Write as _;
 use std::mem::{offset_of, size_of};
@@ -109,7 +111,7 @@ pub fn c_header() -> String {
         h,
         "/* DC-MRTA message layouts, schema version {SCHEMA_VERSION}. Generated from the Rust crate
  * ipc-schema by ipc_schema::c_header() — do not edit; regenerate with
- *   DCMRTA_BLESS=1 cargo test -p ipc-schema the_checked_in_c_header_is_the_generated_one
+ *   DCMRTA_BLESS=1 cargo test -p ipc-schema checked_in
  * Every struct is what iceoryx2 carries in shared memory (see docs/clients.md): the `state-K`
  * services carry one dcmrta_agent_state per sample; the `snapshot` service carries a
  * dcmrta_snapshot_header as its user header and a slice of dcmrta_body, one per robot. Sizes
@@ -159,6 +161,86 @@ pub fn c_header() -> String {
     h
 }
 
+/// The `ctypes` type of a C type of the table.
+fn py_type(ctype: &str) -> String {
+    match ctype {
+        "uint8_t" => "ctypes.c_uint8".into(),
+        "uint32_t" => "ctypes.c_uint32".into(),
+        "uint64_t" => "ctypes.c_uint64".into(),
+        "float" => "ctypes.c_float".into(),
+        "double" => "ctypes.c_double".into(),
+        other => py_class(other.trim_start_matches("struct ")),
+    }
+}
+
+/// The Python class name of a C struct name (`dcmrta_snapshot_header` → `SnapshotHeader`).
+fn py_class(c_name: &str) -> String {
+    c_name
+        .trim_start_matches("dcmrta_")
+        .split('_')
+        .map(|w| {
+            let mut c = w.chars();
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+/// The message layouts as Python `ctypes` structures, each with the `type_name()` the iceoryx2
+/// Python binding matches services by.
+pub fn python_layouts() -> String {
+    let mut p = format!(
+        "\"\"\"DC-MRTA message layouts, schema version {SCHEMA_VERSION}, as ctypes structures.
+
+Generated from the Rust crate ipc-schema by ipc_schema::python_layouts(); do not edit. Regenerate
+with DCMRTA_BLESS=1 cargo test -p ipc-schema checked_in. Sizes and offsets are checked against the
+Rust compiler's at import.
+\"\"\"
+
+import ctypes
+
+SCHEMA_VERSION = {SCHEMA_VERSION}
+MAX_ROBOTS = {MAX_ROBOTS}
+MAX_OPEN_TASKS = {MAX_OPEN_TASKS}
+MAX_GRID_CELLS = {MAX_GRID_CELLS}
+NO_TASK = {NO_TASK:#010x}
+NO_ROBOT = {NO_ROBOT:#010x}
+NO_CELL = {NO_CELL:#010x}
+BODY_STALE = {BODY_STALE}
+"
+    );
+    for s in structs() {
+        let class = py_class(s.name);
+        let _ = write!(
+            p,
+            "\n\nclass {class}(ctypes.Structure):\n    \"\"\"C `struct {}`.\"\"\"\n\n    _fields_ = [\n",
+            s.name
+        );
+        for f in &s.fields {
+            let t = py_type(f.ctype);
+            if f.len == 1 {
+                let _ = writeln!(p, "        (\"{}\", {t}),", f.name);
+            } else {
+                let _ = writeln!(p, "        (\"{}\", {t} * {}),", f.name, f.len);
+            }
+        }
+        let _ = write!(
+            p,
+            "    ]\n\n    @staticmethod\n    def type_name() -> str:\n        \"\"\"The iceoryx2 type name.\"\"\"\n        return \"{}\"\n\n\nassert ctypes.sizeof({class}) == {}, \"size of {class}\"\n",
+            s.type_name, s.size
+        );
+        for f in &s.fields {
+            let _ = writeln!(
+                p,
+                "assert {class}.{}.offset == {}, \"offset of {class}.{}\"",
+                f.name, f.offset, f.name
+            );
+        }
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -195,20 +277,25 @@ mod tests {
     }
 
     #[test]
-    fn the_checked_in_c_header_is_the_generated_one() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../clients/c/dcmrta_ipc.h");
-        let want = c_header();
-        if std::env::var_os("DCMRTA_BLESS").is_some() {
-            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            std::fs::write(&path, &want).unwrap();
+    fn the_checked_in_c_header_and_python_layouts_are_the_generated_ones() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../clients");
+        for (file, want) in [
+            ("c/dcmrta_ipc.h", c_header()),
+            ("python/dcmrta_client/layouts.py", python_layouts()),
+        ] {
+            let path = root.join(file);
+            if std::env::var_os("DCMRTA_BLESS").is_some() {
+                std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+                std::fs::write(&path, &want).unwrap();
+            }
+            let got = std::fs::read_to_string(&path).unwrap_or_default();
+            assert!(
+                got == want,
+                "{} is not what ipc-schema generates; regenerate it with \
+                 DCMRTA_BLESS=1 cargo test -p ipc-schema checked_in",
+                path.display()
+            );
         }
-        let got = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            got == want,
-            "{} is not what ipc_schema::c_header() generates; regenerate it with \
-             DCMRTA_BLESS=1 cargo test -p ipc-schema the_checked_in_c_header_is_the_generated_one",
-            path.display()
-        );
     }
 
     #[test]
