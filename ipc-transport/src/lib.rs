@@ -42,7 +42,7 @@ pub use error::Error;
 pub use os::{install_stop_handler, quiet_logs, raise_fd_limit, raise_priority, stop_requested};
 pub use pidfd::{PidFd, PidWatch};
 pub use ports::{AgentPorts, SnapshotSample, WorldPorts, snapshot_view};
-pub use run_card::{CARD_FILE, RunCard};
+pub use run_card::{CARD_FILE, CONFIG_FILE, RunCard};
 pub use run_space::{
     RUN_SECRET_ENV, RunSpace, SHM_BASE, fresh_secret, run_secret_from_env, shm_base,
 };

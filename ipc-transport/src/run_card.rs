@@ -1,9 +1,12 @@
 //! [`RunCard`]: what a run's world says about the run, in its root folder, for `dcmrta ls`
-//! and clients that look for live runs.
+//! and clients that look for live runs; and the run's iceoryx2 configuration as a file a client
+//! can load ([`RunSpace::write_config_file`]).
 //!
-//! One small text file, `<root>/run.card`, of `key=value` lines (`pid`, `mode`, `robots`,
-//! `scenario`), written by the world when its services are up and removed with the run's folder.
-//! The folder is private to the user (0700), so the card is what the run's own user can read.
+//! `<root>/run.card` is a small text file of `key=value` lines (`pid`, `mode`, `robots`,
+//! `scenario`); `<root>/iceoryx2.toml` holds the keys of [`RunSpace::config`] that differ from
+//! iceoryx2's defaults. The world writes both when its services are up; they go with the run's
+//! folder. The folder is private to the user (0700), so they are what the run's own user can
+//! read.
 
 use std::path::PathBuf;
 
@@ -11,6 +14,9 @@ use crate::{Error, RunSpace};
 
 /// The file name of the card in a run's root folder.
 pub const CARD_FILE: &str = "run.card";
+
+/// The file name of the run's iceoryx2 configuration in its root folder.
+pub const CONFIG_FILE: &str = "iceoryx2.toml";
 
 /// What the world of a run says about it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -43,6 +49,33 @@ impl RunSpace {
             clean(&card.scenario)
         );
         let path = self.card_path();
+        std::fs::write(&path, text).map_err(|source| Error::Io {
+            action: "write",
+            path,
+            source,
+        })
+    }
+
+    /// The path of this run's iceoryx2 configuration file.
+    pub fn config_file_path(&self) -> PathBuf {
+        self.root().join(CONFIG_FILE)
+    }
+
+    /// Writes [`RunSpace::config`] as an iceoryx2 TOML file (only the keys that differ from
+    /// iceoryx2's defaults; its loader fills in the rest), for clients in other languages
+    /// (`iceoryx2.config.from_file` in Python).
+    pub fn write_config_file(&self) -> Result<(), Error> {
+        let text = format!(
+            "# The iceoryx2 configuration of DC-MRTA run {id} (docs/clients.md).\n\
+             [global]\nroot-path = \"{root}/\"\nprefix = \"{prefix}\"\n\n\
+             [global.node]\ncleanup-dead-nodes-on-creation = false\n\
+             cleanup-dead-nodes-on-destruction = false\n\n\
+             [global.service]\ncleanup-dead-nodes-on-open = false\n",
+            id = self.run_id,
+            root = self.root().display(),
+            prefix = self.prefix(),
+        );
+        let path = self.config_file_path();
         std::fs::write(&path, text).map_err(|source| Error::Io {
             action: "write",
             path,
@@ -89,5 +122,18 @@ mod tests {
         assert_eq!(got.scenario, "tight-100 robots=7");
         space.remove_all().unwrap();
         assert_eq!(space.card(), None);
+    }
+
+    #[test]
+    fn the_config_file_loads_as_the_runs_config() {
+        let space = RunSpace::new(&format!("cf{}", std::process::id())).unwrap();
+        std::fs::create_dir_all(space.root()).unwrap();
+        space.write_config_file().unwrap();
+        let path = space.config_file_path();
+        use iceoryx2::prelude::SemanticString as _;
+        let file = iceoryx2::prelude::FilePath::new(path.to_str().unwrap().as_bytes()).unwrap();
+        let loaded = iceoryx2::config::Config::from_file(&file).unwrap();
+        assert_eq!(loaded, space.config());
+        space.remove_all().unwrap();
     }
 }

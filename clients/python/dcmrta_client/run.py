@@ -32,15 +32,12 @@ def find_runs() -> List[Dict[str, str]]:
 
 
 def run_config(run_id: str) -> "iox.config.Config":
-    """The iceoryx2 configuration every process of run `run_id` uses (docs/clients.md)."""
-    config = iox.config.default()
-    g = config.global_cfg
-    g.root_path = iox.Path.new(f"{run_space()}/{run_id}/")
-    g.prefix = iox.FileName.new("dcmrta_" + run_id.replace("-", "_") + "_")
-    g.node.cleanup_dead_nodes_on_creation = False
-    g.node.cleanup_dead_nodes_on_destruction = False
-    g.service.cleanup_dead_nodes_on_open = False
-    return config
+    """The iceoryx2 configuration every process of run `run_id` uses, from the file its world
+    writes into the run's folder (`iceoryx2.toml`, docs/clients.md)."""
+    path = os.path.join(run_space(), run_id, "iceoryx2.toml")
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"run {run_id}: no {path} (no world of this run is up)")
+    return iox.config.from_file(iox.FilePath.new(path))
 
 
 class Snapshot:

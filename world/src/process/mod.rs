@@ -100,6 +100,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         robots: n,
         scenario: f.name.clone(),
     })?;
+    space.write_config_file()?;
     let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
