@@ -8,7 +8,8 @@
 
 use allocator::policy::POLICY_NAMES;
 use allocator::rng::SplitMix64;
-use allocator::{Observation, PathTable, RobotView, TaskView, by_name};
+use allocator::{Observation, PathTable, RobotView, TaskView};
+use attention::by_name;
 
 fn main() {
     dcmrta::malloc::tune();
