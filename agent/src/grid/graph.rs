@@ -1,9 +1,8 @@
 //! The map as the grid protocol sees it: free cells joined to their four side neighbours
-//! ([`CellGraph`]), the moves between them ([`Move`]), breadth-first distance fields over it
-//! ([`CellField`]) and the dead-end test of the pull rule.
+//! ([`CellGraph`]), the moves between them ([`Move`]), breadth-first distances to parking cells
+//! and the dead-end test (the goal fields over it are in [`super::fields`]).
 
-use std::cmp::Reverse;
-use std::collections::{BinaryHeap, VecDeque};
+use std::collections::VecDeque;
 
 use scenario::map::GridMap;
 
@@ -35,10 +34,10 @@ pub enum Move {
 /// Number of moves.
 pub const MOVES: usize = 9;
 
-/// Cost of a side move in [`CellField`] units; a diagonal costs [`DIAGONAL_COST`]. Their ratio
+/// Cost of a side move in [`super::CellField`] units; a diagonal costs [`DIAGONAL_COST`]. Their ratio
 /// is the ratio of the ticks the moves take at 1 m/s on 0.5 m cells of 0.25 s ticks (2 and 3).
 pub const SIDE_COST: u32 = 2;
-/// Cost of a diagonal move in [`CellField`] units.
+/// Cost of a diagonal move in [`super::CellField`] units.
 pub const DIAGONAL_COST: u32 = 3;
 
 impl Move {
@@ -294,110 +293,10 @@ impl CellGraph {
     }
 }
 
-/// The cost of the cheapest moves from every cell to one goal cell over a [`CellGraph`],
-/// searched lazily from the goal, only as far as the cells asked for. [`CellField::toward`]
-/// aims the search at the robot (a resumable backwards A*, Silver's RRA*, "Cooperative
-/// Pathfinding", AIIDE 2005): every cell it settles has its exact cost, as a Dijkstra's would,
-/// but on a large map it settles a band around the robot's way instead of a disc around the
-/// goal. The distances, and so every move, are the same either way.
-#[derive(Clone, Debug)]
-pub struct CellField {
-    goal: u32,
-    /// Cost + 1 per cell; 0 for a cell not reached yet (all-zero memory: nothing reached).
-    dist: Vec<u32>,
-    /// One bit per cell.
-    settled: Vec<u64>,
-    /// `(cost + lower bound to the aim, cell)`.
-    heap: BinaryHeap<Reverse<(u32, u32)>>,
-    /// The cell the search heads for ([`CellField::toward`]); `None`: a plain Dijkstra.
-    aim: Option<u32>,
-}
-
-impl CellField {
-    /// The field of `goal` ([`ipc_schema::NO_CELL`] or a wall: every cell unreachable): Dijkstra over the
-    /// nine moves with costs [`SIDE_COST`] and [`DIAGONAL_COST`].
-    pub fn new(graph: &CellGraph, goal: u32) -> Self {
-        Self::aimed(graph, goal, None)
-    }
-
-    /// The field of `goal`, searched first toward cell `from` (where the robot stands): the
-    /// same distances as [`CellField::new`], for less search when asked about cells near
-    /// `from`.
-    pub fn toward(graph: &CellGraph, goal: u32, from: u32) -> Self {
-        Self::aimed(graph, goal, graph.is_free(from).then_some(from))
-    }
-
-    fn aimed(graph: &CellGraph, goal: u32, aim: Option<u32>) -> Self {
-        let mut f = Self {
-            goal,
-            dist: vec![0; graph.len()],
-            settled: vec![0; graph.len().div_ceil(64)],
-            heap: BinaryHeap::new(),
-            aim,
-        };
-        if graph.is_free(goal) {
-            f.dist[goal as usize] = 1;
-            f.heap.push(Reverse((f.bound(graph, goal), goal)));
-        }
-        f
-    }
-
-    /// The lower bound of the cost from `cell` to the aim (0 without one).
-    fn bound(&self, graph: &CellGraph, cell: u32) -> u32 {
-        self.aim.map_or(0, |a| graph.octile(cell, a))
-    }
-
-    /// The goal cell.
-    pub fn goal(&self) -> u32 {
-        self.goal
-    }
-
-    /// Cost from `cell` to the goal ([`SIDE_COST`] a side move); [`u32::MAX`] where
-    /// unreachable. Searches on until `cell` is settled.
-    pub fn distance(&mut self, graph: &CellGraph, cell: u32) -> u32 {
-        let i = cell as usize;
-        if i >= self.dist.len() {
-            return u32::MAX;
-        }
-        while !self.is_settled(i) {
-            let Some(Reverse((_, c))) = self.heap.pop() else {
-                break;
-            };
-            if self.is_settled(c as usize) {
-                continue;
-            }
-            // The bound is consistent (no move costs less than the octile difference it
-            // makes), so the first time a cell comes off the heap its cost is final.
-            let d = self.dist[c as usize] - 1;
-            self.settled[c as usize / 64] |= 1 << (c % 64);
-            for m in &Move::ALL[1..] {
-                // Moves are symmetric: the reverse of a move from `c` is a move into it.
-                let Some(n) = graph.step(c, *m) else {
-                    continue;
-                };
-                let nd = d + if m.is_diagonal() {
-                    DIAGONAL_COST
-                } else {
-                    SIDE_COST
-                };
-                // 0 (not reached) reads as u32::MAX.
-                if nd < self.dist[n as usize].wrapping_sub(1) {
-                    self.dist[n as usize] = nd + 1;
-                    self.heap.push(Reverse((nd + self.bound(graph, n), n)));
-                }
-            }
-        }
-        self.dist[i].wrapping_sub(1)
-    }
-
-    fn is_settled(&self, i: usize) -> bool {
-        self.settled[i / 64] >> (i % 64) & 1 == 1
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grid::CellField;
 
     fn graph(rows: &[&str]) -> CellGraph {
         CellGraph::new(&GridMap::from_rows(rows, 0.5).unwrap())
@@ -479,51 +378,6 @@ mod tests {
                     all[g.len() - 1 - c as usize],
                     "cell {c}, aim {aim:?}"
                 );
-            }
-        }
-    }
-
-    #[test]
-    fn the_aimed_field_gives_the_dijkstra_distances_on_random_maps() {
-        // xorshift64*, seeded: the maps are the same every run.
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = move || {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            state.wrapping_mul(0x2545_F491_4F6C_DD1D)
-        };
-        for _ in 0..20 {
-            let (w, h) = (5 + next() as usize % 30, 5 + next() as usize % 30);
-            let rows: Vec<String> = (0..h)
-                .map(|_| {
-                    (0..w)
-                        .map(|_| if next() % 100 < 30 { '@' } else { '.' })
-                        .collect()
-                })
-                .collect();
-            let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
-            let g = graph(&rows);
-            let n = g.len() as u32;
-            let goal = (next() % n as u64) as u32;
-            let mut dijkstra = CellField::new(&g, goal);
-            let want: Vec<u32> = (0..n).map(|c| dijkstra.distance(&g, c)).collect();
-            for _ in 0..5 {
-                let aim = (next() % n as u64) as u32;
-                let mut aimed = CellField::toward(&g, goal, aim);
-                // Near the aim first, as a robot asks, then everywhere in a scrambled order.
-                let near: Vec<u32> = g.neighbours(aim).chain([aim]).collect();
-                let mut order: Vec<u32> = (0..n).collect();
-                for k in (1..order.len()).rev() {
-                    order.swap(k, (next() % (k as u64 + 1)) as usize);
-                }
-                for c in near.into_iter().chain(order) {
-                    assert_eq!(
-                        aimed.distance(&g, c),
-                        want[c as usize],
-                        "cell {c}, aim {aim}"
-                    );
-                }
             }
         }
     }

@@ -34,15 +34,15 @@ use allocator::rng::mix;
 use glam::Vec2;
 use ipc_schema::{BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
-pub use fields::{FieldCache, SharedCellField};
-pub use graph::{CellField, CellGraph, MOVES, Move, pack_moves, unpack_moves};
+pub use fields::{CellField, FieldCache, SharedCellField};
+pub use graph::{CellGraph, MOVES, Move, pack_moves, unpack_moves};
 use ids::{IdMap, IdSet};
 use pibt::{Mover, Step};
 
 /// A robot within this fraction of a cell of its held cell's centre has arrived there.
 pub const SETTLE_FRACTION: f32 = 0.05;
 
-/// A body within this fraction of a cell of a cell's centre stands in it ([`someone_at`]).
+/// A body within this fraction of a cell of a cell's centre stands in it (`someone_at`).
 pub const OCCUPIED_FRACTION: f32 = 0.35;
 
 /// What a robot publishes about its next move (the wire fields of
