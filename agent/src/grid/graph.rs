@@ -1,10 +1,12 @@
 //! The map as the grid protocol sees it: free cells joined to their four side neighbours
 //! ([`CellGraph`]), the moves between them ([`Move`]), breadth-first distances to parking cells
-//! and the dead-end test (the goal fields over it are in [`super::fields`]).
+//! and its pockets ([`super::pockets`]; the goal fields over it are in [`super::fields`]).
 
 use std::collections::VecDeque;
 
 use scenario::map::GridMap;
+
+use super::pockets::Pockets;
 
 /// One move of the grid protocol: stay, one cell along an axis, or one cell diagonally (only
 /// where both cells beside the diagonal are free: no corner cutting). The numbering is the wire
@@ -122,6 +124,8 @@ pub struct CellGraph {
     free: Vec<bool>,
     /// Distance (in moves) to the nearest parking cell, [`u32::MAX`] where none is reachable.
     parking: Vec<u32>,
+    /// The bridges and the parts they split.
+    pockets: Pockets,
 }
 
 impl CellGraph {
@@ -138,11 +142,13 @@ impl CellGraph {
             cell_size: map.cell_size,
             free,
             parking: Vec::new(),
+            pockets: Pockets::default(),
         };
         let parking: Vec<u32> = (0..g.free.len() as u32)
             .filter(|&c| g.is_parking(c))
             .collect();
         g.parking = g.bfs(&parking);
+        g.pockets = Pockets::new(&g);
         g
     }
 
@@ -253,20 +259,13 @@ impl CellGraph {
         self.parking.get(cell as usize).copied().unwrap_or(u32::MAX)
     }
 
-    /// Whether the corridor entered by stepping from `from` into `into` ends blind: walking on
-    /// through cells with a single way forward reaches a cell with none, within `limit` cells.
-    /// A robot in `into` pushed away from `from` could then never step aside.
-    pub fn is_dead_end(&self, from: u32, into: u32, limit: usize) -> bool {
-        let (mut prev, mut cur) = (from, into);
-        for _ in 0..limit {
-            let mut ahead = self.neighbours(cur).filter(|&n| n != prev);
-            match (ahead.next(), ahead.next()) {
-                (None, _) => return true,
-                (Some(n), None) => (prev, cur) = (cur, n),
-                (Some(_), Some(_)) => return false,
-            }
-        }
-        false
+    /// Whether a step from `from` into `into` enters a dead end: the side move between them is
+    /// the only way between their parts of the map, and `into`'s part is the smaller
+    /// ([`Pockets::is_pocket`]): a dead-end corridor, a branch of a maze, a room with one door.
+    /// A robot pushed there by robots that want in comes out only once they made way. A
+    /// diagonal step never enters one.
+    pub fn is_dead_end(&self, from: u32, into: u32) -> bool {
+        self.neighbours(from).any(|n| n == into) && self.pockets.is_pocket(from, into)
     }
 
     /// Breadth-first distances (in moves) from the nearest of `sources`; [`u32::MAX`] where
@@ -349,10 +348,13 @@ mod tests {
         let w = 7u32;
         let (mouth, first) = (w + 2, w + 3);
         assert!(g.is_parking(mouth));
-        assert!(g.is_dead_end(mouth, first, 64));
-        assert!(!g.is_dead_end(first, mouth, 64), "back into the room");
-        // The corridor down (col 1, row 3) opens into the lower room: not a dead end.
-        assert!(!g.is_dead_end(2 * w + 1, 3 * w + 1, 64));
+        assert!(g.is_dead_end(mouth, first));
+        assert!(!g.is_dead_end(first, mouth), "back into the room");
+        // The corridor down (col 1, row 3) leads to the lower room and nowhere else: with the
+        // corridor that room (7 cells) is the smaller part, a pocket; back up is not.
+        assert!(g.is_dead_end(2 * w + 1, 3 * w + 1));
+        assert!(!g.is_dead_end(3 * w + 1, 2 * w + 1));
+        assert!(!g.is_dead_end(mouth, mouth - w - 1), "a diagonal");
         assert_eq!(g.parking_distance(w + 5), 3);
         let mut f = CellField::new(&g, w + 5);
         assert_eq!(f.distance(&g, w + 4), SIDE_COST, "next to the goal");

@@ -27,6 +27,7 @@ pub mod fields;
 pub mod graph;
 pub mod ids;
 pub mod pibt;
+pub mod pockets;
 
 use std::sync::{Arc, Mutex};
 
@@ -193,7 +194,7 @@ pub fn preference(
                 // where it blocks whoever comes next.
                 None => (
                     graph.parking_distance(c),
-                    c != cell && graph.is_dead_end(cell, c, pibt::DEAD_END_LIMIT),
+                    c != cell && graph.is_dead_end(cell, c),
                 ),
             },
         };

@@ -26,9 +26,6 @@ use std::sync::Arc;
 
 use super::ids::{IdMap, IdSet};
 
-/// Corridor cells the dead-end test walks at most.
-pub const DEAD_END_LIMIT: usize = 256;
-
 /// A robot that can move in this step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mover {
@@ -232,7 +229,7 @@ pub fn must_leave_dead_end<'m>(
         return false;
     };
     mover_on(next).is_some_and(|p| graph.step(p.cell, p.moves[0]) == Some(m.cell))
-        && graph.is_dead_end(next, m.cell, DEAD_END_LIMIT)
+        && graph.is_dead_end(next, m.cell)
 }
 
 #[cfg(test)]
