@@ -1,6 +1,7 @@
 //! Grid navigation (`navigation.mode = "grid"`) on small narrow maps written for these tests
 //! (`tests/data/grid/`): a door crossed both ways, a dead end whose end is the delivery point
-//! with idle robots parked in it, a swap through a 1-cell corridor. Every episode must deliver
+//! with idle robots parked in it, a forked pocket full of idle robots where every task
+//! delivers, a swap through a 1-cell corridor. Every episode must deliver
 //! every task with zero robot-robot contacts and no long stall.
 
 mod common;
@@ -40,6 +41,14 @@ fn robots_cross_a_door_between_two_rooms_both_ways() {
 #[test]
 fn a_carrier_delivers_to_the_end_of_a_dead_end_where_idle_robots_are_parked() {
     assert_flows(&sim("deadend"), 4);
+}
+
+#[test]
+fn carriers_deliver_into_a_branched_pocket_full_of_idle_robots() {
+    // The pocket forks, so it is no single corridor; five idle robots fill it. They must come
+    // out toward the carriers (an idle robot that a carrier wants to push deeper steps out
+    // instead, `grid::make_way_out`), or every carrier waits at its mouth forever.
+    assert_flows(&sim("branch"), 4);
 }
 
 #[test]

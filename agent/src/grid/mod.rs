@@ -154,17 +154,21 @@ impl GridNav {
             _ => 0,
         };
         let mut field = self.field.as_ref().map(|(_, f)| fields::lock(f));
+        let mut moves = preference(
+            graph,
+            hold,
+            field.as_deref_mut(),
+            mix(tie(seed, me.id) ^ mix(snap.tick)),
+        );
+        drop(field);
+        if goal_cell.is_none() {
+            make_way_out(graph, snap, me.id, hold, &mut moves);
+        }
         self.intent = Intent {
             hold_cell: hold,
             priority,
-            moves: pack_moves(&preference(
-                graph,
-                hold,
-                field.as_deref_mut(),
-                mix(tie(seed, me.id) ^ mix(snap.tick)),
-            )),
+            moves: pack_moves(&moves),
         };
-        drop(field);
         if hold == NO_CELL || stop {
             pos
         } else {
@@ -212,6 +216,47 @@ pub fn preference(
     });
     keyed.sort_unstable();
     keyed.map(|(_, m)| m)
+}
+
+/// An idle robot on `cell` in a pocket ([`CellGraph::is_dead_end`]) that a busy robot beside it
+/// wants to enter (its first wish, in `snap`, is `cell`) wishes first to step out toward that
+/// robot: head-on, the pocket's rule lets it go first ([`pibt::must_leave_dead_end`]) and it
+/// backs the busy robot out until it can step aside. Pushing it deeper would fail where the
+/// pocket is full (idle robots that delivered there), and the busy robot would wait forever.
+fn make_way_out(
+    graph: &CellGraph,
+    snap: &WorldSnapshot,
+    me: u32,
+    cell: u32,
+    moves: &mut [Move; MOVES],
+) {
+    if !graph.is_free(cell) {
+        return;
+    }
+    let bodies = snap.bodies();
+    let mut wanting: Option<u32> = None;
+    snap.for_each_near(graph.center(cell).into(), 1.5 * graph.cell_size(), |id| {
+        let Some(b) = bodies.get(id as usize).filter(|b| b.id != me) else {
+            return;
+        };
+        let wants_in = b.nav_priority > 0
+            && b.flags & BODY_STALE == 0
+            && graph.step(b.hold_cell, unpack_moves(b.moves)[0]) == Some(cell)
+            && graph.is_dead_end(b.hold_cell, cell);
+        if wants_in {
+            // The lowest id, so that the answer does not depend on the index's order.
+            wanting = Some(wanting.map_or(b.hold_cell, |w| w.min(b.hold_cell)));
+        }
+    });
+    let Some(toward) = wanting else {
+        return;
+    };
+    if let Some(k) = moves
+        .iter()
+        .position(|&m| graph.step(cell, m) == Some(toward))
+    {
+        moves[..=k].rotate_right(1);
+    }
 }
 
 /// Whether a body other than robot `me` stands in `cell`: its centre within
