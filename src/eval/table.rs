@@ -292,10 +292,12 @@ pub fn summary_markdown(s: &[SummaryRow]) -> String {
         } else {
             String::new()
         };
-        // A mean over no completed run is "—", not NaN.
+        // A mean over no completed run is "—", not NaN; one run has no interval.
         let ci = |(m, h): (f64, f64), digits: usize| {
             if m.is_nan() {
                 "—".to_string()
+            } else if h.is_nan() {
+                format!("{m:.digits$} (1 run)")
             } else {
                 format!("{m:.digits$} ± {h:.digits$}")
             }
@@ -466,6 +468,11 @@ mod tests {
         }]);
         let md = summary_markdown(&none);
         assert!(md.contains("1 (0) ⚠ 1 out | — |"), "{md}");
+        assert!(!md.contains("NaN"), "{md}");
+        // One completed run: its value, without an interval.
+        let one = summarize(&[row("nearest", 1, 5.0)]);
+        let md = summary_markdown(&one);
+        assert!(md.contains("(1 run)"), "{md}");
         assert!(!md.contains("NaN"), "{md}");
     }
 }
