@@ -134,15 +134,34 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             (busy == 0.0) as u8 as f32,
         ]);
     }
-    let mut task_robot = Vec::with_capacity(nt * nr);
-    for t in obs.tasks {
-        for r in obs.others {
+    // Every other robot's straight line to every origin, once: the task→robot features and
+    // the wait test both read it. Plain loops over the robots' coordinates as columns, which
+    // the compiler vectorises; each value is `distance` to the bit.
+    let xs: Vec<f32> = obs.others.iter().map(|r| r.position[0]).collect();
+    let ys: Vec<f32> = obs.others.iter().map(|r| r.position[1]).collect();
+    let busy_v: Vec<f32> = obs
+        .others
+        .iter()
+        .map(|r| {
             let busy = if r.busy_s.is_finite() {
                 r.busy_s.max(0.0)
             } else {
                 0.0
             };
-            task_robot.push(scaled(distance(r.position, t.origin) + busy * v, scale_m));
+            busy * v
+        })
+        .collect();
+    let mut lines = vec![0f32; nt * nr];
+    let mut task_robot = vec![0f32; nt * nr];
+    for (t, task) in obs.tasks.iter().enumerate() {
+        let [ox, oy] = task.origin;
+        let row = &mut lines[t * nr..(t + 1) * nr];
+        for ((d, &x), &y) in row.iter_mut().zip(&xs).zip(&ys) {
+            *d = ((x - ox) * (x - ox) + (y - oy) * (y - oy)).sqrt();
+        }
+        let out = &mut task_robot[t * nr..(t + 1) * nr];
+        for ((o, &d), &b) in out.iter_mut().zip(&*row).zip(&busy_v) {
+            *o = scaled(d + b, scale_m);
         }
     }
     let mut task_task = Vec::with_capacity(nt * nt);
@@ -151,7 +170,7 @@ pub fn encode(obs: &Observation, scale_m: f32) -> Encoded {
             task_task.push(scaled(distance(a.destination, b.origin), scale_m));
         }
     }
-    let (may_wait, wait_for) = wait_features(obs, v);
+    let (may_wait, wait_for) = wait_features(obs, &lines, &busy_v);
     let soonest: Vec<f32> = (0..nt)
         .map(|t| {
             task_robot[t * nr..(t + 1) * nr]
@@ -193,14 +212,15 @@ fn attend(
     if nr <= ATTENDED_ROBOTS {
         return (nr, robots, task_robot);
     }
-    let mut key: Vec<(f32, usize)> = (0..nr)
-        .map(|j| {
-            let least = (0..nt)
-                .map(|t| task_robot[t * nr + j])
-                .fold(f32::INFINITY, f32::min);
-            (least, j)
-        })
-        .collect();
+    // Each robot's least distance over the tasks, row by row (the minimum is exact in any
+    // order).
+    let mut least = vec![f32::INFINITY; nr];
+    for row in task_robot.chunks_exact(nr) {
+        for (l, &d) in least.iter_mut().zip(row) {
+            *l = l.min(d);
+        }
+    }
+    let mut key: Vec<(f32, usize)> = least.into_iter().zip(0..).collect();
     let by_key = |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     key.select_nth_unstable_by(ATTENDED_ROBOTS - 1, by_key);
     let mut keep: Vec<usize> = key[..ATTENDED_ROBOTS].iter().map(|&(_, j)| j).collect();
@@ -220,28 +240,35 @@ fn attend(
     (ATTENDED_ROBOTS, kept_robots, kept_pairs)
 }
 
-/// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`).
-fn wait_features(obs: &Observation, v: f32) -> (bool, f32) {
-    let busy = |r: &allocator::observation::RobotView| {
-        if r.busy_s.is_finite() {
-            r.busy_s.max(0.0) * v
-        } else {
-            0.0
-        }
-    };
+/// `(may_wait, wait_for)` of the module doc, unscaled (metres at speed `v`), from `lines`
+/// (task-major: every other robot's straight line to each task's origin) and `busy_v` (each
+/// other robot's busy distance, as in the features).
+fn wait_features(obs: &Observation, lines: &[f32], busy_v: &[f32]) -> (bool, f32) {
+    let nr = obs.others.len();
     let mut any = false;
     let mut wait_for = 0.0f32;
-    for t in obs.available() {
+    for (i, t) in obs.tasks.iter().enumerate() {
+        if !t.is_available() {
+            continue;
+        }
         any = true;
-        if !obs.someone_sooner(t) {
+        let row = &lines[i * nr..(i + 1) * nr];
+        // [`Observation::someone_sooner`], from the lines at hand.
+        let soonest = row
+            .iter()
+            .zip(obs.others)
+            .map(|(d, r)| d + obs.busy_m(r))
+            .fold(f32::INFINITY, f32::min);
+        let mine = distance(obs.me.position, t.origin);
+        // Not sooner, or not comparable (NaN): no wait, as `someone_sooner` says.
+        if (mine - soonest).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return (false, 0.0);
         }
-        let mine = distance(obs.me.position, t.origin);
-        let least = obs
-            .others
+        let least = row
             .iter()
-            .filter(|r| distance(r.position, t.origin) + busy(r) < mine)
-            .map(busy)
+            .zip(busy_v)
+            .filter(|&(d, b)| d + b < mine)
+            .map(|(_, &b)| b)
             .fold(f32::INFINITY, f32::min);
         if least.is_finite() {
             wait_for = wait_for.max(least);
