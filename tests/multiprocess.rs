@@ -10,26 +10,63 @@ const WATCHDOG: Duration = Duration::from_secs(240);
 
 #[test]
 fn lockstep_run_matches_sim_exactly() {
-    run_matches_sim("scenarios/quick.toml", "equiv");
+    run_matches_sim("scenarios/quick.toml", "equiv", &[]);
+}
+
+/// The learned policy reads every open task's path distance (in grid navigation, from the
+/// origins' distance fields): in `run` its agents map the complete origin fields the world
+/// wrote (`world::fields`) instead of searching them, and decide exactly as the robots of
+/// `sim`, which search them in one process.
+#[test]
+fn lockstep_run_with_the_learned_policy_reads_the_worlds_fields_and_matches_sim() {
+    let run = run_matches_sim(
+        "scenarios/quick.toml",
+        "equiv-fields",
+        &["--policy", "attention", "--navigation", "grid"],
+    );
+    let mut mapped = 0;
+    for e in std::fs::read_dir(run.join("logs")).unwrap() {
+        let e = e.unwrap();
+        if !e.file_name().to_string_lossy().starts_with("agent-") {
+            continue;
+        }
+        let log = std::fs::read_to_string(e.path()).unwrap();
+        let count = |key: &str| -> u64 {
+            let at = log.find(key).unwrap_or_else(|| panic!("no {key} in {log}")) + key.len();
+            log[at..]
+                .split(|c: char| !c.is_ascii_digit())
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        assert_eq!(count("origin_fields_searched="), 0, "{log}");
+        mapped += count("origin_fields_mapped=");
+    }
+    assert!(mapped > 0, "no agent mapped a field");
 }
 
 /// Grid navigation: the protocol's intents travel through the world's relay between
 /// processes, and every robot still gets the answer it gets in one process.
 #[test]
 fn lockstep_run_matches_sim_exactly_in_grid_navigation() {
-    run_matches_sim("tests/data/grid/door.toml", "equiv-grid");
+    run_matches_sim("tests/data/grid/door.toml", "equiv-grid", &[]);
 }
 
-/// `dcmrta run --mode lockstep` of `scenario` writes what `dcmrta sim` writes.
-fn run_matches_sim(scenario: &str, name: &str) {
+/// `dcmrta run --mode lockstep` of `scenario` (with `extra` arguments) writes what
+/// `dcmrta sim` writes; returns the run's output folder.
+fn run_matches_sim(scenario: &str, name: &str, extra: &[&str]) -> std::path::PathBuf {
     let dir = scratch(name);
     let (sim, run) = (dir.join("sim"), dir.join("run"));
     let mut c = dcmrta();
-    c.args(["sim", scenario, "--quiet", "--out"]).arg(&sim);
+    c.args(["sim", scenario, "--quiet", "--out"])
+        .arg(&sim)
+        .args(extra);
     assert_ok(&run_watched(c, WATCHDOG), "sim");
     let mut c = dcmrta();
     c.args(["run", scenario, "--quiet", "--mode", "lockstep", "--out"])
-        .arg(&run);
+        .arg(&run)
+        .args(extra);
     assert_ok(&run_watched(c, WATCHDOG), "run");
     for file in ["tasks.csv", "positions.csv"] {
         let a = std::fs::read_to_string(sim.join(file)).unwrap();
@@ -50,6 +87,7 @@ fn run_matches_sim(scenario: &str, name: &str) {
     }
     assert_eq!(s["mode"], "sim");
     assert_eq!(r["mode"], "lockstep");
+    run
 }
 
 #[test]

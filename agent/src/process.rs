@@ -96,7 +96,12 @@ pub fn run_agent(
         }
     };
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
-    let mut brain = Brain::new(BrainConfig::from_scenario(f, opts.id), nav, policy);
+    nav.share_fields_from(space.fields_dir());
+    let mut brain = Brain::new(
+        BrainConfig::from_scenario(f, opts.id),
+        Arc::clone(&nav),
+        policy,
+    );
     let pid = std::process::id();
     let digest = scenario.digest();
     let run_token = ipc_transport::run_secret_from_env().unwrap_or(0);
@@ -216,6 +221,12 @@ pub fn run_agent(
         }
         ports.bell.wait(seen, HELLO_PERIOD);
     };
+    let (mapped, searched) = nav.field_counts();
+    tracing::info!(
+        origin_fields_mapped = mapped,
+        origin_fields_searched = searched,
+        "origin fields: mapped from the world's files, searched here"
+    );
     match exit {
         AgentExit::WorldGone => tracing::warn!(
             admitted = last_answered.is_some(),

@@ -171,6 +171,12 @@ impl RunSpace {
         shm_base().join(&self.run_id)
     }
 
+    /// The run's folder of complete origin fields, written by the world and mapped by the
+    /// agents (`scenario::planning::shared`); inside the root, so it goes with the run.
+    pub fn fields_dir(&self) -> PathBuf {
+        self.root().join("fields")
+    }
+
     /// The run's prefix of shared-memory objects in `/dev/shm`.
     pub fn prefix(&self) -> String {
         format!("dcmrta_{}_", self.run_id.replace('-', "_"))

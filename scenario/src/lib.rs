@@ -20,6 +20,7 @@ pub mod config;
 pub mod goals;
 pub mod import;
 pub mod map;
+pub mod planning;
 pub mod rng;
 pub mod task_list;
 pub mod task_stream;

@@ -18,6 +18,7 @@
 
 pub mod contacts;
 pub mod error;
+pub mod fields;
 pub mod metrics;
 pub mod process;
 pub mod progress;

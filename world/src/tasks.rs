@@ -108,6 +108,23 @@ impl TaskBook {
         &self.open
     }
 
+    /// The origins robots may ask about soon: the open tasks' (ascending by id), then those of
+    /// the next `ahead` tasks still to be released (in release order), each origin once.
+    pub fn origins_ahead(&self, ahead: usize) -> Vec<[f32; 2]> {
+        let pending = self.records[self.next_release..]
+            .iter()
+            .take(ahead)
+            .map(|r| r.spec.id);
+        let mut seen = std::collections::BTreeSet::new();
+        self.open
+            .iter()
+            .copied()
+            .chain(pending)
+            .map(|id| <[f32; 2]>::from(self.records[id as usize].spec.origin))
+            .filter(|o| seen.insert((o[0].to_bits(), o[1].to_bits())))
+            .collect()
+    }
+
     /// The record of task `id`, if it exists.
     pub fn get(&self, id: u32) -> Option<&TaskRecord> {
         self.records.get(id as usize)

@@ -3,10 +3,13 @@
 //! oracle a decision reads from those fields ([`FieldPaths`]).
 
 use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use allocator::RobotView;
 use scenario::map::GridMap;
+use scenario::planning::shared::MappedField;
 
 use crate::grid::{CellGraph, GridShare};
 use crate::nav::astar::AStar;
@@ -14,8 +17,7 @@ use crate::nav::field::DistanceField;
 use crate::nav::grid::PlanningGrid;
 use crate::orca::ObstacleSet;
 
-/// Extra clearance of planned paths beyond the robot radius; metres.
-pub const PLANNING_MARGIN_M: f32 = 0.1;
+pub use scenario::planning::PLANNING_MARGIN_M;
 
 /// Static knowledge shared by every brain of one map: built once per process (or once for all
 /// robots of an in-process simulation).
@@ -38,6 +40,12 @@ pub struct NavContext {
     /// are map-sized (16 bytes a cell), so one per brain would not fit thousands of brains on a
     /// large map in one `sim` process; a query's answer does not depend on the buffers it used.
     planners: Mutex<Vec<AStar>>,
+    /// The run's folder of complete origin fields written by the world
+    /// ([`scenario::planning::shared`]), in an agent process of `dcmrta run`.
+    shared_fields: OnceLock<PathBuf>,
+    /// Origin fields mapped from the world's files, and searched here.
+    fields_mapped: AtomicU64,
+    fields_searched: AtomicU64,
 }
 
 /// An A* planner lent by [`NavContext::planner`]; it goes back to the context when dropped.
@@ -94,9 +102,7 @@ impl NavContext {
     /// much that a one-cell aisle closes), so that string-pulled waypoints do not sit on shelf
     /// corners where ORCA's obstacle lines would hold the robot back from them.
     pub fn new(map: &GridMap, radius_m: f32) -> Self {
-        let planning_radius = (radius_m + PLANNING_MARGIN_M)
-            .min(0.49 * map.cell_size)
-            .max(radius_m);
+        let planning_radius = scenario::planning::planning_radius(radius_m, map.cell_size);
         let grid = PlanningGrid::new(map, planning_radius);
         Self {
             grid,
@@ -105,7 +111,44 @@ impl NavContext {
             grid_share: GridShare::default(),
             origin_fields: Mutex::new(BTreeMap::new()),
             planners: Mutex::new(Vec::new()),
+            shared_fields: OnceLock::new(),
+            fields_mapped: AtomicU64::new(0),
+            fields_searched: AtomicU64::new(0),
         }
+    }
+
+    /// Reads the open tasks' origin fields from the complete ones the world writes into `dir`
+    /// where they exist (one lookup per question, the memory shared by every process of the
+    /// run), and searches the others here as before: both answer the same to the bit.
+    pub fn share_fields_from(&self, dir: PathBuf) {
+        let _ = self.shared_fields.set(dir);
+    }
+
+    /// How many origin fields were mapped from the world's files and how many were searched
+    /// here, so far.
+    pub fn field_counts(&self) -> (u64, u64) {
+        (
+            self.fields_mapped.load(Ordering::Relaxed),
+            self.fields_searched.load(Ordering::Relaxed),
+        )
+    }
+
+    /// `o`'s field: mapped from the world's file if there is one, else a new search.
+    fn new_origin_field(&self, o: [f32; 2]) -> Option<SharedField> {
+        if let Some(dir) = self.shared_fields.get() {
+            match MappedField::open(dir, &self.grid, o) {
+                Ok(Some(m)) => {
+                    self.fields_mapped.fetch_add(1, Ordering::Relaxed);
+                    return Some(Arc::new(Mutex::new(DistanceField::shared(m))));
+                }
+                Ok(None) => {}
+                // A file that does not fit is the world's bug or someone else's file: search
+                // the field here (the same numbers) and say so once per field.
+                Err(e) => tracing::warn!("{e}; searching the field here instead"),
+            }
+        }
+        self.fields_searched.fetch_add(1, Ordering::Relaxed);
+        DistanceField::new(&self.grid, o).map(|f| Arc::new(Mutex::new(f)))
     }
 
     /// An A* planner for this context's grid: a free one of the context's, or a new one (as
@@ -134,9 +177,7 @@ impl NavContext {
         let mut keys = Vec::new();
         for o in origins {
             let key = origin_key(o);
-            let field = cache.entry(key).or_insert_with(|| {
-                DistanceField::new(&self.grid, o).map(|f| Arc::new(Mutex::new(f)))
-            });
+            let field = cache.entry(key).or_insert_with(|| self.new_origin_field(o));
             out.push(field.clone());
             keys.push(key);
         }

@@ -6,8 +6,7 @@
 //! `[col·s, (col+1)·s] × [row·s, (row+1)·s]`.
 
 pub mod astar;
-pub mod field;
-pub mod grid;
+pub use scenario::planning::{field, grid};
 pub mod path;
 pub mod smooth;
 

@@ -262,4 +262,35 @@ mod tests {
         assert_eq!(p.next_index(), 2);
         assert!(v.x > 0.99 && v.y.abs() < 1e-6, "{v}");
     }
+
+    #[test]
+    fn the_field_goes_around_a_wall_and_bounds_the_smoothed_path_from_above() {
+        let g = grid(
+            &[
+                "........", "........", "@@@@@@..", "........", "........", "........",
+            ],
+            0.3,
+        );
+        let goal = [0.5, 0.5];
+        let mut f = crate::nav::DistanceField::new(&g, goal).unwrap();
+        assert!(f.distance_from(&g, goal) < 1e-6);
+        let mut astar = crate::nav::AStar::new();
+        for from in [[0.5, 4.5], [3.5, 5.5], [7.5, 0.5]] {
+            let field = f.distance_from(&g, from);
+            let smoothed =
+                path_distance(&mut astar, &g, Vec2::from(from), Vec2::from(goal)).unwrap();
+            let straight = Vec2::from(from).distance(Vec2::from(goal));
+            assert!(
+                field >= smoothed - 1e-4,
+                "{from:?}: field {field} < A* {smoothed}"
+            );
+            assert!(
+                field <= 1.09 * smoothed,
+                "{from:?}: field {field} vs A* {smoothed}"
+            );
+            assert!(field >= straight - 1e-4);
+        }
+        // Below the wall the path detours through the gap on the right.
+        assert!(f.distance_from(&g, [0.5, 4.5]) > 9.0);
+    }
 }

@@ -101,6 +101,19 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         scenario: f.name.clone(),
     })?;
     space.write_config_file()?;
+    // The map service: the origin fields of the window and of as many tasks ahead, written
+    // before they are released (the first ones before the first tick).
+    let window = f.tasks.window.max(1);
+    let grid = scenario::planning::PlanningGrid::new(
+        &scenario.map,
+        scenario::planning::planning_radius(f.robots.radius_m, scenario.map.cell_size),
+    );
+    let mut fields = crate::fields::FieldService::start(
+        space.fields_dir(),
+        grid,
+        2 * window,
+        world.book().origins_ahead(window),
+    );
     let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -232,6 +245,9 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             // Read before the publish: every answer to this snapshot is counted after it (what
             // else is counted after it, a late answer or a hello, can only wake the world early).
             let mut mark = ports.bell.answers();
+            if let Some(fields) = fields.as_mut() {
+                fields.want(world.book().origins_ahead(window));
+            }
             let delivered =
                 ports.publish(|h, b| world.write_snapshot(EpisodeState::Running, h, b))?;
             ports.ring()?;
@@ -418,6 +434,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             "ticks reached fewer agents than were alive (fd limit?)"
         );
     }
+    drop(fields);
     drop(janitor);
     drop(node_watch);
     let agents_left = pids.is_empty();

@@ -7,8 +7,8 @@
 //! blocked cell's square. The comparison is strict: a centre exactly `radius` metres from a wall is
 //! free, so a robot whose diameter equals the cell size still fits a one-cell corridor.
 
+use crate::map::{Cell, GridMap};
 use glam::Vec2;
-use scenario::map::{Cell, GridMap};
 
 /// Slack for the planner's clearance comparisons, as a fraction of the cell size. Exact geometry
 /// (a centre exactly `radius` from a wall) is free; rounding of `f32` coordinates must not flip
@@ -101,7 +101,7 @@ impl PlanningGrid {
 
     /// The moves a path may take from the cell with row-major index `index`: bit `k` stands for
     /// `NEIGHBOURS_8[k]` (see the `moves` field).
-    pub(crate) fn moves_from(&self, index: usize) -> u8 {
+    pub fn moves_from(&self, index: usize) -> u8 {
         self.moves[index]
     }
 
@@ -148,14 +148,14 @@ impl PlanningGrid {
         self.map_blocked[row as usize * self.width + col as usize]
     }
 
-    /// Centre of `cell`; metres, world frame (the map's cell geometry, [`scenario::map::cell_center`]).
+    /// Centre of `cell`; metres, world frame (the map's cell geometry, [`crate::map::cell_center`]).
     pub fn cell_center(&self, cell: Cell) -> Vec2 {
-        scenario::map::cell_center(self.cell_size, cell)
+        crate::map::cell_center(self.cell_size, cell)
     }
 
     /// The cell containing point `p` (metres), or `None` outside the grid or for NaN.
     pub fn cell_of(&self, p: Vec2) -> Option<Cell> {
-        scenario::map::cell_of(self.cell_size, self.width, self.height, p)
+        crate::map::cell_of(self.cell_size, self.width, self.height, p)
     }
 
     /// The free cell nearest to `p` (metres), for a robot that stands in an inflated cell.
@@ -268,7 +268,7 @@ impl PlanningGrid {
 }
 
 /// The 8 neighbour offsets `(dc, dr)`: orthogonal first, then diagonal; fixed order.
-pub(crate) const NEIGHBOURS_8: [(isize, isize); 8] = [
+pub const NEIGHBOURS_8: [(isize, isize); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),

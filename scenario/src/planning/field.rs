@@ -11,11 +11,15 @@
 //! settled distances are final, and a resumed search makes the same steps as an uninterrupted
 //! one, so every answer equals that of the whole field, however the queries are ordered. Near
 //! questions (a crowd of robots around an origin) cost a small disc of the grid, not all of it.
+//!
+//! A field can also be a complete one the world wrote for the run ([`super::shared`]), mapped
+//! read-only: then every answer is one lookup, equal to the searched field's.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use super::PlanningGrid;
+use super::shared::MappedField;
 
 /// Grid path distances to one goal point, computed on demand; metres.
 pub struct DistanceField {
@@ -25,6 +29,9 @@ pub struct DistanceField {
     settled: Vec<u64>,
     /// The search frontier: (distance bits, cell index); non-negative `f32`s order as their bits.
     frontier: BinaryHeap<Reverse<(u32, usize)>>,
+    /// A complete field mapped from the run's shared files; then `dist` is empty and nothing
+    /// is searched.
+    mapped: Option<MappedField>,
 }
 
 impl std::fmt::Debug for DistanceField {
@@ -32,6 +39,7 @@ impl std::fmt::Debug for DistanceField {
         f.debug_struct("DistanceField")
             .field("cells", &self.dist.len())
             .field("frontier", &self.frontier.len())
+            .field("mapped", &self.mapped.is_some())
             .finish_non_exhaustive()
     }
 }
@@ -52,7 +60,30 @@ impl DistanceField {
             dist,
             settled: vec![0; n.div_ceil(64)],
             frontier,
+            mapped: None,
         })
+    }
+
+    /// A complete field mapped from a shared file ([`MappedField::open`] checked it against
+    /// the grid and origin).
+    pub fn shared(mapped: MappedField) -> Self {
+        Self {
+            dist: Vec::new(),
+            settled: Vec::new(),
+            frontier: BinaryHeap::new(),
+            mapped: Some(mapped),
+        }
+    }
+
+    /// Whether this field is mapped from a shared file.
+    pub fn is_shared(&self) -> bool {
+        self.mapped.is_some()
+    }
+
+    /// The distance of every cell, row-major (+inf where unreached): complete after
+    /// [`Self::complete`]. Empty for a shared field.
+    pub fn values(&self) -> &[f32] {
+        &self.dist
     }
 
     fn is_settled(&self, i: usize) -> bool {
@@ -114,6 +145,9 @@ impl DistanceField {
             return f32::INFINITY;
         };
         let i = cell.1 * grid.width() + cell.0;
+        if let Some(m) = &self.mapped {
+            return m.get(i) + p.distance(grid.cell_center(cell));
+        }
         while !self.is_settled(i) {
             if !self.settle_next(grid) {
                 return f32::INFINITY;
@@ -124,6 +158,9 @@ impl DistanceField {
 
     /// Settles every reachable cell (the whole field at once).
     pub fn complete(&mut self, grid: &PlanningGrid) {
+        if self.mapped.is_some() {
+            return;
+        }
         while self.settle_next(grid) {}
     }
 }
@@ -131,40 +168,10 @@ impl DistanceField {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nav::{AStar, path_distance};
-    use glam::Vec2;
-    use scenario::map::GridMap;
+    use crate::map::GridMap;
 
     fn grid(rows: &[&str]) -> PlanningGrid {
         PlanningGrid::new(&GridMap::from_rows(rows, 1.0).unwrap(), 0.3)
-    }
-
-    #[test]
-    fn the_field_goes_around_a_wall_and_bounds_the_smoothed_path_from_above() {
-        let g = grid(&[
-            "........", "........", "@@@@@@..", "........", "........", "........",
-        ]);
-        let goal = [0.5, 0.5];
-        let mut f = DistanceField::new(&g, goal).unwrap();
-        assert!(f.distance_from(&g, goal) < 1e-6);
-        let mut astar = AStar::new();
-        for from in [[0.5, 4.5], [3.5, 5.5], [7.5, 0.5]] {
-            let field = f.distance_from(&g, from);
-            let smoothed =
-                path_distance(&mut astar, &g, Vec2::from(from), Vec2::from(goal)).unwrap();
-            let straight = Vec2::from(from).distance(Vec2::from(goal));
-            assert!(
-                field >= smoothed - 1e-4,
-                "{from:?}: field {field} < A* {smoothed}"
-            );
-            assert!(
-                field <= 1.09 * smoothed,
-                "{from:?}: field {field} vs A* {smoothed}"
-            );
-            assert!(field >= straight - 1e-4);
-        }
-        // Below the wall the path detours through the gap on the right.
-        assert!(f.distance_from(&g, [0.5, 4.5]) > 9.0);
     }
 
     #[test]
