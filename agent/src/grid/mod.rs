@@ -37,7 +37,7 @@ use ipc_schema::{BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
 pub use fields::{CellField, FieldCache, SharedCellField};
 pub use graph::{CellGraph, MOVES, Move, pack_moves, unpack_moves};
-use ids::{IdMap, IdSet};
+use ids::{CellSet, IdMap, IdSet};
 use pibt::{Mover, Step};
 
 /// A robot within this fraction of a cell of its held cell's centre has arrived there.
@@ -276,50 +276,117 @@ fn someone_at(graph: &CellGraph, snap: &WorldSnapshot, me: u32, cell: u32) -> bo
     found
 }
 
-/// Every robot that can move now (distinct cells) and the cells blocked by every other body.
-/// All of the snapshot is read, not just the sensing radius: a robot's group (see [`linked`])
-/// may reach beyond it, and every member must see all of it to get the same answer.
-fn gather(graph: &CellGraph, snap: &WorldSnapshot, settle: f32, seed: u64) -> (Vec<Mover>, IdSet) {
-    let mut movers: Vec<Mover> = Vec::with_capacity(snap.bodies().len());
-    let n = snap.bodies().len();
-    let mut on = IdSet::with_capacity_and_hasher(n, Default::default());
-    let mut blocked = IdSet::with_capacity_and_hasher(n, Default::default());
-    // The bodies of the snapshot's index: the active ones and the dead bodies left as
-    // obstacles, ascending by id within a cell.
-    let mut present = Vec::new();
-    snap.for_each_near([0.0, 0.0], f32::INFINITY, |id| present.push(id));
-    present.sort_unstable();
-    present.dedup();
-    let bodies = snap.bodies();
-    for b in present.iter().filter_map(|&id| bodies.get(id as usize)) {
-        let p = Vec2::from(b.position);
-        if !p.is_finite() {
-            continue;
+/// A robot that can move now, as the snapshot has it (its moves still packed: only the members
+/// of a group that is solved need them unpacked).
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    id: u32,
+    cell: u32,
+    moves: u64,
+    priority: u32,
+}
+
+/// One tick's movers, blocked cells and the steps of their groups, for the snapshot with
+/// digest `key`. The per-cell and per-robot tables are dense and kept from tick to tick: every
+/// agent process reads every body each tick, so that work is a few array writes per body.
+#[derive(Debug, Default)]
+struct Solved {
+    key: u64,
+    /// Every robot that can move now (distinct cells), ascending by id.
+    movers: Vec<Candidate>,
+    /// Per map cell: 1 + the index in `movers` of the robot on it, 0 for none.
+    on: Vec<u32>,
+    /// Per robot id: 1 + its index in `movers`, 0 if it cannot move now.
+    index_of: Vec<u32>,
+    /// Cells no mover may enter: those of every other body.
+    blocked: Arc<CellSet>,
+    /// Per robot id: it is in the snapshot's index (scratch of [`Solved::gather`]).
+    present: Vec<u64>,
+    /// The step of every group asked about so far.
+    groups: Vec<Step>,
+    /// Robot id → (its group in `groups`, its index there).
+    member: IdMap<(usize, usize)>,
+}
+
+impl Solved {
+    /// Reads every robot that can move now and the cells blocked by every other body from
+    /// `snap`, replacing the last tick's. All of the snapshot is read, not just the sensing
+    /// radius: a robot's group (see [`linked`]) may reach beyond it, and every member must see
+    /// all of it to get the same answer.
+    fn gather(&mut self, graph: &CellGraph, snap: &WorldSnapshot, settle: f32) {
+        for m in &self.movers {
+            self.on[m.cell as usize] = 0;
+            self.index_of[m.id as usize] = 0;
         }
-        let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
-        // A robot whose agent missed its answer did not publish an intent for this step.
-        let settled = active
-            && b.flags & BODY_STALE == 0
-            && graph.is_free(b.hold_cell)
-            && p.distance(graph.center(b.hold_cell)) <= settle
-            && !on.contains(&b.hold_cell);
-        if settled {
-            on.insert(b.hold_cell);
-            movers.push(Mover {
-                id: b.id,
-                cell: b.hold_cell,
-                moves: unpack_moves(b.moves),
-                priority: b.nav_priority,
-                tie: tie(seed, b.id),
-            });
-        } else {
-            blocked.extend(graph.cell_at(p));
-            if active && graph.is_free(b.hold_cell) {
-                blocked.insert(b.hold_cell);
+        self.movers.clear();
+        self.groups.clear();
+        self.member.clear();
+        let bodies = snap.bodies();
+        self.on.resize(graph.len(), 0);
+        self.index_of.resize(bodies.len(), 0);
+        // The steps of the last tick are gone, so the set is this one's alone again.
+        match Arc::get_mut(&mut self.blocked) {
+            Some(b) => b.clear(),
+            None => self.blocked = Arc::default(),
+        }
+        let blocked = Arc::get_mut(&mut self.blocked).expect("just made unique");
+        // The bodies of the snapshot's index: the active ones and the dead bodies left as
+        // obstacles; taken in ascending id.
+        self.present.clear();
+        self.present.resize(bodies.len().div_ceil(64), 0);
+        let present = &mut self.present;
+        snap.for_each_near([0.0, 0.0], f32::INFINITY, |id| {
+            if let Some(w) = present.get_mut(id as usize / 64) {
+                *w |= 1 << (id % 64);
+            }
+        });
+        for (w, &word) in self.present.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let id = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let Some(b) = bodies.get(id) else { continue };
+                let p = Vec2::from(b.position);
+                if !p.is_finite() {
+                    continue;
+                }
+                let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+                // A robot whose agent missed its answer did not publish an intent for this
+                // step.
+                let settled = active
+                    && b.flags & BODY_STALE == 0
+                    && graph.is_free(b.hold_cell)
+                    && p.distance(graph.center(b.hold_cell)) <= settle
+                    && self.on[b.hold_cell as usize] == 0;
+                if settled {
+                    self.movers.push(Candidate {
+                        id: b.id,
+                        cell: b.hold_cell,
+                        moves: b.moves,
+                        priority: b.nav_priority,
+                    });
+                    let k = self.movers.len() as u32;
+                    self.on[b.hold_cell as usize] = k;
+                    if let Some(slot) = self.index_of.get_mut(b.id as usize) {
+                        *slot = k;
+                    }
+                } else {
+                    blocked.extend(graph.cell_at(p));
+                    if active && graph.is_free(b.hold_cell) {
+                        blocked.insert(b.hold_cell);
+                    }
+                }
             }
         }
     }
-    (movers, blocked)
+
+    /// The mover on `cell`, if any.
+    fn on(&self, cell: u32) -> Option<usize> {
+        match self.on.get(cell as usize) {
+            Some(&k) if k > 0 => Some(k as usize - 1),
+            _ => None,
+        }
+    }
 }
 
 /// What the robots of one process share within a tick: the snapshot's movers and the answers
@@ -328,23 +395,7 @@ fn gather(graph: &CellGraph, snap: &WorldSnapshot, settle: f32, seed: u64) -> (V
 /// its own group and gains nothing. Either way a robot's answer is the same: a group's
 /// solution does not depend on who asks.
 #[derive(Debug, Default)]
-pub struct StepCache(Mutex<Option<Solved>>);
-
-/// One tick's movers and the steps of their groups, for the snapshot with digest `key`.
-#[derive(Debug)]
-struct Solved {
-    key: u64,
-    movers: Vec<Mover>,
-    /// Cell → index in `movers`.
-    on: IdMap<usize>,
-    /// Robot id → index in `movers`.
-    index_of: IdMap<usize>,
-    blocked: Arc<IdSet>,
-    /// The step of every group asked about so far.
-    groups: Vec<Step>,
-    /// Robot id → (its group in `groups`, its index there).
-    member: IdMap<(usize, usize)>,
-}
+pub struct StepCache(Mutex<Solved>);
 
 impl StepCache {
     /// Robot `id`'s next cell from `snap` if it is a mover (solving its group as far as needed,
@@ -357,42 +408,38 @@ impl StepCache {
         seed: u64,
     ) -> Option<u32> {
         let key = snapshot_key(snap, seed);
-        let mut guard = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        let solved = match guard.as_mut() {
-            Some(s) if s.key == key => s,
-            _ => {
-                let (movers, blocked) =
-                    gather(graph, snap, SETTLE_FRACTION * graph.cell_size(), seed);
-                let on = movers
-                    .iter()
-                    .enumerate()
-                    .map(|(i, m)| (m.cell, i))
-                    .collect();
-                let index_of = movers.iter().enumerate().map(|(i, m)| (m.id, i)).collect();
-                guard.insert(Solved {
-                    key,
-                    movers,
-                    on,
-                    index_of,
-                    blocked: Arc::new(blocked),
-                    groups: Vec::new(),
-                    member: IdMap::default(),
-                })
-            }
-        };
+        let mut solved = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if solved.key != key || solved.on.is_empty() {
+            solved.gather(graph, snap, SETTLE_FRACTION * graph.cell_size());
+            solved.key = key;
+        }
         let (g, at) = match solved.member.get(&id) {
             Some(&found) => found,
             None => {
-                let k = *solved.index_of.get(&id)?;
-                let group = linked(graph, &solved.movers, &solved.on, k);
+                let k = match solved.index_of.get(id as usize) {
+                    Some(&k) if k > 0 => k as usize - 1,
+                    _ => return None,
+                };
+                let group = linked(graph, &solved, k);
                 let g = solved.groups.len();
-                let local: Vec<Mover> = group.iter().map(|&i| solved.movers[i]).collect();
+                let local: Vec<Mover> = group
+                    .iter()
+                    .map(|&i| {
+                        let c = solved.movers[i];
+                        Mover {
+                            id: c.id,
+                            cell: c.cell,
+                            moves: unpack_moves(c.moves),
+                            priority: c.priority,
+                            tie: tie(seed, c.id),
+                        }
+                    })
+                    .collect();
                 for (at, m) in local.iter().enumerate() {
                     solved.member.insert(m.id, (g, at));
                 }
-                solved
-                    .groups
-                    .push(Step::new(graph, local, Arc::clone(&solved.blocked)));
+                let blocked = Arc::clone(&solved.blocked);
+                solved.groups.push(Step::new(graph, local, blocked));
                 solved.member[&id]
             }
         };
@@ -416,18 +463,18 @@ fn snapshot_key(snap: &WorldSnapshot, seed: u64) -> u64 {
     h
 }
 
-/// The movers linked to mover `k` through cells at most two moves apart, `k` included; `on`
-/// maps the movers' cells to their indices.
-fn linked(graph: &CellGraph, movers: &[Mover], on: &IdMap<usize>, k: usize) -> Vec<usize> {
+/// The movers of `solved` linked to mover `k` through cells at most two moves apart, `k`
+/// included, in the order a breadth-first walk meets them.
+fn linked(graph: &CellGraph, solved: &Solved, k: usize) -> Vec<usize> {
     let mut seen = IdSet::default();
     let mut group = vec![k];
     seen.insert(k as u32);
     let mut at = 0;
     while at < group.len() {
-        let cell = movers[group[at]].cell;
+        let cell = solved.movers[group[at]].cell;
         at += 1;
         for c in graph.within_two(cell) {
-            if let Some(&i) = on.get(&c)
+            if let Some(i) = solved.on(c)
                 && seen.insert(i as u32)
             {
                 group.push(i);

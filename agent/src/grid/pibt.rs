@@ -24,7 +24,7 @@
 use super::graph::{CellGraph, MOVES, Move};
 use std::sync::Arc;
 
-use super::ids::{IdMap, IdSet};
+use super::ids::{CellSet, IdMap};
 
 /// A robot that can move in this step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,7 +48,7 @@ pub struct Mover {
 pub struct Step {
     movers: Vec<Mover>,
     /// Cells no mover may enter: held by robots that cannot move now.
-    blocked: Arc<IdSet>,
+    blocked: Arc<CellSet>,
     occupant: IdMap<usize>,
     reserved: IdMap<usize>,
     next: Vec<Option<u32>>,
@@ -62,7 +62,7 @@ pub struct Step {
 impl Step {
     /// A step over `movers` (distinct cells) on `graph`; `blocked` holds the cells of robots
     /// that cannot move now.
-    pub fn new(graph: &CellGraph, movers: Vec<Mover>, blocked: Arc<IdSet>) -> Self {
+    pub fn new(graph: &CellGraph, movers: Vec<Mover>, blocked: Arc<CellSet>) -> Self {
         let occupant = movers
             .iter()
             .enumerate()
@@ -377,7 +377,7 @@ mod tests {
             vec![Some(1), Some(3)]
         );
         // A blocked cell is never entered.
-        let blocked: IdSet = [1].into_iter().collect();
+        let blocked: CellSet = [1].into_iter().collect();
         let next = Step::new(&g, movers, Arc::new(blocked)).solve(&g);
         assert_eq!(next[0], Some(0));
     }
