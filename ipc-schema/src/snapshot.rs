@@ -115,6 +115,12 @@ impl<'a> WorldSnapshot<'a> {
     /// cell by cell, ids ascending within a cell; bodies outside the disc may be included, the
     /// caller filters by distance. Hostile links end the walk, never index out of bounds.
     pub fn for_each_near(&self, center: [f32; 2], r: f32, mut f: impl FnMut(u32)) {
+        self.index_cells_near(center, r, |cell| self.for_each_in_index_cell(cell, &mut f));
+    }
+
+    /// Calls `f` with every cell of the grid index (row-major) overlapping the square of
+    /// half-side `r` around `center`; nothing for an empty or malformed index.
+    pub fn index_cells_near(&self, center: [f32; 2], r: f32, mut f: impl FnMut(usize)) {
         let g = &self.header.grid;
         if g.cols == 0 || g.rows == 0 || g.cell_size.is_nan() || g.cell_size <= 0.0 {
             return;
@@ -135,27 +141,35 @@ impl<'a> WorldSnapshot<'a> {
             cell(center[1] - r, g.origin[1], g.rows),
             cell(center[1] + r, g.origin[1], g.rows),
         );
-        let bodies = self.bodies();
         for row in r0..=r1 {
             for col in c0..=c1 {
-                let Some(&head) = g
-                    .cell_head
-                    .get((row as usize) * (g.cols as usize) + col as usize)
-                else {
-                    continue;
-                };
-                // A list holds each body at most once; a longer walk is a hostile cycle.
-                let mut link = head;
-                for _ in 0..bodies.len() {
-                    let Some(body) = (link as usize).checked_sub(1).and_then(|i| bodies.get(i))
-                    else {
-                        break;
-                    };
-                    f(link - 1);
-                    link = body.next_in_cell;
-                }
+                f((row as usize) * (g.cols as usize) + col as usize);
             }
         }
+    }
+
+    /// Calls `f` with the id of every body in cell `cell` of the grid index, ascending.
+    /// Hostile links end the walk, never index out of bounds.
+    pub fn for_each_in_index_cell(&self, cell: usize, mut f: impl FnMut(u32)) {
+        let Some(&head) = self.header.grid.cell_head.get(cell) else {
+            return;
+        };
+        let bodies = self.bodies();
+        // A list holds each body at most once; a longer walk is a hostile cycle.
+        let mut link = head;
+        for _ in 0..bodies.len() {
+            let Some(body) = (link as usize).checked_sub(1).and_then(|i| bodies.get(i)) else {
+                break;
+            };
+            f(link - 1);
+            link = body.next_in_cell;
+        }
+    }
+
+    /// The number of cells of the grid index (`cols × rows`, at most its capacity).
+    pub fn index_cell_count(&self) -> usize {
+        let g = &self.header.grid;
+        ((g.cols as usize) * (g.rows as usize)).min(g.cell_head.len())
     }
 }
 

@@ -46,7 +46,9 @@ impl CellSet {
     /// Whether `cell` is in the set.
     pub fn contains(&self, cell: &u32) -> bool {
         let c = *cell as usize;
-        self.bits.get(c / 64).is_some_and(|w| w >> (c % 64) & 1 == 1)
+        self.bits
+            .get(c / 64)
+            .is_some_and(|w| w >> (c % 64) & 1 == 1)
     }
 
     /// Adds `cell`.

@@ -287,33 +287,42 @@ struct Candidate {
 }
 
 /// One tick's movers, blocked cells and the steps of their groups, for the snapshot with
-/// digest `key`. The per-cell and per-robot tables are dense and kept from tick to tick: every
-/// agent process reads every body each tick, so that work is a few array writes per body.
+/// digest `key`, read from the snapshot's grid index around the groups asked about: a robot's
+/// group and every body that can matter to its step lie within [`READ_RADIUS_CELLS`] of its
+/// members, so an agent process reads its neighbourhood, not the whole fleet. The tables are
+/// dense and kept from tick to tick.
 #[derive(Debug, Default)]
 struct Solved {
     key: u64,
-    /// Every robot that can move now (distinct cells), ascending by id.
+    /// The robots that can move now read so far (distinct cells).
     movers: Vec<Candidate>,
     /// Per map cell: 1 + the index in `movers` of the robot on it, 0 for none.
     on: Vec<u32>,
-    /// Per robot id: 1 + its index in `movers`, 0 if it cannot move now.
+    /// Per robot id: 1 + its index in `movers`, 0 if it cannot move now or was not read.
     index_of: Vec<u32>,
-    /// Cells no mover may enter: those of every other body.
+    /// Cells no mover may enter: those of every other body read so far. Steps hold it; a
+    /// read after a step was made copies it first, so each step keeps what it was made with.
     blocked: Arc<CellSet>,
-    /// Per robot id: it is in the snapshot's index (scratch of [`Solved::gather`]).
-    present: Vec<u64>,
+    /// Per cell of the snapshot's index: the `epoch` in which it was read.
+    read: Vec<u32>,
+    epoch: u32,
+    /// Scratch: the index cells of one read, the ids of one index cell.
+    cells: Vec<usize>,
+    ids: Vec<u32>,
     /// The step of every group asked about so far.
     groups: Vec<Step>,
     /// Robot id → (its group in `groups`, its index there).
     member: IdMap<(usize, usize)>,
 }
 
+/// How far around a group member its step reads the snapshot, in cells: the robots it is
+/// linked to stand within two moves (2√2 cells between centres), and a body that blocks a cell
+/// beside it stands on that cell or drives to it from the next (at most 2√2 cells away).
+pub const READ_RADIUS_CELLS: f32 = 3.5;
+
 impl Solved {
-    /// Reads every robot that can move now and the cells blocked by every other body from
-    /// `snap`, replacing the last tick's. All of the snapshot is read, not just the sensing
-    /// radius: a robot's group (see [`linked`]) may reach beyond it, and every member must see
-    /// all of it to get the same answer.
-    fn gather(&mut self, graph: &CellGraph, snap: &WorldSnapshot, settle: f32) {
+    /// Forgets the last tick's snapshot.
+    fn begin(&mut self, graph: &CellGraph, snap: &WorldSnapshot) {
         for m in &self.movers {
             self.on[m.cell as usize] = 0;
             self.index_of[m.id as usize] = 0;
@@ -321,31 +330,39 @@ impl Solved {
         self.movers.clear();
         self.groups.clear();
         self.member.clear();
-        let bodies = snap.bodies();
         self.on.resize(graph.len(), 0);
-        self.index_of.resize(bodies.len(), 0);
-        // The steps of the last tick are gone, so the set is this one's alone again.
+        self.index_of.resize(snap.bodies().len(), 0);
         match Arc::get_mut(&mut self.blocked) {
             Some(b) => b.clear(),
             None => self.blocked = Arc::default(),
         }
-        let blocked = Arc::get_mut(&mut self.blocked).expect("just made unique");
-        // The bodies of the snapshot's index: the active ones and the dead bodies left as
-        // obstacles; taken in ascending id.
-        self.present.clear();
-        self.present.resize(bodies.len().div_ceil(64), 0);
-        let present = &mut self.present;
-        snap.for_each_near([0.0, 0.0], f32::INFINITY, |id| {
-            if let Some(w) = present.get_mut(id as usize / 64) {
-                *w |= 1 << (id % 64);
-            }
+        self.read.resize(snap.index_cell_count(), 0);
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.read.fill(0);
+            self.epoch = 1;
+        }
+    }
+
+    /// Reads every cell of the snapshot's index within [`READ_RADIUS_CELLS`] of `p` not read
+    /// yet this tick: each body there is a mover (settled on the cell it holds, which no robot
+    /// of lower id in the same list holds) or blocks the cells it is on and drives to.
+    fn read_near(&mut self, graph: &CellGraph, snap: &WorldSnapshot, p: Vec2, settle: f32) {
+        let mut cells = std::mem::take(&mut self.cells);
+        cells.clear();
+        snap.index_cells_near(p.into(), READ_RADIUS_CELLS * graph.cell_size(), |c| {
+            cells.push(c)
         });
-        for (w, &word) in self.present.iter().enumerate() {
-            let mut bits = word;
-            while bits != 0 {
-                let id = w * 64 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let Some(b) = bodies.get(id) else { continue };
+        let bodies = snap.bodies();
+        let mut ids = std::mem::take(&mut self.ids);
+        for &c in &cells {
+            match self.read.get_mut(c) {
+                Some(r) if *r != self.epoch => *r = self.epoch,
+                _ => continue,
+            }
+            ids.clear();
+            snap.for_each_in_index_cell(c, |id| ids.push(id));
+            for b in ids.iter().filter_map(|&id| bodies.get(id as usize)) {
                 let p = Vec2::from(b.position);
                 if !p.is_finite() {
                     continue;
@@ -371,6 +388,7 @@ impl Solved {
                         *slot = k;
                     }
                 } else {
+                    let blocked = Arc::make_mut(&mut self.blocked);
                     blocked.extend(graph.cell_at(p));
                     if active && graph.is_free(b.hold_cell) {
                         blocked.insert(b.hold_cell);
@@ -378,6 +396,8 @@ impl Solved {
                 }
             }
         }
+        self.cells = cells;
+        self.ids = ids;
     }
 
     /// The mover on `cell`, if any.
@@ -408,19 +428,22 @@ impl StepCache {
         seed: u64,
     ) -> Option<u32> {
         let key = snapshot_key(snap, seed);
+        let settle = SETTLE_FRACTION * graph.cell_size();
         let mut solved = self.0.lock().unwrap_or_else(|e| e.into_inner());
         if solved.key != key || solved.on.is_empty() {
-            solved.gather(graph, snap, SETTLE_FRACTION * graph.cell_size());
+            solved.begin(graph, snap);
             solved.key = key;
         }
         let (g, at) = match solved.member.get(&id) {
             Some(&found) => found,
             None => {
+                let me = snap.bodies().get(id as usize)?;
+                solved.read_near(graph, snap, Vec2::from(me.position), settle);
                 let k = match solved.index_of.get(id as usize) {
                     Some(&k) if k > 0 => k as usize - 1,
                     _ => return None,
                 };
-                let group = linked(graph, &solved, k);
+                let group = linked(graph, snap, &mut solved, k, settle);
                 let g = solved.groups.len();
                 let local: Vec<Mover> = group
                     .iter()
@@ -463,9 +486,16 @@ fn snapshot_key(snap: &WorldSnapshot, seed: u64) -> u64 {
     h
 }
 
-/// The movers of `solved` linked to mover `k` through cells at most two moves apart, `k`
-/// included, in the order a breadth-first walk meets them.
-fn linked(graph: &CellGraph, solved: &Solved, k: usize) -> Vec<usize> {
+/// The movers linked to mover `k` of `solved` through cells at most two moves apart, `k`
+/// included, in the order a breadth-first walk meets them; reads the snapshot around each
+/// member before looking at its neighbours.
+fn linked(
+    graph: &CellGraph,
+    snap: &WorldSnapshot,
+    solved: &mut Solved,
+    k: usize,
+    settle: f32,
+) -> Vec<usize> {
     let mut seen = IdSet::default();
     let mut group = vec![k];
     seen.insert(k as u32);
@@ -473,6 +503,7 @@ fn linked(graph: &CellGraph, solved: &Solved, k: usize) -> Vec<usize> {
     while at < group.len() {
         let cell = solved.movers[group[at]].cell;
         at += 1;
+        solved.read_near(graph, snap, graph.center(cell), settle);
         for c in graph.within_two(cell) {
             if let Some(i) = solved.on(c)
                 && seen.insert(i as u32)
@@ -482,4 +513,122 @@ fn linked(graph: &CellGraph, solved: &Solved, k: usize) -> Vec<usize> {
         }
     }
     group
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_schema::SnapshotBuffer;
+    use scenario::map::GridMap;
+
+    /// A snapshot of `robots` (id, position, hold cell, packed moves, priority) indexed in
+    /// square index cells of `index_cell` metres.
+    fn snapshot(
+        robots: &[(u32, Vec2, u32, u64, u32)],
+        index_cell: f32,
+        size: Vec2,
+    ) -> SnapshotBuffer {
+        let mut snap = SnapshotBuffer::new(robots.len());
+        snap.header.tick = 7;
+        snap.header.n_bodies = robots.len() as u32;
+        for &(id, p, hold, moves, priority) in robots {
+            snap.bodies[id as usize] = Body {
+                id,
+                status: BodyStatus::ToPickup as u8,
+                position: p.into(),
+                radius: 0.125,
+                hold_cell: hold,
+                moves,
+                nav_priority: priority,
+                ..Body::default()
+            };
+        }
+        let cols = (size.x / index_cell).ceil() as u32;
+        let rows = (size.y / index_cell).ceil() as u32;
+        let g = &mut snap.header.grid;
+        g.origin = [0.0, 0.0];
+        g.cell_size = index_cell;
+        g.cols = cols;
+        g.rows = rows;
+        // Lists ascending by id: push in descending order.
+        for &(id, p, ..) in robots.iter().rev() {
+            let c = ((p.x / index_cell) as u32).min(cols - 1);
+            let r = ((p.y / index_cell) as u32).min(rows - 1);
+            let cell = (r * cols + c) as usize;
+            snap.bodies[id as usize].next_in_cell = g.cell_head[cell];
+            g.cell_head[cell] = id + 1;
+        }
+        snap
+    }
+
+    #[test]
+    fn reading_the_snapshot_around_a_group_answers_as_reading_all_of_it_and_as_one_process() {
+        let rows = [
+            "........................", //
+            "..@@@.....@@@@....@@....", //
+            "..@@@.....@@@@....@@....", //
+            "........................", //
+            "....@@@@@.......@@@@@...", //
+            "........................", //
+            "..@@......@@@@......@@..", //
+            "........................",
+        ];
+        let map = GridMap::from_rows(&rows, 0.5).unwrap();
+        let graph = CellGraph::new(&map);
+        let size = Vec2::new(12.0, 4.0);
+        let free: Vec<u32> = (0..graph.len() as u32)
+            .filter(|&c| graph.is_free(c))
+            .collect();
+        let mut state = 0x5eed_u64;
+        let mut draw = |n: usize| {
+            state = mix(state);
+            (state % n as u64) as usize
+        };
+        for round in 0..30 {
+            // Robots on distinct cells: most settled on them, some half-way to a neighbour.
+            let mut cells = free.clone();
+            let n = 20 + draw(40);
+            let mut robots = Vec::new();
+            for id in 0..n as u32 {
+                let k = draw(cells.len());
+                let cell = cells.swap_remove(k);
+                let goal = free[draw(free.len())];
+                let mut field = CellField::new(&graph, goal);
+                let moves = pack_moves(&preference(&graph, cell, Some(&mut field), id as u64));
+                let mut p = graph.center(cell);
+                if draw(5) == 0 {
+                    p += Vec2::new(0.2, 0.0);
+                }
+                robots.push((id, p, cell, moves, 1 + draw(50) as u32));
+            }
+            let local = snapshot(&robots, 2.0, size);
+            let whole = snapshot(&robots, 100.0, size);
+            let shared = StepCache::default();
+            let mut answers = Vec::new();
+            for &(id, ..) in &robots {
+                let one = shared.next_cell(&graph, &local.view(), id, round);
+                let alone = StepCache::default().next_cell(&graph, &local.view(), id, round);
+                let all = StepCache::default().next_cell(&graph, &whole.view(), id, round);
+                assert_eq!(
+                    one, alone,
+                    "round {round}, robot {id}: one process vs its own"
+                );
+                assert_eq!(
+                    one, all,
+                    "round {round}, robot {id}: around the group vs all"
+                );
+                answers.extend(one.map(|c| (id, c)));
+            }
+            // No two robots take one cell, and none takes the cell of a robot that cannot move.
+            let mut taken: Vec<u32> = answers.iter().map(|a| a.1).collect();
+            taken.sort_unstable();
+            let before = taken.len();
+            taken.dedup();
+            assert_eq!(taken.len(), before, "round {round}: two robots on one cell");
+            assert!(
+                answers.len() > n / 2,
+                "round {round}: most robots are movers"
+            );
+        }
+    }
 }
