@@ -9,9 +9,10 @@
 //! with at least three free sides, so idle robots leave corridors and dead ends). The world
 //! relays these unchanged.
 //!
-//! Each tick, a robot that has arrived on its held cell (a *mover*) takes the movers within its
-//! sensing radius, keeps the group linked to it by cells at most two moves apart (robots
-//! farther apart cannot compete for a cell in one step), and evaluates one step of PIBT with
+//! Each tick, a robot that has arrived on its held cell (a *mover*) takes the group of movers
+//! linked to it by cells at most two moves apart (robots farther apart cannot compete for a
+//! cell in one step), read from the snapshot's index around each member
+//! ([`READ_RADIUS_CELLS`]), and evaluates one step of PIBT with
 //! its rule for dead ends ([`pibt`]) over that group from the snapshot: every member gets
 //! the same answer, so no two robots take one cell, and none swaps with another. Robots still
 //! driving to their cell are not movers: their cell and the one they stand on are blocked. The
