@@ -51,6 +51,11 @@ pub enum Error {
         /// This agent's.
         agent: u64,
     },
+    /// The thread that decides beside the tick (realtime) could not be started.
+    DecisionThread {
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
 }
 
 impl fmt::Display for Error {
@@ -76,6 +81,9 @@ impl fmt::Display for Error {
                 "the world runs another scenario: its digest is {world:016x}, this agent's \
                  {agent:016x} (start every process with the same scenario file and flags)"
             ),
+            Self::DecisionThread { .. } => {
+                write!(f, "cannot start the thread that decides beside the tick")
+            }
         }
     }
 }
@@ -88,6 +96,7 @@ impl std::error::Error for Error {
             Self::Transport(e) => e.source(),
             Self::OpenServices { source, .. } => Some(source),
             Self::Receive { source, .. } => Some(source),
+            Self::DecisionThread { source } => Some(source),
             Self::UnknownRobot { .. }
             | Self::SchemaVersion { .. }
             | Self::ScenarioDigest { .. } => None,

@@ -102,6 +102,13 @@ pub fn run_agent(
         Arc::clone(&nav),
         policy,
     );
+    if f.sim.mode == scenario::Mode::Realtime {
+        // In real time a tick waits for no decision longer than a tenth of itself; lockstep
+        // decides in the tick, as `sim` does, so that it writes what `sim` writes.
+        brain
+            .decide_beside_the_tick(crate::brain::decision_budget(f.sim.dt_s))
+            .map_err(|source| Error::DecisionThread { source })?;
+    }
     let pid = std::process::id();
     let digest = scenario.digest();
     let run_token = ipc_transport::run_secret_from_env().unwrap_or(0);
@@ -221,6 +228,17 @@ pub fn run_agent(
         }
         ports.bell.wait(seen, HELLO_PERIOD);
     };
+    if let Some(b) = brain.beside_stats() {
+        tracing::info!(
+            decisions = b.decisions,
+            ticks_waited = b.ticks_waited,
+            stale = b.stale,
+            skipped = b.skipped,
+            decision_us = b.decision_us,
+            decision_cpu_us = b.decision_cpu_us,
+            "decided beside the tick: ticks answered while a decision ran, jobs dropped as stale"
+        );
+    }
     let (mapped, searched) = nav.field_counts();
     tracing::info!(
         origin_fields_mapped = mapped,

@@ -20,12 +20,27 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use scenario::planning::{PlanningGrid, shared};
 
 /// The most memory the fields of one run may take in the run's folder (tmpfs); past it the
 /// service does not start and agents search their own fields, as before.
 pub const FIELD_BUDGET_BYTES: usize = 256 << 20;
+
+/// How many tasks past the open window the service writes the fields of: one for every robot
+/// (at the start every robot looks for a task at once, and a fleet larger than the window books
+/// a window a tick), at least a window, and no more than [`FIELD_BUDGET_BYTES`] holds beside the
+/// window's own (`cells`: the map's cells, 4 bytes each in a field).
+pub fn fields_ahead(window: usize, robots: usize, cells: usize) -> usize {
+    let fit = FIELD_BUDGET_BYTES / cells.saturating_mul(4).max(1);
+    robots.min(fit.saturating_sub(window)).max(window)
+}
+
+/// How long a field stays on disk after no open or upcoming task needs it any more: a robot
+/// deciding beside the tick (realtime) reads a snapshot a few ticks old, whose tasks may have
+/// been booked meanwhile; without its file it would search the field itself.
+pub const LINGER: Duration = Duration::from_secs(5);
 
 /// Origin as `f32` bits: the key of its file.
 type Key = (u32, u32);
@@ -55,6 +70,17 @@ impl FieldService {
         keep: usize,
         first: Vec<[f32; 2]>,
     ) -> Option<Self> {
+        Self::start_lingering(dir, grid, keep, first, LINGER)
+    }
+
+    /// [`FieldService::start`] with fields no task needs kept for `linger`.
+    fn start_lingering(
+        dir: PathBuf,
+        grid: PlanningGrid,
+        keep: usize,
+        first: Vec<[f32; 2]>,
+        linger: Duration,
+    ) -> Option<Self> {
         let bytes = keep
             .saturating_mul(grid.width() * grid.height())
             .saturating_mul(4);
@@ -72,9 +98,12 @@ impl FieldService {
             return None;
         }
         let mut writer = Writer {
+            max_files: FIELD_BUDGET_BYTES / (grid.width() * grid.height() * 4).max(1),
             dir,
             grid,
             written: BTreeMap::new(),
+            unwanted: BTreeMap::new(),
+            linger,
         };
         writer.keep(&first, &mut || false);
         let (tx, rx) = channel();
@@ -127,6 +156,12 @@ struct Writer {
     dir: PathBuf,
     grid: PlanningGrid,
     written: BTreeMap<Key, PathBuf>,
+    /// Fields on disk that no task needs any more, and since when ([`LINGER`]).
+    unwanted: BTreeMap<Key, Instant>,
+    /// How long a field no task needs stays ([`LINGER`]).
+    linger: Duration,
+    /// The most files the budget holds.
+    max_files: usize,
 }
 
 impl Writer {
@@ -158,17 +193,33 @@ impl Writer {
         }
     }
 
-    /// Removes the fields not in `want`, then writes the missing ones in order, stopping early
-    /// when `stop` says a newer request came.
+    /// Removes the fields not in `want` after `linger` (sooner where the budget is full), then
+    /// writes the missing ones in order, stopping early when `stop` says a newer request came.
     fn keep(&mut self, want: &[[f32; 2]], stop: &mut dyn FnMut() -> bool) {
         let wanted: BTreeSet<Key> = want.iter().map(|&o| key(o)).collect();
-        self.written.retain(|k, path| {
-            let keep = wanted.contains(k);
-            if !keep {
+        let now = Instant::now();
+        for k in self.written.keys() {
+            if wanted.contains(k) {
+                self.unwanted.remove(k);
+            } else {
+                self.unwanted.entry(*k).or_insert(now);
+            }
+        }
+        // Oldest first: past their time, or while the budget could not take the wanted ones.
+        let mut old: Vec<(Instant, Key)> = self.unwanted.iter().map(|(k, t)| (*t, *k)).collect();
+        old.sort_unstable();
+        let room = self.max_files.saturating_sub(wanted.len());
+        let mut lingering = old.len();
+        for (since, k) in old {
+            if now.duration_since(since) < self.linger && lingering <= room {
+                break;
+            }
+            if let Some(path) = self.written.remove(&k) {
                 let _ = std::fs::remove_file(path);
             }
-            keep
-        });
+            self.unwanted.remove(&k);
+            lingering -= 1;
+        }
         for &o in want {
             if self.written.contains_key(&key(o)) {
                 continue;
@@ -203,11 +254,21 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("dcmrta-field-service-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let (a, b, c) = ([0.25, 0.25], [3.75, 1.25], [1.25, 0.75]);
-        let mut s = FieldService::start(dir.clone(), grid.clone(), 4, vec![a, b]).unwrap();
+        let linger = Duration::from_millis(300);
+        let mut s = FieldService::start_lingering(dir.clone(), grid.clone(), 4, vec![a, b], linger)
+            .unwrap();
         // The first ones are there when `start` returns.
         assert!(MappedField::open(&dir, &grid, a).unwrap().is_some());
         assert!(MappedField::open(&dir, &grid, b).unwrap().is_some());
         s.want(vec![b, c]);
+        // `a` is no longer wanted, but a robot deciding on an older snapshot may still ask.
+        let asked = Instant::now();
+        std::thread::sleep(Duration::from_millis(100));
+        let young = asked.elapsed() < linger;
+        let still_there = MappedField::open(&dir, &grid, a).unwrap().is_some();
+        assert!(still_there || !young, "a field lingers");
+        std::thread::sleep(linger);
+        s.want(vec![c, b]); // any request after the linger removes it
         s.close(false); // joins the thread once it served the request
         assert!(
             MappedField::open(&dir, &grid, a).unwrap().is_none(),
@@ -221,5 +282,19 @@ mod tests {
         // A map whose fields would not fit the budget: no service.
         assert!(FieldService::start(dir.clone(), grid, usize::MAX / 8, vec![]).is_none());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_service_reaches_a_task_per_robot_ahead_within_the_budget() {
+        // The warehouse map (161 x 63 cells), 1000 robots: a field each, 41 MiB in all.
+        assert_eq!(fields_ahead(64, 1000, 161 * 63), 1000);
+        // Fewer robots than the window: still a window ahead.
+        assert_eq!(fields_ahead(64, 10, 161 * 63), 64);
+        // A map of 70 000 cells holds 958 fields in the budget: 894 past the window.
+        let fit = FIELD_BUDGET_BYTES / (70_000 * 4);
+        assert_eq!(fields_ahead(64, 5000, 70_000), fit - 64);
+        assert!((64 + fields_ahead(64, 5000, 70_000)) * 70_000 * 4 <= FIELD_BUDGET_BYTES);
+        // A map too large for two windows: the window, and `start` declines.
+        assert_eq!(fields_ahead(64, 5000, 3_440_000), 64);
     }
 }

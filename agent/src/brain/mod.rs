@@ -29,20 +29,22 @@
 //! distance fields — is the [`NavContext`] (`nav_context.rs`); a robot's fixed parameters are its
 //! [`BrainConfig`] (`config.rs`).
 
+mod beside;
 mod config;
+mod decision;
 mod grid_motion;
 mod motion;
 mod nav_context;
 mod tasks;
 
-use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use allocator::{Policy, RobotView, TaskView};
+use allocator::Policy;
 use glam::Vec2;
 use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION, WorldSnapshot};
 
+pub use beside::{BesideStats, decision_budget};
 pub use config::BrainConfig;
 pub use motion::{PERTURB_TICKS, PROGRESS_EPS_M, STUCK_TICKS, YIELD_GAP_M, YIELD_MIN_SPEED};
 pub use nav_context::{NavContext, PLANNING_MARGIN_M, PlannerLease, SharedField};
@@ -50,24 +52,28 @@ pub use nav_context::{NavContext, PLANNING_MARGIN_M, PlannerLease, SharedField};
 use crate::grid::GridNav;
 use crate::nav::path::GlobalPath;
 use crate::orca::{Neighbor, Orca};
+use beside::Beside;
+use decision::{Decider, DecisionConfig};
 use tasks::Job;
+
+/// Where a robot's decisions run.
+enum Deciding {
+    /// In the tick: the answer waits for the decision (lockstep runs, `sim`).
+    Here(Box<Decider>),
+    /// Beside the tick, in a thread of its own (realtime agent processes, [`beside`]).
+    Beside(Box<Beside>),
+    /// Between the two while the decider moves into its thread (and for good if that failed).
+    Moving,
+}
 
 /// One robot's decision-making state.
 pub struct Brain {
     cfg: BrainConfig,
     nav: Arc<NavContext>,
-    policy: Box<dyn Policy>,
+    deciding: Deciding,
     orca: Orca,
     job: Option<Job>,
     path: Option<(Vec2, GlobalPath)>,
-    task_length: BTreeMap<u32, f32>,
-    open_ids: Vec<u32>,
-    claimed_ids: Vec<u32>,
-    /// Exact pickup distances `task -> (robot cell, k)`, valid while the robot stays in that
-    /// cell (idle robots decide every tick from the same spot).
-    pickup_cache: BTreeMap<u32, (scenario::map::Cell, f32)>,
-    exact: Vec<bool>,
-    origins: Vec<Vec2>,
     best_dist: f32,
     best_tick: u64,
     perturb_until: u64,
@@ -76,11 +82,6 @@ pub struct Brain {
     neighbors: Vec<Neighbor>,
     /// Busy neighbours slow within the yield gap of this idle robot, and since which tick.
     blocked: Vec<(u32, u64)>,
-    views: Vec<TaskView>,
-    others: Vec<RobotView>,
-    /// The distance fields of the snapshot's tasks, for the observation's path oracle
-    /// ([`allocator::Observation::paths`]).
-    reach_fields: Vec<Option<SharedField>>,
     claims_lost: u64,
     /// This robot's side of the grid protocol (used in grid navigation only).
     grid: GridNav,
@@ -90,15 +91,19 @@ impl Brain {
     /// A brain for robot `cfg.id` that chooses tasks with `policy`.
     pub fn new(cfg: BrainConfig, nav: Arc<NavContext>, policy: Box<dyn Policy>) -> Self {
         let guard = cfg.separation_guard;
+        let decider = Decider::new(
+            DecisionConfig {
+                id: cfg.id,
+                max_speed: cfg.max_speed,
+                grid: cfg.grid,
+            },
+            Arc::clone(&nav),
+            policy,
+        );
         Self {
-            open_ids: Vec::new(),
-            claimed_ids: Vec::new(),
-            pickup_cache: BTreeMap::new(),
-            exact: Vec::new(),
-            origins: Vec::new(),
             cfg,
             nav,
-            policy,
+            deciding: Deciding::Here(Box::new(decider)),
             orca: {
                 let mut orca = Orca::default();
                 orca.separation_guard = guard;
@@ -106,16 +111,12 @@ impl Brain {
             },
             job: None,
             path: None,
-            task_length: BTreeMap::new(),
             best_dist: f32::INFINITY,
             best_tick: 0,
             perturb_until: 0,
             hidden_since: None,
             neighbors: Vec::new(),
             blocked: Vec::new(),
-            views: Vec::new(),
-            others: Vec::new(),
-            reach_fields: Vec::new(),
             claims_lost: 0,
             grid: GridNav::default(),
         }
@@ -129,6 +130,38 @@ impl Brain {
     /// How many of this robot's claims another robot won.
     pub fn claims_lost(&self) -> u64 {
         self.claims_lost
+    }
+
+    /// Runs this robot's decisions beside the tick from now on, in a thread of their own that
+    /// the tick waits for at most `budget` ([`beside`]): for realtime agent processes. Lockstep
+    /// and `sim` keep deciding in the tick, so that their results never depend on timing.
+    pub fn decide_beside_the_tick(&mut self, budget: std::time::Duration) -> std::io::Result<()> {
+        match std::mem::replace(&mut self.deciding, Deciding::Moving) {
+            // A thread that cannot be made takes the decider with it: the robot cannot decide
+            // any more, and the caller stops with the error.
+            Deciding::Here(d) => {
+                self.deciding = Deciding::Beside(Box::new(Beside::start(*d, budget)?))
+            }
+            other => self.deciding = other,
+        }
+        Ok(())
+    }
+
+    /// What deciding beside the tick did, if this brain does.
+    pub fn beside_stats(&self) -> Option<BesideStats> {
+        match &self.deciding {
+            Deciding::Beside(b) => Some(b.stats()),
+            _ => None,
+        }
+    }
+
+    /// One decision in the tick, or a poll of the one beside it: the job to claim, if any.
+    fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) -> Option<Job> {
+        match &mut self.deciding {
+            Deciding::Here(d) => d.decide(snap, pos),
+            Deciding::Beside(b) => b.poll(snap, pos, self.nav.grid.cell_of(pos), self.cfg.id),
+            Deciding::Moving => None,
+        }
     }
 
     /// One tick: reads the snapshot, returns this robot's answer.
@@ -156,7 +189,12 @@ impl Brain {
         // 1-2. Task state, then a decision if free.
         self.settle_task(snap, &me, status);
         if self.job.is_none() && status == BodyStatus::Idle {
-            self.decide(snap, pos);
+            if let Some(job) = self.decide(snap, pos) {
+                self.job = Some(job);
+                self.path = None;
+            }
+        } else if let Deciding::Beside(b) = &mut self.deciding {
+            b.forget();
         }
         // 3-4. Navigation and stuck recovery.
         out.cmd_velocity = self.command(snap, &me, status).into();

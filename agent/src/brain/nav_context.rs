@@ -185,6 +185,25 @@ impl NavContext {
         cache.retain(|k, _| keys.binary_search(k).is_ok());
         out
     }
+
+    /// The distance field of one origin `o` (started on first use, as in
+    /// [`NavContext::origin_fields`]), for a decision that needs only the fields of the tasks it
+    /// refines; [`NavContext::keep_origins`] drops the others.
+    pub fn origin_field(&self, o: [f32; 2]) -> Option<SharedField> {
+        let mut cache = self.origin_fields.lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry(origin_key(o))
+            .or_insert_with(|| self.new_origin_field(o))
+            .clone()
+    }
+
+    /// Drops the fields of every origin not in `origins` (the open tasks').
+    pub fn keep_origins(&self, origins: impl IntoIterator<Item = [f32; 2]>) {
+        let mut keys: Vec<_> = origins.into_iter().map(origin_key).collect();
+        keys.sort_unstable();
+        let mut cache = self.origin_fields.lock().unwrap_or_else(|e| e.into_inner());
+        cache.retain(|k, _| keys.binary_search(k).is_ok());
+    }
 }
 
 /// The path oracle of one decision ([`allocator::PathOracle`]): the shared fields of the

@@ -1,28 +1,22 @@
 //! The brain's task side: settling a pending claim against the world's booking and the relayed
-//! claims, deciding (the observation the policy reads: task views, other robots, the path
-//! oracle) and the claim it answers with.
-
-use std::sync::Arc;
+//! claims, and the claim it answers with (the decision itself is `decision.rs`).
 
 use allocator::claims::competes;
-use allocator::refine::{DecisionContext, choose_refining};
-use allocator::{Claim, RobotView, TaskView, resolve};
+use allocator::{Claim, resolve};
 use glam::Vec2;
 use ipc_schema::{AgentState, Body, BodyStatus, NO_TASK, WorldSnapshot};
 
 use super::Brain;
-use super::nav_context::{FieldPaths, SharedField, lock};
-use crate::nav::path::path_distance;
 
 /// A task the robot claims or works on, as it saw it in the open window.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Job {
-    task: u32,
-    origin: Vec2,
-    destination: Vec2,
-    length_m: f32,
-    claim_tick: u64,
-    eta_s: f32,
+    pub(super) task: u32,
+    pub(super) origin: Vec2,
+    pub(super) destination: Vec2,
+    pub(super) length_m: f32,
+    pub(super) claim_tick: u64,
+    pub(super) eta_s: f32,
 }
 
 impl Job {
@@ -38,7 +32,7 @@ impl Job {
 
 /// The claim `b` relays for `task`, if it competes for it under the claim rule
 /// ([`competes`]).
-fn competing_claim(b: &Body, task: u32) -> Option<Claim> {
+pub(super) fn competing_claim(b: &Body, task: u32) -> Option<Claim> {
     let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
     competes(task, b.claim_task, b.task_id, active).then_some(Claim {
         robot: b.id,
@@ -92,173 +86,6 @@ impl Brain {
         self.path = None;
     }
 
-    /// Asks the policy for a task and makes the claim.
-    pub(super) fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) {
-        let nav = Arc::clone(&self.nav);
-        let lazy = self.policy.lazy_distances();
-        self.open_ids.clear();
-        self.open_ids.extend(snap.tasks().iter().map(|t| t.id));
-        self.open_ids.sort_unstable();
-        let open = &self.open_ids;
-        self.pickup_cache
-            .retain(|id, _| open.binary_search(id).is_ok());
-        if self.task_length.len() > 4 * ipc_schema::MAX_OPEN_TASKS {
-            self.task_length
-                .retain(|id, _| open.binary_search(id).is_ok());
-        }
-        // Tasks with a competing claim of another robot made before now: such a claim beats
-        // any claim we could make (one pass over the bodies, not one per task).
-        self.claimed_ids.clear();
-        for b in snap.bodies() {
-            if b.id != self.cfg.id
-                && self.open_ids.binary_search(&b.claim_task).is_ok()
-                && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < snap.tick)
-            {
-                self.claimed_ids.push(b.claim_task);
-            }
-        }
-        self.claimed_ids.sort_unstable();
-        let my_cell = nav.grid.cell_of(pos);
-        // Grid navigation reads path distances from the process's shared fields of the open
-        // tasks' origins (one lookup each, no search per robot); free navigation plans each
-        // with A* and string pulling, as the paper's robots do.
-        let by_field = self.cfg.grid;
-        let along_path = self.policy.wants_paths();
-        if along_path || by_field {
-            self.reach_fields = nav.origin_fields(snap.tasks().iter().map(|t| t.origin));
-        }
-        self.views.clear();
-        self.exact.clear();
-        self.origins.clear();
-        for (i, t) in snap.tasks().iter().enumerate() {
-            let origin = Vec2::from(t.origin);
-            let destination = Vec2::from(t.destination);
-            // `k`: exact if known from this cell, else the straight line (a lower bound).
-            let (k, exact) = match self.pickup_cache.get(&t.id) {
-                Some(&(cell, k)) if Some(cell) == my_cell => (k, true),
-                _ => (pos.distance(origin), false),
-            };
-            let l = if lazy {
-                origin.distance(destination)
-            } else {
-                let field = self.reach_fields.get(i).cloned().flatten();
-                self.task_length_of(t.id, origin, destination, field.as_ref())
-            };
-            self.views.push(TaskView {
-                id: t.id,
-                origin: t.origin,
-                destination: t.destination,
-                pickup_distance_m: k,
-                length_m: l,
-                claimed: self.claimed_ids.binary_search(&t.id).is_ok(),
-            });
-            self.exact.push(exact);
-            self.origins.push(origin);
-        }
-        self.others.clear();
-        for b in snap.bodies() {
-            let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
-            if active && b.id != self.cfg.id {
-                self.others.push(RobotView {
-                    id: b.id,
-                    position: b.position,
-                    busy_s: b.busy_s,
-                });
-            }
-        }
-        let oracle = FieldPaths {
-            fields: &self.reach_fields,
-            grid: &nav.grid,
-            me: pos.into(),
-            others: &self.others,
-        };
-        let ctx = DecisionContext {
-            me: RobotView::idle(self.cfg.id, pos.into()),
-            max_speed: self.cfg.max_speed,
-            time_s: snap.time_s,
-            others: &self.others,
-            paths: along_path.then_some(&oracle as &dyn allocator::PathOracle),
-        };
-        let (cache, origins, fields) = (&mut self.pickup_cache, &self.origins, &self.reach_fields);
-        let mut planner = (!by_field).then(|| nav.planner());
-        // Views are in snapshot order, so task i of the views is task i of the snapshot.
-        let tasks = snap.tasks();
-        let choice = choose_refining(
-            self.policy.as_mut(),
-            ctx,
-            &mut self.views,
-            &mut self.exact,
-            |i| {
-                let k = match planner.as_mut() {
-                    Some(planner) => {
-                        path_distance(planner, &nav.grid, pos, origins[i]).unwrap_or(f32::INFINITY)
-                    }
-                    None => fields[i].as_ref().map_or(f32::INFINITY, |f| {
-                        lock(f).distance_from(&nav.grid, pos.into())
-                    }),
-                };
-                if let Some(cell) = my_cell {
-                    cache.insert(tasks[i].id, (cell, k));
-                }
-                k
-            },
-        );
-        let Some(task) = choice else {
-            return;
-        };
-        let Some(v) = self
-            .views
-            .iter()
-            .zip(&self.exact)
-            .find(|(v, exact)| v.id == task && **exact && v.is_available())
-            .map(|(v, _)| *v)
-        else {
-            return; // a policy bug must not become a bad claim
-        };
-        let field = tasks
-            .iter()
-            .position(|t| t.id == task)
-            .and_then(|i| self.reach_fields.get(i).cloned().flatten());
-        let length_m = self.task_length_of(
-            task,
-            Vec2::from(v.origin),
-            Vec2::from(v.destination),
-            field.as_ref(),
-        );
-        self.job = Some(Job {
-            task,
-            origin: Vec2::from(v.origin),
-            destination: Vec2::from(v.destination),
-            length_m,
-            claim_tick: snap.tick,
-            eta_s: v.pickup_distance_m / self.cfg.max_speed,
-        });
-        self.path = None;
-        // A claim ends the decisions until the robot is free again: let go of the fields.
-        self.reach_fields.clear();
-    }
-
-    /// Path length from a task's origin to its destination, computed once per task: read from
-    /// the origin's shared `field` in grid navigation, planned with A* otherwise.
-    fn task_length_of(
-        &mut self,
-        task: u32,
-        origin: Vec2,
-        destination: Vec2,
-        field: Option<&SharedField>,
-    ) -> f32 {
-        if let Some(&l) = self.task_length.get(&task) {
-            return l;
-        }
-        let l = match field {
-            Some(f) if self.cfg.grid => lock(f).distance_from(&self.nav.grid, destination.into()),
-            _ => path_distance(&mut self.nav.planner(), &self.nav.grid, origin, destination)
-                .unwrap_or(f32::INFINITY),
-        };
-        self.task_length.insert(task, l);
-        l
-    }
-
     /// Writes the job into the answer: the claim (task, first tick, travel-time estimate) and
     /// the time until the robot is free.
     pub(super) fn answer_job(&self, out: &mut AgentState, status: BodyStatus, pos: Vec2) {
@@ -279,6 +106,7 @@ impl Brain {
 #[cfg(test)]
 mod tests {
     use std::path::Path;
+    use std::sync::Arc;
 
     use super::*;
     use crate::brain::{BrainConfig, NavContext};

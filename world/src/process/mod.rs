@@ -101,19 +101,24 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         scenario: f.name.clone(),
     })?;
     space.write_config_file()?;
-    // The map service: the origin fields of the window and of as many tasks ahead, written
-    // before they are released (the first ones before the first tick).
+    // The map service: the origin fields of the window and of the tasks ahead, written before
+    // they are released (the window and one more before the first tick, the rest while the
+    // agents join).
     let window = f.tasks.window.max(1);
     let grid = scenario::planning::PlanningGrid::new(
         &scenario.map,
         scenario::planning::planning_radius(f.robots.radius_m, scenario.map.cell_size),
     );
+    let ahead = crate::fields::fields_ahead(window, n, grid.width() * grid.height());
     let mut fields = crate::fields::FieldService::start(
         space.fields_dir(),
         grid,
-        2 * window,
+        window + ahead,
         world.book().origins_ahead(window),
     );
+    if let Some(fields) = fields.as_mut() {
+        fields.want(world.book().origins_ahead(ahead));
+    }
     let pids = PidWatch::new().map_err(|source| Error::PidWatch { source })?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -246,7 +251,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
             // else is counted after it, a late answer or a hello, can only wake the world early).
             let mut mark = ports.bell.answers();
             if let Some(fields) = fields.as_mut() {
-                fields.want(world.book().origins_ahead(window));
+                fields.want(world.book().origins_ahead(ahead));
             }
             let delivered =
                 ports.publish(|h, b| world.write_snapshot(EpisodeState::Running, h, b))?;

@@ -1,0 +1,450 @@
+//! Deciding beside the tick ([`Beside`]): in a realtime agent process the robot's decisions run
+//! in a thread of their own, at the lowest CPU priority (`SCHED_IDLE`), so that the tick's answer never waits
+//! for the policy longer than a small budget.
+//!
+//! A decision of the learned policy over the largest window (64 tasks, 1000 robots) takes about
+//! a millisecond of CPU; at the start of a run every robot is idle and decides at once, and a
+//! robot that lost its claim decides again the next tick. In the tick, a thousand such
+//! decisions on two cores made every answer late for seconds, and a late answer is a robot
+//! driving on its last command. Beside the tick, a robot whose decision has not come back
+//! within the budget answers as an idle robot (it stands, or makes way) and claims when the
+//! decision is in; every such tick is counted ([`BesideStats::ticks_waited`]).
+//!
+//! The decision was made on an earlier snapshot: its task may be gone or claimed meanwhile, so
+//! a job comes back only if its task is still open and no robot claimed it earlier; otherwise it
+//! is dropped (counted) and the robot decides again on the snapshot it has now. Its claim is
+//! made on the tick it is sent (the world records the tick it first sees a claim anyway).
+//!
+//! **Decide when it matters.** A decision that claims nothing (no task available, or the policy
+//! waits because other robots would reach every available task sooner) is not made again until
+//! it could come out otherwise for a reason of the robot's own: a task became available that was
+//! not when it decided, or the robot moved to another cell. Every tick it would otherwise have
+//! decided again is counted ([`BesideStats::skipped`]). At a thousand robots most are idle and
+//! waiting at any time, and deciding again every tick is more CPU than two cores have.
+//!
+//! Lockstep runs and `sim` decide in the tick: their results are a function of the scenario and
+//! the seed, never of a thread's timing.
+
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use glam::Vec2;
+use ipc_schema::{SnapshotBuffer, WorldSnapshot};
+
+use super::decision::Decider;
+use super::tasks::{Job, competing_claim};
+
+/// The longest a tick waits for a decision it started: a tenth of the tick, at most 10 ms.
+pub fn decision_budget(dt_s: f32) -> Duration {
+    Duration::from_secs_f32((dt_s.max(0.0) / 10.0).min(0.010))
+}
+
+/// What deciding beside the tick did, for the agent's log.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BesideStats {
+    /// Decisions made.
+    pub decisions: u64,
+    /// Ticks answered while a decision was still running.
+    pub ticks_waited: u64,
+    /// Jobs dropped because their task had left the window or was claimed earlier meanwhile.
+    pub stale: u64,
+    /// Wall time of the decisions in their thread, summed (waiting for a CPU included);
+    /// microseconds.
+    pub decision_us: u64,
+    /// CPU time of the decisions in their thread, summed; microseconds.
+    pub decision_cpu_us: u64,
+    /// Ticks a robot that had claimed nothing did not decide again: no new task available,
+    /// and still in the same cell.
+    pub skipped: u64,
+}
+
+/// What a decision saw that could make the next one come out otherwise: the robot's cell and
+/// the tasks it could claim, ascending.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Seen {
+    cell: Option<scenario::map::Cell>,
+    available: Vec<u32>,
+}
+
+impl Seen {
+    /// What robot `me` in `cell` sees in `snap`.
+    fn of(&mut self, snap: &WorldSnapshot, cell: Option<scenario::map::Cell>, me: u32) {
+        self.cell = cell;
+        // Tasks with a competing claim of another robot made before now: no claim made now
+        // can win them.
+        let mut claimed: Vec<u32> = snap
+            .bodies()
+            .iter()
+            .filter(|b| {
+                b.id != me && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < snap.tick)
+            })
+            .map(|b| b.claim_task)
+            .collect();
+        claimed.sort_unstable();
+        self.available.clear();
+        self.available.extend(
+            snap.tasks()
+                .iter()
+                .map(|t| t.id)
+                .filter(|id| claimed.binary_search(id).is_err()),
+        );
+        self.available.sort_unstable();
+    }
+
+    /// Whether `now` could make a decision come out otherwise than one made on `self`.
+    fn differs(&self, now: &Seen) -> bool {
+        now.cell != self.cell
+            || now
+                .available
+                .iter()
+                .any(|id| self.available.binary_search(id).is_err())
+    }
+}
+
+struct Request {
+    snap: SnapshotBuffer,
+    pos: Vec2,
+}
+
+struct Reply {
+    job: Option<Job>,
+    snap: SnapshotBuffer,
+    took: Duration,
+    cpu: Duration,
+}
+
+/// The calling thread's CPU time so far.
+fn thread_cpu() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec for the call to fill.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// A robot's decider running in its own thread.
+pub(super) struct Beside {
+    to_worker: Option<Sender<Request>>,
+    from_worker: Receiver<Reply>,
+    thread: Option<JoinHandle<()>>,
+    /// A decision was sent and has not come back.
+    pending: bool,
+    /// The pending decision's answer is no longer wanted (the robot got busy meanwhile).
+    unwanted: bool,
+    /// A snapshot buffer to copy the next request into (it travels with each request).
+    spare: Option<SnapshotBuffer>,
+    budget: Duration,
+    stats: BesideStats,
+    /// What the decision running now saw.
+    asked: Seen,
+    /// What the last decision that claimed nothing saw, until something differs.
+    quiet: Option<Seen>,
+    /// What the robot sees this tick (a buffer).
+    now: Seen,
+}
+
+impl Beside {
+    /// Moves `decider` into a new thread of the lowest priority; the tick waits at most `budget`
+    /// for a decision.
+    pub(super) fn start(mut decider: Decider, budget: Duration) -> std::io::Result<Self> {
+        let (to_worker, requests) = channel::<Request>();
+        let (replies, from_worker) = channel::<Reply>();
+        let thread = std::thread::Builder::new()
+            .name("decide".into())
+            .spawn(move || {
+                lower_own_priority();
+                for Request { snap, pos } in requests {
+                    let (started, cpu) = (Instant::now(), thread_cpu());
+                    let job = decider.decide(&snap.view(), pos);
+                    let took = started.elapsed();
+                    let cpu = thread_cpu().saturating_sub(cpu);
+                    if replies
+                        .send(Reply {
+                            job,
+                            snap,
+                            took,
+                            cpu,
+                        })
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
+            })?;
+        Ok(Self {
+            to_worker: Some(to_worker),
+            from_worker,
+            thread: Some(thread),
+            pending: false,
+            unwanted: false,
+            spare: None,
+            budget,
+            stats: BesideStats::default(),
+            asked: Seen::default(),
+            quiet: None,
+            now: Seen::default(),
+        })
+    }
+
+    /// What deciding beside the tick did so far.
+    pub(super) fn stats(&self) -> BesideStats {
+        self.stats
+    }
+
+    /// The robot is not looking for a task this tick: an answer still to come is not wanted.
+    pub(super) fn forget(&mut self) {
+        if self.pending {
+            self.unwanted = true;
+        }
+    }
+
+    /// The job robot `me` at `pos` (in `cell`) claims this tick, if a decision came back with
+    /// one it can still claim; starts a decision on `snap` when none runs and one could come
+    /// out otherwise than the last, and waits for it up to the budget.
+    pub(super) fn poll(
+        &mut self,
+        snap: &WorldSnapshot,
+        pos: Vec2,
+        cell: Option<scenario::map::Cell>,
+        me: u32,
+    ) -> Option<Job> {
+        if !self.pending {
+            self.now.of(snap, cell, me);
+            if self.quiet.as_ref().is_some_and(|q| !q.differs(&self.now)) {
+                self.stats.skipped += 1;
+                return None;
+            }
+            self.quiet = None;
+            std::mem::swap(&mut self.asked, &mut self.now);
+            self.send(snap, pos);
+        }
+        let reply = match self.from_worker.recv_timeout(self.budget) {
+            Ok(r) => r,
+            Err(RecvTimeoutError::Timeout) => {
+                self.stats.ticks_waited += 1;
+                return None;
+            }
+            // The thread is gone (its decider panicked): the robot cannot decide any more;
+            // it stays idle, and its answers still come on time.
+            Err(RecvTimeoutError::Disconnected) => {
+                self.pending = false;
+                return None;
+            }
+        };
+        self.pending = false;
+        self.spare = Some(reply.snap);
+        self.stats.decisions += 1;
+        self.stats.decision_us += reply.took.as_micros() as u64;
+        self.stats.decision_cpu_us += reply.cpu.as_micros() as u64;
+        let unwanted = std::mem::take(&mut self.unwanted);
+        let Some(job) = reply.job else {
+            // Nothing claimed: decide again once something differs from what this one saw.
+            self.quiet = (!unwanted).then(|| self.asked.clone());
+            return None;
+        };
+        if unwanted || !claimable(snap, job.task, me) {
+            self.stats.stale += 1;
+            // Decide again on what the robot sees now; the answer comes on a later tick.
+            self.asked.of(snap, cell, me);
+            self.send(snap, pos);
+            return None;
+        }
+        Some(Job {
+            claim_tick: snap.tick,
+            ..job
+        })
+    }
+
+    fn send(&mut self, snap: &WorldSnapshot, pos: Vec2) {
+        let mut buf = self.spare.take().unwrap_or_else(|| SnapshotBuffer::new(0));
+        *buf.header = *snap.header();
+        buf.bodies.clear();
+        buf.bodies.extend_from_slice(snap.bodies());
+        if let Some(tx) = &self.to_worker
+            && tx.send(Request { snap: buf, pos }).is_ok()
+        {
+            self.pending = true;
+        }
+    }
+}
+
+impl Drop for Beside {
+    fn drop(&mut self) {
+        drop(self.to_worker.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Whether robot `me` can still claim `task` in `snap`: it is open and no other robot relays a
+/// competing claim made before this tick (which would beat any claim made now).
+fn claimable(snap: &WorldSnapshot, task: u32, me: u32) -> bool {
+    snap.tasks().iter().any(|t| t.id == task)
+        && !snap.bodies().iter().any(|b| {
+            b.id != me
+                && b.claim_task == task
+                && competing_claim(b, task).is_some_and(|c| c.tick < snap.tick)
+        })
+}
+
+/// Makes the calling thread run only when no other thread wants the CPU (`SCHED_IDLE`; where
+/// that is refused, nice 19): the tick's thread, and every other agent's, go first.
+fn lower_own_priority() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: these calls only change the calling thread's scheduling; `param` is valid.
+    unsafe {
+        if libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) != 0 {
+            libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 19);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::sync::Arc;
+
+    use ipc_schema::{Body, BodyStatus, NO_TASK, TaskEntry};
+    use scenario::{Overrides, Scenario};
+
+    use super::*;
+    use crate::brain::NavContext;
+    use crate::brain::decision::DecisionConfig;
+
+    /// Robot 0 idle at `me` on tight_64 with tasks at `origins` (ids 5, 6, ...) in the window.
+    fn world(nav: &NavContext, tick: u64, origins: &[Vec2]) -> SnapshotBuffer {
+        let me = nav.grid.cell_center((2, 2));
+        let mut snap = SnapshotBuffer::new(1);
+        snap.header.tick = tick;
+        snap.header.dt = 0.25;
+        snap.header.n_bodies = 1;
+        snap.bodies[0] = Body {
+            id: 0,
+            status: BodyStatus::Idle as u8,
+            position: me.into(),
+            radius: 0.125,
+            task_id: NO_TASK,
+            claim_task: NO_TASK,
+            ..Body::default()
+        };
+        snap.header.n_tasks = origins.len() as u32;
+        for (i, o) in origins.iter().enumerate() {
+            snap.header.tasks[i] = TaskEntry {
+                id: 5 + i as u32,
+                origin: (*o).into(),
+                destination: me.into(),
+                reserved: 0,
+                release_s: 0.0,
+                reserved2: 0,
+            };
+        }
+        snap
+    }
+
+    fn setup() -> (Arc<NavContext>, Vec<Vec2>) {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tight-10.toml");
+        let s = Scenario::load(&file, &Overrides::default()).unwrap();
+        let nav = Arc::new(NavContext::new(&s.map, s.file.robots.radius_m));
+        let free: Vec<Vec2> = (0..nav.grid.height())
+            .flat_map(|r| (0..nav.grid.width()).map(move |c| (c, r)))
+            .filter(|&c| nav.grid.is_free(c))
+            .map(|c| nav.grid.cell_center(c))
+            .collect();
+        let origins = vec![free[free.len() / 3], free[free.len() / 2]];
+        (nav, origins)
+    }
+
+    fn decider(nav: &Arc<NavContext>) -> Decider {
+        let cfg = DecisionConfig {
+            id: 0,
+            max_speed: 1.0,
+            grid: false,
+        };
+        Decider::new(cfg, Arc::clone(nav), allocator::by_name("nearest").unwrap())
+    }
+
+    /// Polls with a long budget until a decision comes back (each poll waits up to it).
+    fn poll_until_back(
+        b: &mut Beside,
+        snap: &SnapshotBuffer,
+        me: Vec2,
+        cell: Option<scenario::map::Cell>,
+    ) -> Option<Job> {
+        for _ in 0..50 {
+            let before = b.stats().decisions;
+            let job = b.poll(&snap.view(), me, cell, 0);
+            if b.stats().decisions > before {
+                return job;
+            }
+        }
+        panic!("no decision came back in 50 polls");
+    }
+
+    #[test]
+    fn a_decision_beside_the_tick_claims_what_one_in_the_tick_claims_on_the_tick_it_lands() {
+        let (nav, origins) = setup();
+        let snap = world(&nav, 7, &origins);
+        let me = Vec2::from(snap.bodies[0].position);
+        let here = decider(&nav)
+            .decide(&snap.view(), me)
+            .expect("a task is available");
+        let mut b = Beside::start(decider(&nav), Duration::from_secs(10)).unwrap();
+        let mut later = snap.clone();
+        later.header.tick = 9;
+        let job = poll_until_back(&mut b, &later, me, None).expect("the same task, still open");
+        assert_eq!(job.task, here.task);
+        assert_eq!(job.claim_tick, 9, "claimed on the tick the answer goes out");
+        assert_eq!((job.eta_s, job.length_m), (here.eta_s, here.length_m));
+        assert_eq!(b.stats().stale, 0);
+    }
+
+    #[test]
+    fn a_job_whose_task_left_the_window_meanwhile_is_dropped_and_the_robot_decides_again() {
+        let (nav, origins) = setup();
+        let first = world(&nav, 1, &origins);
+        let me = Vec2::from(first.bodies[0].position);
+        let chosen = decider(&nav).decide(&first.view(), me).unwrap().task;
+        // No wait: the first poll only starts the decision on `first`.
+        let mut b = Beside::start(decider(&nav), Duration::ZERO).unwrap();
+        assert_eq!(b.poll(&first.view(), me, None, 0), None);
+        // Meanwhile the chosen task was booked to another robot: only the other one is open.
+        let other = origins[if chosen == 5 { 1 } else { 0 }];
+        let mut now = world(&nav, 2, &[other]);
+        now.header.tasks[0].id = if chosen == 5 { 6 } else { 5 };
+        b.budget = Duration::from_secs(10);
+        let mut got = None;
+        for _ in 0..50 {
+            got = b.poll(&now.view(), me, None, 0);
+            if got.is_some() {
+                break;
+            }
+        }
+        assert_eq!(b.stats().stale, 1, "the stale job was dropped");
+        assert_eq!(got.map(|j| j.task), Some(now.header.tasks[0].id));
+    }
+
+    #[test]
+    fn a_robot_that_claimed_nothing_decides_again_only_when_a_task_appears_or_it_moves() {
+        let (nav, origins) = setup();
+        let empty = world(&nav, 1, &[]);
+        let me = Vec2::from(empty.bodies[0].position);
+        let mut b = Beside::start(decider(&nav), Duration::from_secs(10)).unwrap();
+        assert_eq!(poll_until_back(&mut b, &empty, me, None), None);
+        // Nothing changed: no decision is started.
+        assert_eq!(b.poll(&empty.view(), me, None, 0), None);
+        assert_eq!((b.stats().decisions, b.stats().skipped), (1, 1));
+        assert!(!b.pending);
+        // Another cell: it decides again.
+        assert_eq!(poll_until_back(&mut b, &empty, me, Some((3, 3))), None);
+        assert_eq!((b.stats().decisions, b.stats().skipped), (2, 1));
+        // A task appears: it decides again, and claims it.
+        let one = world(&nav, 2, &origins[..1]);
+        let job = poll_until_back(&mut b, &one, me, Some((3, 3)));
+        assert_eq!(job.map(|j| j.task), Some(5));
+        assert_eq!(b.stats().decisions, 3);
+    }
+}
