@@ -6,11 +6,13 @@
 //! 1. **Task state** (`tasks.rs`). The world's booking (the snapshot's `task_id` of this robot)
 //!    is the truth. A pending claim is settled with the shared claim rule over the relayed
 //!    claims: if another robot wins, the claim is dropped and the robot chooses again at once.
-//! 2. **Decision** (`tasks.rs`). An idle robot without a claim builds the task views (path
+//! 2. **Decision** (`decision.rs`). An idle robot without a claim builds the task views (path
 //!    distance `k` to each open origin, task length `l`, the other robots and their busy times)
 //!    and asks its [`Policy`]; the proposal becomes its claim. For policies with lazy distances
 //!    (nearest, regret) `k` starts as the straight line and only chosen tasks get an exact path
 //!    query (`allocator::refine`); exact values are cached while the robot stays in its cell.
+//!    In a realtime agent process the decision runs beside the tick, in a thread of its own
+//!    (`beside.rs`, [`Brain::decide_beside_the_tick`]); lockstep and `sim` decide in the tick.
 //! 3. **Navigation** (`motion.rs`). The goal (claimed/booked origin, or destination once
 //!    carrying) gets an A* path, kept until the goal changes, the robot is stuck or a shelf
 //!    hides the next waypoint (step 4); the path gives the preferred velocity; ORCA over the
