@@ -2,6 +2,10 @@
 //! `nobody` (uid 65534) through `setpriv`. That user can neither list, read, write, rename nor
 //! clean a root run's files, nor join it; and a run space planted for a user (a symlink, a
 //! folder of someone else) is refused by that user's processes before they create anything.
+//!
+//! Each test runs in a private mount namespace with a tmpfs of its own on `/dev/shm`
+//! (`unshare --mount`, the test binary started again inside it), so what the other user plants
+//! and what the runs create never touch the machine's `/dev/shm`.
 
 mod common;
 
@@ -28,6 +32,46 @@ fn can_switch_users() -> bool {
     root && setpriv
 }
 
+/// Set in the copy of the test binary that runs inside the private mount namespace.
+const INSIDE: &str = "DCMRTA_TEST_PRIVATE_SHM";
+
+/// Runs test `name` again in a private mount namespace with its own tmpfs on `/dev/shm` and
+/// checks that it passed there; true when it did (the caller then returns). False inside that
+/// namespace, or where no mount namespace can be made (said on stderr): the caller runs the test.
+fn ran_in_private_shm(name: &str) -> bool {
+    if std::env::var_os(INSIDE).is_some() {
+        return false;
+    }
+    let exe = std::env::current_exe().unwrap();
+    let probe = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "true"])
+        .status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("no private mount namespace here: running against the machine's /dev/shm");
+        return false;
+    }
+    let mut c = Command::new("unshare");
+    c.args(["--mount", "--propagation", "private", "/bin/sh", "-c"])
+        .arg(r#"mount -t tmpfs -o mode=1777 dcmrta-test /dev/shm && exec "$@""#)
+        .arg("sh")
+        .arg(&exe)
+        .args(["--exact", name, "--nocapture", "--test-threads", "1"])
+        .env(INSIDE, "1")
+        .stdin(Stdio::null());
+    let o = run_watched(c, WATCHDOG + Duration::from_secs(30));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{name} in a private /dev/shm: {text}");
+    assert!(
+        text.contains("1 passed"),
+        "{name} did not run there: {text}"
+    );
+    true
+}
+
 /// `program args` run as `nobody`, from the repository folder.
 fn as_nobody(program: &str, args: &[&str]) -> Output {
     let mut c = Command::new("/usr/bin/setpriv");
@@ -48,7 +92,9 @@ fn as_nobody(program: &str, args: &[&str]) -> Output {
 
 #[test]
 fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
-    if !can_switch_users() {
+    if !can_switch_users()
+        || ran_in_private_shm("another_user_can_neither_read_write_rename_clean_nor_join_a_run")
+    {
         return;
     }
     let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
@@ -141,7 +187,9 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
 
 #[test]
 fn a_planted_run_space_is_refused_before_anything_is_created() {
-    if !can_switch_users() {
+    if !can_switch_users()
+        || ran_in_private_shm("a_planted_run_space_is_refused_before_anything_is_created")
+    {
         return;
     }
     let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());

@@ -233,7 +233,6 @@ pub fn run_agent(
             decisions = b.decisions,
             ticks_waited = b.ticks_waited,
             stale = b.stale,
-            skipped = b.skipped,
             decision_us = b.decision_us,
             decision_cpu_us = b.decision_cpu_us,
             "decided beside the tick: ticks answered while a decision ran, jobs dropped as stale"

@@ -15,13 +15,6 @@
 //! is dropped (counted) and the robot decides again on the snapshot it has now. Its claim is
 //! made on the tick it is sent (the world records the tick it first sees a claim anyway).
 //!
-//! **Decide when it matters.** A decision that claims nothing (no task available, or the policy
-//! waits because other robots would reach every available task sooner) is not made again until
-//! it could come out otherwise for a reason of the robot's own: a task became available that was
-//! not when it decided, or the robot moved to another cell. Every tick it would otherwise have
-//! decided again is counted ([`BesideStats::skipped`]). At a thousand robots most are idle and
-//! waiting at any time, and deciding again every tick is more CPU than two cores have.
-//!
 //! Lockstep runs and `sim` decide in the tick: their results are a function of the scenario and
 //! the seed, never of a thread's timing.
 
@@ -54,52 +47,6 @@ pub struct BesideStats {
     pub decision_us: u64,
     /// CPU time of the decisions in their thread, summed; microseconds.
     pub decision_cpu_us: u64,
-    /// Ticks a robot that had claimed nothing did not decide again: no new task available,
-    /// and still in the same cell.
-    pub skipped: u64,
-}
-
-/// What a decision saw that could make the next one come out otherwise: the robot's cell and
-/// the tasks it could claim, ascending.
-#[derive(Clone, Debug, Default, PartialEq)]
-struct Seen {
-    cell: Option<scenario::map::Cell>,
-    available: Vec<u32>,
-}
-
-impl Seen {
-    /// What robot `me` in `cell` sees in `snap`.
-    fn of(&mut self, snap: &WorldSnapshot, cell: Option<scenario::map::Cell>, me: u32) {
-        self.cell = cell;
-        // Tasks with a competing claim of another robot made before now: no claim made now
-        // can win them.
-        let mut claimed: Vec<u32> = snap
-            .bodies()
-            .iter()
-            .filter(|b| {
-                b.id != me && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < snap.tick)
-            })
-            .map(|b| b.claim_task)
-            .collect();
-        claimed.sort_unstable();
-        self.available.clear();
-        self.available.extend(
-            snap.tasks()
-                .iter()
-                .map(|t| t.id)
-                .filter(|id| claimed.binary_search(id).is_err()),
-        );
-        self.available.sort_unstable();
-    }
-
-    /// Whether `now` could make a decision come out otherwise than one made on `self`.
-    fn differs(&self, now: &Seen) -> bool {
-        now.cell != self.cell
-            || now
-                .available
-                .iter()
-                .any(|id| self.available.binary_search(id).is_err())
-    }
 }
 
 struct Request {
@@ -138,12 +85,6 @@ pub(super) struct Beside {
     spare: Option<SnapshotBuffer>,
     budget: Duration,
     stats: BesideStats,
-    /// What the decision running now saw.
-    asked: Seen,
-    /// What the last decision that claimed nothing saw, until something differs.
-    quiet: Option<Seen>,
-    /// What the robot sees this tick (a buffer).
-    now: Seen,
 }
 
 impl Beside {
@@ -183,9 +124,6 @@ impl Beside {
             spare: None,
             budget,
             stats: BesideStats::default(),
-            asked: Seen::default(),
-            quiet: None,
-            now: Seen::default(),
         })
     }
 
@@ -201,24 +139,11 @@ impl Beside {
         }
     }
 
-    /// The job robot `me` at `pos` (in `cell`) claims this tick, if a decision came back with
-    /// one it can still claim; starts a decision on `snap` when none runs and one could come
-    /// out otherwise than the last, and waits for it up to the budget.
-    pub(super) fn poll(
-        &mut self,
-        snap: &WorldSnapshot,
-        pos: Vec2,
-        cell: Option<scenario::map::Cell>,
-        me: u32,
-    ) -> Option<Job> {
+    /// The job robot `me` at `pos` claims this tick, if a decision came back with one it can
+    /// still claim; starts a decision on `snap` when none runs, and waits for it up to the
+    /// budget.
+    pub(super) fn poll(&mut self, snap: &WorldSnapshot, pos: Vec2, me: u32) -> Option<Job> {
         if !self.pending {
-            self.now.of(snap, cell, me);
-            if self.quiet.as_ref().is_some_and(|q| !q.differs(&self.now)) {
-                self.stats.skipped += 1;
-                return None;
-            }
-            self.quiet = None;
-            std::mem::swap(&mut self.asked, &mut self.now);
             self.send(snap, pos);
         }
         let reply = match self.from_worker.recv_timeout(self.budget) {
@@ -240,15 +165,10 @@ impl Beside {
         self.stats.decision_us += reply.took.as_micros() as u64;
         self.stats.decision_cpu_us += reply.cpu.as_micros() as u64;
         let unwanted = std::mem::take(&mut self.unwanted);
-        let Some(job) = reply.job else {
-            // Nothing claimed: decide again once something differs from what this one saw.
-            self.quiet = (!unwanted).then(|| self.asked.clone());
-            return None;
-        };
+        let job = reply.job?;
         if unwanted || !claimable(snap, job.task, me) {
             self.stats.stale += 1;
             // Decide again on what the robot sees now; the answer comes on a later tick.
-            self.asked.of(snap, cell, me);
             self.send(snap, pos);
             return None;
         }
@@ -367,16 +287,11 @@ mod tests {
         Decider::new(cfg, Arc::clone(nav), allocator::by_name("nearest").unwrap())
     }
 
-    /// Polls with a long budget until a decision comes back (each poll waits up to it).
-    fn poll_until_back(
-        b: &mut Beside,
-        snap: &SnapshotBuffer,
-        me: Vec2,
-        cell: Option<scenario::map::Cell>,
-    ) -> Option<Job> {
+    /// Polls (each poll waits up to the budget) until a decision comes back.
+    fn poll_until_back(b: &mut Beside, snap: &SnapshotBuffer, me: Vec2) -> Option<Job> {
         for _ in 0..50 {
             let before = b.stats().decisions;
-            let job = b.poll(&snap.view(), me, cell, 0);
+            let job = b.poll(&snap.view(), me, 0);
             if b.stats().decisions > before {
                 return job;
             }
@@ -395,7 +310,7 @@ mod tests {
         let mut b = Beside::start(decider(&nav), Duration::from_secs(10)).unwrap();
         let mut later = snap.clone();
         later.header.tick = 9;
-        let job = poll_until_back(&mut b, &later, me, None).expect("the same task, still open");
+        let job = poll_until_back(&mut b, &later, me).expect("the same task, still open");
         assert_eq!(job.task, here.task);
         assert_eq!(job.claim_tick, 9, "claimed on the tick the answer goes out");
         assert_eq!((job.eta_s, job.length_m), (here.eta_s, here.length_m));
@@ -410,7 +325,7 @@ mod tests {
         let chosen = decider(&nav).decide(&first.view(), me).unwrap().task;
         // No wait: the first poll only starts the decision on `first`.
         let mut b = Beside::start(decider(&nav), Duration::ZERO).unwrap();
-        assert_eq!(b.poll(&first.view(), me, None, 0), None);
+        assert_eq!(b.poll(&first.view(), me, 0), None);
         // Meanwhile the chosen task was booked to another robot: only the other one is open.
         let other = origins[if chosen == 5 { 1 } else { 0 }];
         let mut now = world(&nav, 2, &[other]);
@@ -418,7 +333,7 @@ mod tests {
         b.budget = Duration::from_secs(10);
         let mut got = None;
         for _ in 0..50 {
-            got = b.poll(&now.view(), me, None, 0);
+            got = b.poll(&now.view(), me, 0);
             if got.is_some() {
                 break;
             }
@@ -428,23 +343,23 @@ mod tests {
     }
 
     #[test]
-    fn a_robot_that_claimed_nothing_decides_again_only_when_a_task_appears_or_it_moves() {
+    fn a_decision_started_before_the_robot_got_busy_is_not_claimed() {
         let (nav, origins) = setup();
-        let empty = world(&nav, 1, &[]);
-        let me = Vec2::from(empty.bodies[0].position);
-        let mut b = Beside::start(decider(&nav), Duration::from_secs(10)).unwrap();
-        assert_eq!(poll_until_back(&mut b, &empty, me, None), None);
-        // Nothing changed: no decision is started.
-        assert_eq!(b.poll(&empty.view(), me, None, 0), None);
-        assert_eq!((b.stats().decisions, b.stats().skipped), (1, 1));
-        assert!(!b.pending);
-        // Another cell: it decides again.
-        assert_eq!(poll_until_back(&mut b, &empty, me, Some((3, 3))), None);
-        assert_eq!((b.stats().decisions, b.stats().skipped), (2, 1));
-        // A task appears: it decides again, and claims it.
-        let one = world(&nav, 2, &origins[..1]);
-        let job = poll_until_back(&mut b, &one, me, Some((3, 3)));
-        assert_eq!(job.map(|j| j.task), Some(5));
-        assert_eq!(b.stats().decisions, 3);
+        let snap = world(&nav, 1, &origins);
+        let me = Vec2::from(snap.bodies[0].position);
+        let mut b = Beside::start(decider(&nav), Duration::ZERO).unwrap();
+        assert_eq!(b.poll(&snap.view(), me, 0), None);
+        b.forget();
+        b.budget = Duration::from_secs(10);
+        // Its answer is dropped as stale and a new decision starts; that one is claimed.
+        let mut got = None;
+        for _ in 0..50 {
+            got = b.poll(&snap.view(), me, 0);
+            if got.is_some() {
+                break;
+            }
+        }
+        assert_eq!(b.stats().stale, 1);
+        assert!(got.is_some());
     }
 }

@@ -161,7 +161,7 @@ impl Brain {
     fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) -> Option<Job> {
         match &mut self.deciding {
             Deciding::Here(d) => d.decide(snap, pos),
-            Deciding::Beside(b) => b.poll(snap, pos, self.nav.grid.cell_of(pos), self.cfg.id),
+            Deciding::Beside(b) => b.poll(snap, pos, self.cfg.id),
             Deciding::Moving => None,
         }
     }
