@@ -40,6 +40,13 @@ const INSIDE: &str = "DCMRTA_TEST_PRIVATE_SHM";
 /// namespace, or where no mount namespace can be made (said on stderr): the caller runs the test.
 fn ran_in_private_shm(name: &str) -> bool {
     if std::env::var_os(INSIDE).is_some() {
+        let mounts = std::fs::read_to_string("/proc/self/mountinfo").unwrap();
+        assert!(
+            mounts
+                .lines()
+                .any(|l| l.contains(" /dev/shm ") && l.contains(" dcmrta-test ")),
+            "inside, /dev/shm is the test's own tmpfs:\n{mounts}"
+        );
         return false;
     }
     let exe = std::env::current_exe().unwrap();
