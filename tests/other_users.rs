@@ -1,5 +1,5 @@
-//! Another user against a run: the tests run as root (CI does) and play the other user as
-//! `nobody` (uid 65534) through `setpriv`. That user can neither list, read, write, rename nor
+//! Another user against a run: the tests run as root (CI does) and play the other user as a
+//! throwaway uid with no account on the machine ([`OTHER`]), through `setpriv`. That user can neither list, read, write, rename nor
 //! clean a root run's files, nor join it; and a run space planted for a user (a symlink, a
 //! folder of someone else) is refused by that user's processes before they create anything.
 //!
@@ -16,10 +16,11 @@ use std::time::{Duration, Instant};
 use common::*;
 
 const WATCHDOG: Duration = Duration::from_secs(120);
-const NOBODY: u32 = 65534;
+/// The other user: a uid no account has (checked), made up for these tests.
+const OTHER: u32 = 64_999;
 
-/// Both tests use nobody's run space: one at a time.
-static NOBODYS_SPACE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// Both tests use the other user's run space: one at a time.
+static OTHERS_SPACE: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Whether this test can switch users (root, with setpriv); if not it says so and does nothing.
 fn can_switch_users() -> bool {
@@ -28,8 +29,18 @@ fn can_switch_users() -> bool {
     let setpriv = Path::new("/usr/bin/setpriv").exists();
     if !(root && setpriv) {
         eprintln!("skipped: needs root and /usr/bin/setpriv to play another user");
+        return false;
     }
-    root && setpriv
+    let uid = OTHER.to_string();
+    let taken = std::fs::read_to_string("/etc/passwd")
+        .unwrap_or_default()
+        .lines()
+        .any(|l| l.split(':').nth(2) == Some(uid.as_str()));
+    assert!(
+        !taken,
+        "uid {OTHER} has an account here: these tests need one nobody uses"
+    );
+    true
 }
 
 /// Set in the copy of the test binary that runs inside the private mount namespace.
@@ -79,14 +90,14 @@ fn ran_in_private_shm(name: &str) -> bool {
     true
 }
 
-/// `program args` run as `nobody`, from the repository folder.
-fn as_nobody(program: &str, args: &[&str]) -> Output {
+/// `program args` run as the other user, from the repository folder.
+fn as_other(program: &str, args: &[&str]) -> Output {
     let mut c = Command::new("/usr/bin/setpriv");
     c.args([
         "--reuid",
-        &NOBODY.to_string(),
+        &OTHER.to_string(),
         "--regid",
-        &NOBODY.to_string(),
+        &OTHER.to_string(),
         "--clear-groups",
         "--",
         program,
@@ -104,7 +115,7 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
     {
         return;
     }
-    let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = OTHERS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("other-user");
     let out = dir.join("out");
     let mut run = spawn_run(
@@ -123,41 +134,41 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
         .collect();
     assert!(!flat.is_empty(), "the run has shm objects: {files:?}");
     let denied = |o: &Output, what: &str| {
-        assert!(!o.status.success(), "nobody could {what}: {o:?}");
+        assert!(!o.status.success(), "the other user could {what}: {o:?}");
     };
     denied(
-        &as_nobody("/bin/ls", &[base.to_str().unwrap()]),
+        &as_other("/bin/ls", &[base.to_str().unwrap()]),
         "list the run space",
     );
     for f in &flat {
         denied(
-            &as_nobody("/bin/cat", &[f.to_str().unwrap()]),
+            &as_other("/bin/cat", &[f.to_str().unwrap()]),
             "read a shm object",
         );
         denied(
-            &as_nobody("/bin/sh", &["-c", &format!("echo x >> {}", f.display())]),
+            &as_other("/bin/sh", &["-c", &format!("echo x >> {}", f.display())]),
             "write a shm object",
         );
     }
     denied(
-        &as_nobody("/bin/mv", &[base.to_str().unwrap(), "/dev/shm/stolen"]),
+        &as_other("/bin/mv", &[base.to_str().unwrap(), "/dev/shm/stolen"]),
         "rename the run space",
     );
-    // `clean` as nobody looks in nobody's own space: it removes nothing of ours.
-    let clean = as_nobody(
+    // `clean` as the other user looks in its own space: it removes nothing of ours.
+    let clean = as_other(
         env!("CARGO_BIN_EXE_dcmrta"),
         &["clean", "--run-id", &run_id],
     );
     for f in &files {
         assert!(
             f.exists(),
-            "{} gone after nobody's clean: {clean:?}",
+            "{} gone after the other user's clean: {clean:?}",
             f.display()
         );
     }
-    // An agent started by nobody with our run id joins nobody's space, not our run, and
+    // An agent started by the other user with our run id joins its own space, not our run, and
     // gives up for want of a world there.
-    let agent = as_nobody(
+    let agent = as_other(
         env!("CARGO_BIN_EXE_dcmrta"),
         &[
             "agent",
@@ -189,7 +200,7 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
     assert_eq!(violations, 0, "{s}");
     assert_eq!(s["robots_failed"], 0, "{s}");
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
-    let _ = std::fs::remove_dir_all(format!("/dev/shm/dcmrta-{NOBODY}"));
+    let _ = std::fs::remove_dir_all(format!("/dev/shm/dcmrta-{OTHER}"));
 }
 
 #[test]
@@ -199,14 +210,14 @@ fn a_planted_run_space_is_refused_before_anything_is_created() {
     {
         return;
     }
-    let _one = NOBODYS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
-    let planted = PathBuf::from(format!("/dev/shm/dcmrta-{NOBODY}"));
+    let _one = OTHERS_SPACE.lock().unwrap_or_else(|e| e.into_inner());
+    let planted = PathBuf::from(format!("/dev/shm/dcmrta-{OTHER}"));
     let target = scratch("planted-target");
-    let out = std::env::temp_dir().join(format!("dcmrta-nobody-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("dcmrta-other-user-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     std::fs::set_permissions(&out, std::os::unix::fs::PermissionsExt::from_mode(0o777)).unwrap();
-    let run_as_nobody = || {
-        as_nobody(
+    let run_as_other = || {
+        as_other(
             env!("CARGO_BIN_EXE_dcmrta"),
             &[
                 "run",
@@ -217,11 +228,11 @@ fn a_planted_run_space_is_refused_before_anything_is_created() {
             ],
         )
     };
-    // A symlink planted where nobody's runs would live.
+    // A symlink planted where the other user's runs would live.
     let _ = std::fs::remove_dir_all(&planted);
     let _ = std::fs::remove_file(&planted);
     std::os::unix::fs::symlink(&target, &planted).unwrap();
-    let o = run_as_nobody();
+    let o = run_as_other();
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("it is a symbolic link"), "{err}");
@@ -233,7 +244,7 @@ fn a_planted_run_space_is_refused_before_anything_is_created() {
     std::fs::remove_file(&planted).unwrap();
     // A folder of another user (root) in its place.
     std::fs::create_dir(&planted).unwrap();
-    let o = run_as_nobody();
+    let o = run_as_other();
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("belongs to uid 0"), "{err}");
