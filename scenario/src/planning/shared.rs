@@ -64,7 +64,15 @@ pub fn write(dir: &Path, grid: &PlanningGrid, origin: [f32; 2]) -> io::Result<Op
     for d in field.values() {
         bytes.extend_from_slice(&d.to_le_bytes());
     }
-    let mut f = File::create(&tmp)?;
+    // Owner only, as every file of a run (the run's folder is the owner's alone as well).
+    let mut f = std::os::unix::fs::OpenOptionsExt::mode(
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true),
+        0o600,
+    )
+    .open(&tmp)?;
     f.write_all(&bytes)?;
     drop(f);
     std::fs::rename(&tmp, &path)?;
@@ -238,7 +246,9 @@ mod tests {
             MappedField::open(&dir, &g, origin).unwrap().is_none(),
             "none yet"
         );
-        write(&dir, &g, origin).unwrap().unwrap();
+        let file = write(&dir, &g, origin).unwrap().unwrap();
+        let mode = std::os::unix::fs::PermissionsExt::mode(&file.metadata().unwrap().permissions());
+        assert_eq!(mode & 0o777, 0o600, "owner only");
         let mapped = DistanceField::shared(MappedField::open(&dir, &g, origin).unwrap().unwrap());
         let mut mapped = mapped;
         let mut lazy = DistanceField::new(&g, origin).unwrap();
