@@ -1,6 +1,6 @@
 //! Supervision with real processes: a run whose parent dies, an agent or the world stopped
-//! (SIGSTOP) in realtime, an agent in another pid namespace, and a hello without the run's
-//! secret.
+//! (SIGSTOP) in realtime, an agent in another pid namespace, a hello without the run's
+//! secret, and a hand-started world interrupted before its agents joined.
 
 mod common;
 
@@ -220,4 +220,37 @@ fn a_hello_without_the_run_secret_is_refused_and_counted() {
             .any(|l| l.starts_with("0,") && !l.contains("Waiting"))
     );
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
+}
+
+#[test]
+fn a_hand_started_world_interrupted_while_agents_join_exits_1_and_leaves_nothing() {
+    let run_id = format!("interrupted-join-{}", std::process::id());
+    let out = scratch("interrupted-join");
+    let mut world = spawn_world("scenarios/quick.toml", &run_id, &out);
+    // Interrupted once it is waiting for agents (its run space exists), none of which comes.
+    let root = ipc_transport::shm_base().join(&run_id);
+    let started = Instant::now();
+    while !root.join("tick.bell").exists() {
+        assert!(
+            started.elapsed() < WATCHDOG,
+            "the world never set up its run space"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    kill(world.id(), libc::SIGINT);
+    let status = loop {
+        if let Some(s) = world.try_wait().unwrap() {
+            break s;
+        }
+        assert!(started.elapsed() < WATCHDOG, "the world did not stop");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut world.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("interrupted while agents were joining"),
+        "{err}"
+    );
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new(), "{err}");
 }

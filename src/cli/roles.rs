@@ -59,7 +59,7 @@ pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
     survive_closed_pipes();
     let (scenario, out) = a.common.load(a.mode)?;
     world::results::check_writable(&out).context("--out")?;
-    let report = world::process::run_world(
+    let report = match world::process::run_world(
         &scenario,
         &world::process::WorldOptions {
             run_id: a.run_id,
@@ -67,7 +67,16 @@ pub fn world(a: WorldArgs) -> anyhow::Result<ExitCode> {
             progress_every_s: a.common.progress(),
             progress_lines: a.progress_lines,
         },
-    )?;
+    ) {
+        Ok(r) => r,
+        // Stopped before the first tick: an episode that ended otherwise (exit code 1), as an
+        // interrupted one does, not an error.
+        Err(e @ world::Error::InterruptedJoining) => {
+            eprintln!("dcmrta: {e}");
+            return Ok(ExitCode::from(1));
+        }
+        Err(e) => return Err(e.into()),
+    };
     crate::replay::build_or_warn(&out);
     // The summary is on disk already; a closed stdout only loses this copy.
     let _ = writeln!(std::io::stdout(), "{}", report.summary.human());

@@ -83,6 +83,12 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     );
     let space = RunSpace::new(&opts.run_id)?;
     space.remove_stale()?;
+    // Dropped last (declared first): on an early return, once the node and services are gone,
+    // the run's space goes too where no process of it is left.
+    let mut cleanup = RemoveOnError {
+        space: &space,
+        armed: true,
+    };
     let mut world = World::new(scenario)?;
     let n = f.robots.count;
 
@@ -447,6 +453,7 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
     drop(ports);
     drop(services);
     drop(node);
+    cleanup.armed = false;
     if agents_left {
         space.remove_all()?;
     }
@@ -455,4 +462,24 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         leftovers: space.leftovers(),
         notify_mismatches,
     })
+}
+
+/// Removes a run's space when the world returns early (an error, or interrupted while agents
+/// joined), where no process of the run is alive any more; a live agent leaves by itself once
+/// the world is gone, and `dcmrta clean` or the next run with this id takes what it leaves.
+struct RemoveOnError<'a> {
+    space: &'a RunSpace,
+    armed: bool,
+}
+
+impl Drop for RemoveOnError<'_> {
+    fn drop(&mut self) {
+        if !self.armed {
+            return;
+        }
+        let _ = self.space.remove_stale();
+        if self.space.alive_nodes().is_ok_and(|n| n == 0) {
+            let _ = self.space.remove_all();
+        }
+    }
 }
