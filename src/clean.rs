@@ -17,6 +17,28 @@ pub enum Cleaned {
     },
     /// The run still has live processes; only dead ones were cleaned.
     Alive(usize),
+    /// Files of the run belong to another user (`uid`): whether its processes live cannot be
+    /// told from here, and nothing of it was touched.
+    NotYours {
+        /// The owner of the first such file.
+        uid: u32,
+        /// How many of the run's files are that user's (or another's).
+        files: usize,
+    },
+}
+
+/// The owner and count of `files` that belong to another user than this process's.
+fn foreign(files: &[std::path::PathBuf]) -> Option<(u32, usize)> {
+    use std::os::unix::fs::MetadataExt as _;
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    let owners: Vec<u32> = files
+        .iter()
+        .filter_map(|p| std::fs::symlink_metadata(p).ok())
+        .map(|m| m.uid())
+        .filter(|&u| u != me)
+        .collect();
+    owners.first().map(|&u| (u, owners.len()))
 }
 
 /// Cleans run `run_id`, or every run on this machine.
@@ -28,6 +50,12 @@ pub fn clean(run_id: Option<&str>) -> Result<Vec<(String, Cleaned)>> {
     let mut out = Vec::new();
     for id in ids {
         let space = RunSpace::new(&id)?;
+        // Another user's run shows its shm objects in /dev/shm but not its folder, so its live
+        // processes would look dead from here: never touch it.
+        if let Some((uid, files)) = foreign(&space.leftovers()) {
+            out.push((id, Cleaned::NotYours { uid, files }));
+            continue;
+        }
         space.remove_stale().with_context(|| format!("run {id}"))?;
         let alive = space.alive_nodes().with_context(|| format!("run {id}"))?;
         if alive > 0 {

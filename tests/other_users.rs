@@ -154,7 +154,7 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
         &as_other("/bin/mv", &[base.to_str().unwrap(), "/dev/shm/stolen"]),
         "rename the run space",
     );
-    // `clean` as the other user looks in its own space: it removes nothing of ours.
+    // `clean` as the other user removes nothing of ours.
     let clean = as_other(
         env!("CARGO_BIN_EXE_dcmrta"),
         &["clean", "--run-id", &run_id],
@@ -166,6 +166,12 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
             f.display()
         );
     }
+    // And says so, claiming no removal: the run is root's, whose live processes it cannot see.
+    let said = String::from_utf8_lossy(&clean.stdout);
+    assert!(
+        said.contains("belong to uid 0, not to you: skipped") && !said.contains("removed"),
+        "{clean:?}"
+    );
     // An agent started by the other user with our run id joins its own space, not our run, and
     // gives up for want of a world there.
     let agent = as_other(

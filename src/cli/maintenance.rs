@@ -35,6 +35,9 @@ pub fn clean(run_id: Option<String>) -> anyhow::Result<ExitCode> {
                 println!("run {id}: removed {removed} files, {left} could not be removed")
             }
             crate::clean::Cleaned::Alive(n) => println!("run {id}: {n} live processes, skipped"),
+            crate::clean::Cleaned::NotYours { uid, files } => {
+                println!("run {id}: {files} files belong to uid {uid}, not to you: skipped")
+            }
         }
     }
     let removed = report
