@@ -93,3 +93,16 @@ fn the_python_watcher_reads_100_consecutive_snapshots_of_a_live_run() {
     );
     assert_eq!(shm_files_of(&run_id), Vec::<std::path::PathBuf>::new());
 }
+
+#[test]
+fn the_python_clients_episode_states_are_the_schemas() {
+    use ipc_schema::EpisodeState as E;
+    let run_py = std::fs::read_to_string(repo("clients/python/dcmrta_client/run.py")).unwrap();
+    let line = format!(
+        "STARTING, RUNNING, FINISHED = {}, {}, {}",
+        E::Starting as u8,
+        E::Running as u8,
+        E::Finished as u8
+    );
+    assert!(run_py.lines().any(|l| l == line), "run.py lacks `{line}`");
+}

@@ -228,12 +228,12 @@ mod tests {
     use std::path::Path;
     use std::sync::Arc;
 
-    use ipc_schema::{Body, BodyStatus, NO_TASK, TaskEntry};
     use scenario::{Overrides, Scenario};
 
     use super::*;
     use crate::brain::NavContext;
     use crate::brain::decision::DecisionConfig;
+    use crate::brain::fixtures::{idle_body, task};
 
     /// Robot 0 idle at `me` on tight_64 with tasks at `origins` (ids 5, 6, ...) in the window.
     fn world(nav: &NavContext, tick: u64, origins: &[Vec2]) -> SnapshotBuffer {
@@ -242,25 +242,10 @@ mod tests {
         snap.header.tick = tick;
         snap.header.dt = 0.25;
         snap.header.n_bodies = 1;
-        snap.bodies[0] = Body {
-            id: 0,
-            status: BodyStatus::Idle as u8,
-            position: me.into(),
-            radius: 0.125,
-            task_id: NO_TASK,
-            claim_task: NO_TASK,
-            ..Body::default()
-        };
+        snap.bodies[0] = idle_body(0, me);
         snap.header.n_tasks = origins.len() as u32;
         for (i, o) in origins.iter().enumerate() {
-            snap.header.tasks[i] = TaskEntry {
-                id: 5 + i as u32,
-                origin: (*o).into(),
-                destination: me.into(),
-                reserved: 0,
-                release_s: 0.0,
-                reserved2: 0,
-            };
+            snap.header.tasks[i] = task(5 + i as u32, *o, me);
         }
         snap
     }

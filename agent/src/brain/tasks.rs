@@ -109,6 +109,7 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
+    use crate::brain::fixtures::{idle_body, task};
     use crate::brain::{BrainConfig, NavContext};
     use crate::nav::field::DistanceField;
     use allocator::Policy;
@@ -195,26 +196,11 @@ mod tests {
         snap.header.dt = 0.25;
         snap.header.n_bodies = 2;
         for (id, p) in [(0u32, me), (1, other)] {
-            snap.bodies[id as usize] = Body {
-                id,
-                status: BodyStatus::Idle as u8,
-                position: p.into(),
-                radius: 0.125,
-                task_id: NO_TASK,
-                claim_task: NO_TASK,
-                ..Body::default()
-            };
+            snap.bodies[id as usize] = idle_body(id, p);
         }
         snap.header.n_tasks = 2;
         for (i, o) in origins.iter().enumerate() {
-            snap.header.tasks[i] = ipc_schema::TaskEntry {
-                id: 5 + i as u32,
-                origin: (*o).into(),
-                destination: me.into(),
-                reserved: 0,
-                release_s: 0.0,
-                reserved2: 0,
-            };
+            snap.header.tasks[i] = task(5 + i as u32, *o, me);
         }
         for want_table in [true, false] {
             let seen = Arc::new(std::sync::Mutex::new(Vec::new()));

@@ -40,6 +40,11 @@ def run_config(run_id: str) -> "iox.config.Config":
     return iox.config.from_file(iox.FilePath.new(path))
 
 
+# `ipc_schema::EpisodeState`: the world waits for agents (every snapshot is tick 0), ticks run,
+# the episode is over.
+STARTING, RUNNING, FINISHED = 0, 1, 2
+
+
 class Snapshot:
     """One snapshot, copied out of shared memory: the header's fields and the bodies as arrays."""
 
@@ -102,14 +107,18 @@ class Run:
         sample.delete()
         return Snapshot(header, np.frombuffer(raw, dtype=self._dtype, count=n))
 
-    def snapshots(self, count: int, timeout_s: float = 30.0):
-        """Yields up to `count` snapshots as they come (polling every millisecond)."""
+    def snapshots(self, count: int, timeout_s: float = 30.0, running_only: bool = True):
+        """Yields up to `count` snapshots as they come (polling every millisecond). With
+        `running_only` (the default) only those of running ticks: while agents join, the world
+        publishes tick 0 again and again (episode `STARTING`)."""
         deadline = time.monotonic() + timeout_s
         got = 0
         while got < count and time.monotonic() < deadline:
             s = self.receive()
             if s is None:
                 time.sleep(0.001)
+                continue
+            if running_only and s.episode != RUNNING:
                 continue
             got += 1
             yield s
