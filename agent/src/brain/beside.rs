@@ -1,9 +1,9 @@
 //! Deciding beside the tick ([`Beside`]): in a realtime agent process the robot's decisions run
-//! in a thread of their own, at the lowest CPU priority (`SCHED_IDLE`), so that the tick's answer never waits
-//! for the policy longer than a small budget.
+//! in a thread of their own, at the lowest CPU priority (`SCHED_IDLE`), so that the tick's
+//! answer never waits for the policy longer than a small budget.
 //!
 //! A decision of the learned policy over the largest window (64 tasks, 1000 robots) takes about
-//! a millisecond of CPU; at the start of a run every robot is idle and decides at once, and a
+//! a millisecond of CPU on a warm core, 2.5 ms in an agent among a thousand; at the start of a run every robot is idle and decides at once, and a
 //! robot that lost its claim decides again the next tick. In the tick, a thousand such
 //! decisions on two cores made every answer late for seconds, and a late answer is a robot
 //! driving on its last command. Beside the tick, a robot whose decision has not come back

@@ -31,7 +31,7 @@ pub(super) struct DecisionConfig {
 pub(super) struct Decider {
     cfg: DecisionConfig,
     nav: Arc<NavContext>,
-    pub(super) policy: Box<dyn Policy>,
+    policy: Box<dyn Policy>,
     task_length: BTreeMap<u32, f32>,
     open_ids: Vec<u32>,
     claimed_ids: Vec<u32>,
