@@ -137,8 +137,9 @@ impl Brain {
     }
 
     /// Runs this robot's decisions beside the tick from now on, in a thread of their own that
-    /// the tick waits for at most `budget` ([`beside`]): for realtime agent processes. Lockstep
-    /// and `sim` keep deciding in the tick, so that their results never depend on timing.
+    /// the tick waits for at most `budget` (`brain/beside.rs`): for realtime agent processes.
+    /// Lockstep and `sim` keep deciding in the tick, so that their results never depend on
+    /// timing.
     pub fn decide_beside_the_tick(&mut self, budget: std::time::Duration) -> std::io::Result<()> {
         match std::mem::replace(&mut self.deciding, Deciding::Moving) {
             // A thread that cannot be made takes the decider with it: the robot cannot decide
