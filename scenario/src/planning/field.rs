@@ -4,7 +4,7 @@
 //! One field answers "how far is this goal from anywhere", so a robot can estimate the path
 //! distance of *every* robot it hears about to a task's origin, not only its own. The figures
 //! are those of the unsmoothed grid path: at most a few per cent longer than the smoothed path
-//! A* gives ([`super::path_distance`]), and the same for every robot.
+//! A* gives (`agent::nav::path::path_distance`), and the same for every robot.
 //!
 //! The search runs only as far as the questions asked of it: a query settles cells in order of
 //! distance until the queried cell is settled, and the next query resumes there. Dijkstra's
