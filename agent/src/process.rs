@@ -97,6 +97,8 @@ pub fn run_agent(
     };
     let nav = Arc::new(NavContext::new(&scenario.map, f.robots.radius_m));
     nav.share_fields_from(space.fields_dir());
+    // This process sees one world's snapshots, one a tick.
+    nav.grid_share.steps.one_snapshot_a_tick();
     let mut brain = Brain::new(
         BrainConfig::from_scenario(f, opts.id),
         Arc::clone(&nav),

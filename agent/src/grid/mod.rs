@@ -30,6 +30,7 @@ pub mod ids;
 pub mod pibt;
 pub mod pockets;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use allocator::rng::mix;
@@ -416,9 +417,23 @@ impl Solved {
 /// its own group and gains nothing. Either way a robot's answer is the same: a group's
 /// solution does not depend on who asks.
 #[derive(Debug, Default)]
-pub struct StepCache(Mutex<Solved>);
+pub struct StepCache {
+    solved: Mutex<Solved>,
+    /// Every snapshot this cache sees comes from one world, one a tick (an agent process): a
+    /// snapshot is then known by its tick and world's pid instead of a digest of all its bodies,
+    /// which cost every agent O(fleet) a tick.
+    one_world: AtomicBool,
+}
 
 impl StepCache {
+    /// Declares that every snapshot this cache will see comes from one world, one snapshot a
+    /// tick (as an agent process receives them), so that a snapshot is known by its tick.
+    /// Where snapshots of the same tick may differ (several episodes sharing a context, tests
+    /// building snapshots by hand) the cache digests the bodies instead, as by default.
+    pub fn one_snapshot_a_tick(&self) {
+        self.one_world.store(true, Ordering::Relaxed);
+    }
+
     /// Robot `id`'s next cell from `snap` if it is a mover (solving its group as far as needed,
     /// from where another robot of this process left it), `None` if it cannot move now.
     fn next_cell(
@@ -428,9 +443,13 @@ impl StepCache {
         id: u32,
         seed: u64,
     ) -> Option<u32> {
-        let key = snapshot_key(snap, seed);
+        let key = if self.one_world.load(Ordering::Relaxed) {
+            mix(seed ^ mix(snap.tick ^ (snap.world_pid as u64) << 40))
+        } else {
+            snapshot_key(snap, seed)
+        };
         let settle = SETTLE_FRACTION * graph.cell_size();
-        let mut solved = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let mut solved = self.solved.lock().unwrap_or_else(|e| e.into_inner());
         if solved.key != key || solved.on.is_empty() {
             solved.begin(graph, snap);
             solved.key = key;
@@ -605,9 +624,16 @@ mod tests {
             let local = snapshot(&robots, 2.0, size);
             let whole = snapshot(&robots, 100.0, size);
             let shared = StepCache::default();
+            let by_tick = StepCache::default();
+            by_tick.one_snapshot_a_tick();
             let mut answers = Vec::new();
             for &(id, ..) in &robots {
                 let one = shared.next_cell(&graph, &local.view(), id, round);
+                let known_by_tick = by_tick.next_cell(&graph, &local.view(), id, round);
+                assert_eq!(
+                    one, known_by_tick,
+                    "round {round}, robot {id}: keyed by tick"
+                );
                 let alone = StepCache::default().next_cell(&graph, &local.view(), id, round);
                 let all = StepCache::default().next_cell(&graph, &whole.view(), id, round);
                 assert_eq!(
