@@ -26,7 +26,7 @@ use glam::Vec2;
 use ipc_schema::{SnapshotBuffer, WorldSnapshot};
 
 use super::decision::Decider;
-use super::tasks::{Job, competing_claim};
+use super::tasks::{Job, claimed_before};
 
 /// The longest a tick waits for a decision it started: a tenth of the tick, at most 10 ms.
 pub fn decision_budget(dt_s: f32) -> Duration {
@@ -204,11 +204,10 @@ impl Drop for Beside {
 /// competing claim made before this tick (which would beat any claim made now).
 fn claimable(snap: &WorldSnapshot, task: u32, me: u32) -> bool {
     snap.tasks().iter().any(|t| t.id == task)
-        && !snap.bodies().iter().any(|b| {
-            b.id != me
-                && b.claim_task == task
-                && competing_claim(b, task).is_some_and(|c| c.tick < snap.tick)
-        })
+        && !snap
+            .bodies()
+            .iter()
+            .any(|b| claimed_before(b, me, snap.tick) == Some(task))
 }
 
 /// Makes the calling thread run only when no other thread wants the CPU (`SCHED_IDLE`; where
@@ -284,6 +283,11 @@ mod tests {
         panic!("no decision came back in 50 polls");
     }
 
+    /// Polls (each poll waits up to the budget) until a job comes back, at most 50 times.
+    fn poll_until_job(b: &mut Beside, snap: &SnapshotBuffer, me: Vec2) -> Option<Job> {
+        (0..50).find_map(|_| b.poll(&snap.view(), me, 0))
+    }
+
     #[test]
     fn a_decision_beside_the_tick_claims_what_one_in_the_tick_claims_on_the_tick_it_lands() {
         let (nav, origins) = setup();
@@ -316,13 +320,7 @@ mod tests {
         let mut now = world(&nav, 2, &[other]);
         now.header.tasks[0].id = if chosen == 5 { 6 } else { 5 };
         b.budget = Duration::from_secs(10);
-        let mut got = None;
-        for _ in 0..50 {
-            got = b.poll(&now.view(), me, 0);
-            if got.is_some() {
-                break;
-            }
-        }
+        let got = poll_until_job(&mut b, &now, me);
         assert_eq!(b.stats().stale, 1, "the stale job was dropped");
         assert_eq!(got.map(|j| j.task), Some(now.header.tasks[0].id));
     }
@@ -337,13 +335,7 @@ mod tests {
         b.forget();
         b.budget = Duration::from_secs(10);
         // Its answer is dropped as stale and a new decision starts; that one is claimed.
-        let mut got = None;
-        for _ in 0..50 {
-            got = b.poll(&snap.view(), me, 0);
-            if got.is_some() {
-                break;
-            }
-        }
+        let got = poll_until_job(&mut b, &snap, me);
         assert_eq!(b.stats().stale, 1);
         assert!(got.is_some());
     }

@@ -12,7 +12,7 @@ use glam::Vec2;
 use ipc_schema::{BodyStatus, WorldSnapshot};
 
 use super::nav_context::{FieldPaths, NavContext, SharedField, lock};
-use super::tasks::{Job, competing_claim};
+use super::tasks::{Job, claimed_before};
 use crate::nav::path::path_distance;
 
 /// What a robot's decisions need of its configuration.
@@ -85,11 +85,10 @@ impl Decider {
         // any claim we could make (one pass over the bodies, not one per task).
         self.claimed_ids.clear();
         for b in snap.bodies() {
-            if b.id != self.cfg.id
-                && self.open_ids.binary_search(&b.claim_task).is_ok()
-                && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < snap.tick)
+            if let Some(task) = claimed_before(b, self.cfg.id, snap.tick)
+                && self.open_ids.binary_search(&task).is_ok()
             {
-                self.claimed_ids.push(b.claim_task);
+                self.claimed_ids.push(task);
             }
         }
         self.claimed_ids.sort_unstable();

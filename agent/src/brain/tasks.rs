@@ -41,6 +41,13 @@ pub(super) fn competing_claim(b: &Body, task: u32) -> Option<Claim> {
     })
 }
 
+/// The task `b` claims before `tick` in competition with robot `me`, if any: such a claim
+/// beats any claim `me` makes at `tick` (the rule's earliest tick goes first).
+pub(super) fn claimed_before(b: &Body, me: u32, tick: u64) -> Option<u32> {
+    (b.id != me && competing_claim(b, b.claim_task).is_some_and(|c| c.tick < tick))
+        .then_some(b.claim_task)
+}
+
 impl Brain {
     /// Who wins `task` by the claim rule, from the claims relayed in `snap` — the same
     /// computation the world makes when it books.
