@@ -29,5 +29,6 @@ pub mod progress;
 pub mod replay;
 pub mod sim;
 pub mod train;
+pub mod watch;
 
 pub use policies::load_scenario;

@@ -35,6 +35,10 @@ pub const MAX_COLLISION_EVENTS: usize = 50_000;
 const TEMPLATE: &str = include_str!("../assets/replay.html");
 const META_SLOT: &str = "__DCMRTA_META__";
 const POS_SLOT: &str = "__DCMRTA_POS__";
+/// The fleet drawing this page shares with `dcmrta watch` (`assets/fleet.js`).
+pub(crate) const FLEET_JS: &str = include_str!("../assets/fleet.js");
+/// Where a page template takes [`FLEET_JS`].
+pub(crate) const FLEET_SLOT: &str = "__DCMRTA_FLEET_JS__";
 
 /// What [`build`] wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -213,6 +217,7 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     // `<` only occurs inside JSON strings, where `\u003c` means the same: no `</script>`.
     let json = serde_json::to_string(&meta)?.replace('<', "\\u003c");
     let html = TEMPLATE
+        .replacen(FLEET_SLOT, FLEET_JS, 1)
         .replacen(META_SLOT, &json, 1)
         .replacen(POS_SLOT, &base64(&pos), 1);
     let path = dir.join(HTML_NAME);
@@ -283,11 +288,16 @@ mod tests {
     }
 
     #[test]
-    fn template_has_both_slots_and_no_network() {
+    fn template_has_its_slots_and_no_network() {
         assert_eq!(TEMPLATE.matches(META_SLOT).count(), 1);
         assert_eq!(TEMPLATE.matches(POS_SLOT).count(), 1);
+        assert_eq!(TEMPLATE.matches(FLEET_SLOT).count(), 1);
         for banned in ["http://", "https://", " src=", "@import", "url("] {
             assert!(!TEMPLATE.contains(banned), "template contains {banned:?}");
+            assert!(!FLEET_JS.contains(banned), "fleet.js contains {banned:?}");
+        }
+        for slot in [META_SLOT, POS_SLOT, FLEET_SLOT, "</script"] {
+            assert!(!FLEET_JS.contains(slot), "fleet.js contains {slot:?}");
         }
     }
 

@@ -2,7 +2,8 @@
 //! rebuilds the page from the log, and headless Chromium opens the page, moves its slider (via
 //! the `#tick=N` fragment, which drives the slider's own input handler) and plays it; the test
 //! reads what the page shows from `<body data-*>` and saves a screenshot under
-//! `target/replay-artifacts/`.
+//! `target/replay-artifacts/`. The live view, `dcmrta watch`, is opened the same way on a live
+//! realtime run.
 //!
 //! The browser tests need Chromium (`apt-get install chromium`; `DCMRTA_CHROMIUM` names another
 //! binary). Without it they print `SKIPPED` and pass, unless `DCMRTA_REQUIRE_CHROMIUM=1` is set
@@ -312,4 +313,140 @@ fn headless_chromium_moves_the_slider_and_robots_move() {
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
     assert!(png.len() > 10_000, "screenshot only {} bytes", png.len());
     eprintln!("screenshot: {}", shot.display());
+}
+
+/// `GET path` on `dcmrta watch`'s server at `addr` (`127.0.0.1:PORT`): the body.
+fn http_get(addr: &str, path: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).unwrap();
+    let (head, body) = out.split_once("\r\n\r\n").expect("an HTTP response");
+    assert!(head.starts_with("HTTP/1.1 200"), "GET {path}: {head}");
+    body.to_string()
+}
+
+#[test]
+fn headless_chromium_shows_a_live_run_advancing_through_dcmrta_watch() {
+    let Some(chrome) =
+        chromium_or_skip("headless_chromium_shows_a_live_run_advancing_through_dcmrta_watch")
+    else {
+        return;
+    };
+    let dir = scratch("watch-live");
+    // Realtime at 4x (16 ticks/s), long enough to outlast the test.
+    let scn = scenario(&dir, 6, 400, 10, "realtime_factor = 4.0");
+    let run_id = format!("watch{}", std::process::id());
+    let scn_s = scn.to_str().unwrap();
+    let mut world = spawn_world(scn_s, &run_id, &dir.join("out"));
+    let mut agents: Vec<_> = (0..6).map(|k| spawn_agent(scn_s, &run_id, k)).collect();
+
+    // `dcmrta watch RUN_ID --port 0` prints its address once the world's card is up; until
+    // then it says the run is not there yet and exits 2: retry.
+    let started = Instant::now();
+    let (mut watch, addr) = loop {
+        let out_path = dir.join("watch.out");
+        let mut w = dcmrta()
+            .args(["watch", &run_id, "--port", "0"])
+            .stdin(Stdio::null())
+            .stdout(File::create(&out_path).unwrap())
+            .stderr(File::create(dir.join("watch.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let addr = loop {
+            let printed = std::fs::read_to_string(&out_path).unwrap_or_default();
+            if let Some(url) = printed
+                .split_whitespace()
+                .find(|w| w.starts_with("http://"))
+            {
+                break Some(
+                    url.trim_start_matches("http://")
+                        .trim_end_matches('/')
+                        .to_string(),
+                );
+            }
+            if w.try_wait().unwrap().is_some() {
+                break None;
+            }
+            assert!(
+                started.elapsed() < WATCHDOG,
+                "watchdog: dcmrta watch printed no address"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        match addr {
+            Some(addr) => break (w, addr),
+            None => {
+                let err = std::fs::read_to_string(dir.join("watch.err")).unwrap_or_default();
+                assert!(
+                    started.elapsed() < Duration::from_secs(30),
+                    "dcmrta watch: {err}"
+                );
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        }
+    };
+
+    // The page draws the fleet and its tick advances: 20 s of virtual time polling every 100 ms.
+    let dom = headless(
+        &chrome,
+        &format!("http://{addr}/"),
+        &["--virtual-time-budget=20000", "--dump-dom"],
+        "watch",
+    );
+    let data = body_data(&dom);
+    assert_eq!(data["data-ready"], "1", "{data:?}");
+    assert_eq!(data["data-robots"], "6", "{data:?}");
+    assert_eq!(data["data-episode"], "running", "{data:?}");
+    let (first, tick): (i64, i64) = (
+        data["data-first-tick"].parse().unwrap(),
+        data["data-tick"].parse().unwrap(),
+    );
+    assert!(first >= 0 && tick > first, "the tick advances: {data:?}");
+    assert!(data["data-scenes"].parse::<u32>().unwrap() >= 2, "{data:?}");
+    // The window of 10 open tasks is drawn from the view's task points.
+    assert!(
+        data["data-open-tasks"].parse::<u32>().unwrap() > 0,
+        "{data:?}"
+    );
+    let shown = positions(&data);
+    assert_eq!(shown.len(), 6);
+    assert!(
+        shown
+            .iter()
+            .all(|p| (0.0..=32.0).contains(&p[0]) && (0.0..=32.0).contains(&p[1])),
+        "positions on the 64 x 0.5 m map: {shown:?}"
+    );
+
+    // The run stops: the server says so and keeps the last snapshot; it exits 0 on SIGINT and
+    // the run leaves nothing behind.
+    for a in agents.iter_mut().chain(std::iter::once(&mut world)) {
+        kill(a.id(), libc::SIGTERM);
+    }
+    for a in agents.iter_mut().chain(std::iter::once(&mut world)) {
+        let _ = a.wait();
+    }
+    let ended = loop {
+        let scene: serde_json::Value =
+            serde_json::from_str(&http_get(&addr, "/scene.json")).unwrap();
+        if !scene["ended"].is_null() {
+            break scene;
+        }
+        assert!(
+            started.elapsed() < WATCHDOG,
+            "watchdog: the server never saw the run end"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(ended["tick"].as_u64().unwrap() >= tick as u64, "{ended}");
+    kill(watch.id(), libc::SIGINT);
+    let status = watch.wait().unwrap();
+    assert!(
+        status.success(),
+        "dcmrta watch exited {status}: {}",
+        std::fs::read_to_string(dir.join("watch.err")).unwrap_or_default()
+    );
+    assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
 }

@@ -15,10 +15,12 @@ use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
-use iceoryx2::port::{LoanError, SendError};
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::SemanticStringError;
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
-use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use iceoryx2::service::service_name::ServiceNameError;
 
 /// What failed in the transport layer. `Send + Sync + 'static`, so `?` converts it into
@@ -72,6 +74,21 @@ pub enum Error {
         service: String,
         /// iceoryx2's reason.
         source: PublishSubscribeOpenOrCreateError,
+    },
+    /// Opening the publish-subscribe service `service` of a live run, without creating it,
+    /// failed (a watcher: [`crate::Watcher`]).
+    OpenExisting {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason (`DoesNotExist` once the run's world is gone).
+        source: PublishSubscribeOpenError,
+    },
+    /// Receiving from the publish-subscribe service `service` failed.
+    Receive {
+        /// The service's full name.
+        service: String,
+        /// iceoryx2's reason.
+        source: ReceiveError,
     },
     /// Opening (or creating) the event service `service` failed.
     OpenEvent {
@@ -208,6 +225,10 @@ impl fmt::Display for Error {
             Self::OpenPubSub { service, .. } | Self::OpenEvent { service, .. } => {
                 write!(f, "cannot open service {service}")
             }
+            Self::Receive { service, .. } => write!(f, "cannot receive from {service}"),
+            Self::OpenExisting { service, .. } => {
+                write!(f, "cannot open service {service} (is the run's world up?)")
+            }
             Self::ShardNotOpen {
                 shard,
                 robot_id: None,
@@ -267,6 +288,8 @@ impl std::error::Error for Error {
             Self::ServiceName { source, .. } => Some(source),
             Self::OpenPubSub { source, .. } => Some(source),
             Self::OpenEvent { source, .. } => Some(source),
+            Self::OpenExisting { source, .. } => Some(source),
+            Self::Receive { source, .. } => Some(source),
             Self::CreatePublisher { source, .. } => Some(source),
             Self::CreateSubscriber { source, .. } => Some(source),
             Self::CreateListener { source, .. } => Some(source),

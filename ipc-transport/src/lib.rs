@@ -12,6 +12,8 @@
 //!   (they make start and stop O(N²)), signal handling left to us.
 //! - `ports.rs` — [`WorldPorts`] and [`AgentPorts`]: each process's publishers, subscribers,
 //!   notifier or listener on those services, and its [`TickBell`].
+//! - `watcher.rs` — [`Watcher`]: a read-only observer of a live run's snapshots, for tools
+//!   (`dcmrta watch`); it opens what the world created and never creates anything.
 //! - `bell.rs` — [`TickBell`]: the futex word in a shared page that wakes every agent for a new
 //!   snapshot with one system call (iceoryx2 events have no broadcast), and counts the answers
 //!   so only the last one of a tick wakes the world.
@@ -34,6 +36,7 @@ mod ports;
 mod run_card;
 mod run_space;
 mod services;
+mod watcher;
 
 pub use iceoryx2;
 
@@ -42,10 +45,11 @@ pub use error::Error;
 pub use os::{install_stop_handler, quiet_logs, raise_fd_limit, raise_priority, stop_requested};
 pub use pidfd::{PidFd, PidWatch};
 pub use ports::{AgentPorts, SnapshotSample, WorldPorts, snapshot_view};
-pub use run_card::{CARD_FILE, CONFIG_FILE, RunCard};
+pub use run_card::{CARD_FILE, CONFIG_FILE, RunCard, VIEW_FILE};
 pub use run_space::{
     RUN_SECRET_ENV, RunSpace, SHM_BASE, fresh_secret, run_secret_from_env, shm_base,
 };
 pub use services::{
     EVENT_READY, PORT_MARGIN, STATE_SHARDS, Services, snapshot_segment_bytes, state_shard,
 };
+pub use watcher::Watcher;

@@ -18,6 +18,10 @@ pub const CARD_FILE: &str = "run.card";
 /// The file name of the run's iceoryx2 configuration in its root folder.
 pub const CONFIG_FILE: &str = "iceoryx2.toml";
 
+/// The file name of the run's view in its root folder: what a viewer needs besides the
+/// snapshots (the map, every task's points, the robots' radius), as JSON written by the world.
+pub const VIEW_FILE: &str = "view.json";
+
 /// What the world of a run says about it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RunCard {
@@ -81,6 +85,31 @@ impl RunSpace {
             path,
             source,
         })
+    }
+
+    /// The path of this run's view ([`VIEW_FILE`]).
+    pub fn view_path(&self) -> PathBuf {
+        self.root().join(VIEW_FILE)
+    }
+
+    /// Writes this run's view (the world, before its first tick): `json` as it is, readable
+    /// by this user only.
+    pub fn write_view(&self, json: &str) -> Result<(), Error> {
+        use std::io::Write;
+        use std::os::unix::fs::OpenOptionsExt;
+        let path = self.view_path();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .open(&path)
+            .and_then(|mut f| f.write_all(json.as_bytes()))
+            .map_err(|source| Error::Io {
+                action: "write",
+                path,
+                source,
+            })
     }
 
     /// This run's card; `None` when there is none (no world has come up, or an older one) or

@@ -1,4 +1,5 @@
-//! `dcmrta replay`, `dcmrta ls` and `dcmrta clean`: looking at runs and what they left.
+//! `dcmrta replay`, `dcmrta ls`, `dcmrta watch` and `dcmrta clean`: looking at runs and what
+//! they left.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,6 +21,12 @@ pub fn replay(dir: PathBuf) -> anyhow::Result<ExitCode> {
 /// Lists this user's runs.
 pub fn ls() -> anyhow::Result<ExitCode> {
     print!("{}", crate::ls::table(&crate::ls::list()));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Serves the live view of a run until SIGINT or SIGTERM.
+pub fn watch(run_id: Option<String>, port: u16) -> anyhow::Result<ExitCode> {
+    crate::watch::watch(&crate::watch::WatchOptions { run_id, port })?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -50,6 +50,15 @@ pub enum Cmd {
     /// List this user's runs on this machine: id, world pid, live or stale, mode, robots,
     /// ticks so far, scenario.
     Ls,
+    /// Watch a live run in the browser: serves a page on 127.0.0.1 that draws the fleet from
+    /// the run's snapshots (the drawing of replay.html) until Ctrl-C.
+    Watch {
+        /// The run (`dcmrta ls`); default: the only live run of this user.
+        run_id: Option<String>,
+        /// Port on 127.0.0.1 (0: any free port; the address is printed).
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+    },
     /// Remove shared memory left by crashed runs (all runs without live processes, or one).
     Clean {
         /// Only this run.
@@ -88,6 +97,7 @@ pub fn dispatch(cmd: Cmd) -> anyhow::Result<ExitCode> {
         Cmd::Agent(a) => roles::agent(a),
         Cmd::Clean { run_id } => maintenance::clean(run_id),
         Cmd::Ls => maintenance::ls(),
+        Cmd::Watch { run_id, port } => maintenance::watch(run_id, port),
         Cmd::Replay { dir } => maintenance::replay(dir),
         Cmd::Train(a) => train::command(a),
         Cmd::Eval(a) => eval::command(a),

@@ -107,6 +107,11 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         scenario: f.name.clone(),
     })?;
     space.write_config_file()?;
+    // For viewers (`dcmrta watch`): the map, every task's points, the robots' radius; the
+    // trajectory log's header, as JSON.
+    let mode = f.sim.mode.to_string();
+    let view = crate::trajectory::header_of(&world, &mode, crate::trajectory::default_stride(n));
+    space.write_view(&serde_json::to_string(&view).expect("a log header is plain data"))?;
     // The map service: the origin fields of the window and of the tasks ahead, written before
     // they are released (the window and one more before the first tick, the rest while the
     // agents join).
