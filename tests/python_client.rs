@@ -1,6 +1,7 @@
-//! The Python client (`clients/python`) against a live run: the example watcher reads 100
-//! consecutive snapshots of a realtime run through the official iceoryx2 Python binding and sees
-//! the robots move.
+//! The Python client (`clients/python`) against a live run, through the official iceoryx2
+//! Python binding: the example watcher reads 100 consecutive snapshots of a realtime run and sees
+//! the robots move; the example brain drives one of ten robots of a lockstep run, delivers tasks
+//! of its own, and two such runs give the same `tasks.csv`.
 //!
 //! Needs a Python with `iceoryx2` (0.10) and `numpy`: `DCMRTA_PYTHON` names it (CI makes a
 //! virtual environment, `.ci/run`), else `python3` is tried. Without one the test says so and
@@ -8,6 +9,7 @@
 
 mod common;
 
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -27,9 +29,10 @@ fn python() -> Option<String> {
     ok.then_some(candidate)
 }
 
-#[test]
-fn the_python_watcher_reads_100_consecutive_snapshots_of_a_live_run() {
-    let Some(python) = python() else {
+/// The Python, or `None` after saying the test is skipped (a failure where CI requires one).
+fn python_or_skip() -> Option<String> {
+    let found = python();
+    if found.is_none() {
         assert!(
             std::env::var_os("DCMRTA_REQUIRE_PYTHON_CLIENT").is_none(),
             "DCMRTA_REQUIRE_PYTHON_CLIENT is set but no Python with iceoryx2 and numpy was found \
@@ -37,6 +40,13 @@ fn the_python_watcher_reads_100_consecutive_snapshots_of_a_live_run() {
             std::env::var("DCMRTA_PYTHON")
         );
         eprintln!("skipped: no Python with iceoryx2 and numpy (set DCMRTA_PYTHON)");
+    }
+    found
+}
+
+#[test]
+fn the_python_watcher_reads_100_consecutive_snapshots_of_a_live_run() {
+    let Some(python) = python_or_skip() else {
         return;
     };
     let dir = scratch("pyclient");
@@ -105,4 +115,89 @@ fn the_python_clients_episode_states_are_the_schemas() {
         E::Finished as u8
     );
     assert!(run_py.lines().any(|l| l == line), "run.py lacks `{line}`");
+}
+
+/// One lockstep episode of `scn` as run `run_id`: robots 0-8 are Rust agents, robot 9 is
+/// `clients/python/examples/brain.py`. Returns the results folder and the brain's JSON report.
+fn run_with_a_python_robot(python: &str, scn: &str, run_id: &str, out: &Path) -> serde_json::Value {
+    let mut world = spawn_world(scn, run_id, out);
+    let mut agents: Vec<_> = (0..9).map(|k| spawn_agent(scn, run_id, k)).collect();
+    let mut c = Command::new(python);
+    c.arg(repo("clients/python/examples/brain.py"))
+        .args([run_id, "9"])
+        .env("PYTHONDONTWRITEBYTECODE", "1");
+    let brain = run_watched(c, WATCHDOG);
+    let started = Instant::now();
+    for p in std::iter::once(&mut world).chain(agents.iter_mut()) {
+        while p.try_wait().unwrap().is_none() {
+            if started.elapsed() > WATCHDOG {
+                for q in std::iter::once(&mut world).chain(agents.iter_mut()) {
+                    let _ = q.kill();
+                }
+                panic!("watchdog: run {run_id} still running after {WATCHDOG:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let world_out = world.wait_with_output().unwrap();
+    assert_ok(&world_out, "world");
+    assert_ok(&brain, "python brain");
+    let stdout = String::from_utf8_lossy(&brain.stdout);
+    serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("the brain's JSON report")
+}
+
+#[test]
+fn a_python_brain_drives_one_of_ten_robots_and_lockstep_runs_repeat_exactly() {
+    let Some(python) = python_or_skip() else {
+        return;
+    };
+    let dir = scratch("pybrain");
+    let scn = dir.join("scenario.toml");
+    std::fs::write(
+        &scn,
+        format!(
+            "name = \"python-brain\"\nseed = 5\n[map]\npath = \"{}\"\n[robots]\ncount = 10\n\
+             [tasks]\ncount = 40\nwindow = 10\n[sim]\nmode = \"lockstep\"\nmax_time_s = 1200.0\n",
+            repo("maps/open_64.map").display()
+        ),
+    )
+    .unwrap();
+    let scn = scn.to_str().unwrap();
+    let mut tasks_csv = Vec::new();
+    for k in 0..2 {
+        let run_id = format!("pb{}-{k}", std::process::id());
+        let out = dir.join(format!("out{k}"));
+        let report = run_with_a_python_robot(&python, scn, &run_id, &out);
+        assert_eq!(report["stopped"], "finished", "{report}");
+        let s = summary(&out);
+        assert_eq!(s["tasks_delivered"], 40, "every task delivered: {s}");
+        assert_eq!(s["tasks_lost"], 0, "{s}");
+        let violations: u64 = s["violations"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(violations, 0, "the Python robot keeps the rules: {s}");
+        let csv = std::fs::read_to_string(out.join("tasks.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let (robot, delivery) = (
+            header.iter().position(|h| *h == "robot").unwrap(),
+            header.iter().position(|h| *h == "delivery_s").unwrap(),
+        );
+        let by_python = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|r| r[robot] == "9" && !r[delivery].is_empty())
+            .count();
+        assert!(by_python > 0, "the Python robot delivered none:\n{csv}");
+        assert_eq!(report["delivered"], by_python, "{report}");
+        assert_eq!(shm_files_of(&run_id), Vec::<std::path::PathBuf>::new());
+        tasks_csv.push(csv);
+    }
+    assert_eq!(
+        tasks_csv[0], tasks_csv[1],
+        "two lockstep runs with the Python robot differ"
+    );
 }

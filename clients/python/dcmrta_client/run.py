@@ -53,6 +53,8 @@ class Snapshot:
         self.time_s = float(header.time_s)
         self.episode = int(header.episode)
         self.n_bodies = int(header.n_bodies)
+        self.scenario_digest = int(header.scenario_digest)
+        self.world_pid = int(header.world_pid)
         self.tasks = [header.tasks[i] for i in range(int(header.n_tasks))]
         self.bodies = bodies
         self.positions = np.stack([bodies["position"][:, 0], bodies["position"][:, 1]], axis=1)
