@@ -128,15 +128,10 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
             defaults.robots.radius_m, defaults.map.cell_size_m
         ));
     }
-    if let Some(d) = &problem.delay_config {
-        let num = |v: Option<f64>| v.map_or("?".to_string(), |v| v.to_string());
-        notes.push(format!(
-            "delayConfig is not reproduced: LoRR pauses a robot for {}-{} steps with probability {} a step; robots here never pause (kill or stop agents to test delays: docs/performance.md)",
-            num(d.min_delay),
-            num(d.max_delay),
-            num(d.p_delay)
-        ));
-    }
+    let delays = match &problem.delay_config {
+        Some(d) => delays_section(d, &defaults, &mut notes)?,
+        None => String::new(),
+    };
     let mut pairs = problem.pickup_delivery(opts.single);
     let problem_tasks = problem.tasks.len();
     if problem.single_location_tasks() {
@@ -261,7 +256,7 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
          count = {count}\n\
          # ceil(numTasksReveal x teamSize) = {revealed}, clamped to 1..=64\n\
          window = {window}\n\
-         file = {file}\n",
+         file = {file}\n{delays}",
         problem = problem.path.display(),
         name = toml_string(&stem),
         map = toml_string(&map_ref.to_string_lossy()),
@@ -286,6 +281,67 @@ pub fn lorr(opts: &LorrImport) -> Result<LorrReport> {
         window,
         notes,
     })
+}
+
+/// The `[delays]` table for LoRR's `delayConfig` `d` (empty when its robots never pause), and
+/// a note of how it maps. A kit step is one cell at top speed (`cell_size / max_speed`
+/// seconds), so a per-step probability `p` becomes the rate `-ln(1 - p)` per step and pause
+/// lengths in steps become seconds. Refuses what it cannot map, naming the key.
+fn delays_section(
+    d: &scenario::import::lorr::DelayConfig,
+    defaults: &scenario::ScenarioFile,
+    notes: &mut Vec<String>,
+) -> Result<String> {
+    let Some(p) = d.p_delay else {
+        bail!("delayConfig.pDelay is missing: cannot tell how often robots pause");
+    };
+    if !(0.0..1.0).contains(&p) {
+        bail!("delayConfig.pDelay = {p}: must be a probability in 0..1");
+    }
+    if p == 0.0 {
+        notes.push("delayConfig.pDelay = 0: robots never pause".into());
+        return Ok(String::new());
+    }
+    let (Some(lo), Some(hi)) = (d.min_delay, d.max_delay) else {
+        bail!("delayConfig.minDelay and maxDelay are needed when pDelay > 0");
+    };
+    if !(lo >= 0.0 && hi >= lo && hi > 0.0) {
+        bail!(
+            "delayConfig: minDelay = {lo}, maxDelay = {hi}: need 0 <= minDelay <= maxDelay, maxDelay > 0"
+        );
+    }
+    let events = d.event_model.as_deref().unwrap_or("bernoulli");
+    let per_robot = match events {
+        "bernoulli" => "each robot each step",
+        "poisson" => "the same mean rate per robot as LoRR's fleet-wide Poisson stream",
+        other => bail!("delayConfig.eventModel = {other:?}: expected \"bernoulli\" or \"poisson\""),
+    };
+    let duration = d.duration_model.as_deref().unwrap_or("uniform");
+    let shape = match duration {
+        "uniform" => String::new(),
+        "gaussian" => format!(
+            "duration = \"gaussian\"\nmean_ratio = {}\nstd_ratio = {}\n",
+            d.gauss_mean_ratio.unwrap_or(0.5),
+            d.gauss_std_ratio.unwrap_or(0.22)
+        ),
+        other => {
+            bail!("delayConfig.durationModel = {other:?}: expected \"uniform\" or \"gaussian\"")
+        }
+    };
+    let step_s = (defaults.map.cell_size_m / defaults.robots.max_speed_mps) as f64;
+    let rate = -(1.0 - p).ln() / step_s;
+    notes.push(format!(
+        "delayConfig mapped to [delays]: a robot pauses with probability {p} a kit step ({per_robot}; a step is {step_s} s here, one cell at top speed: {rate:.6} pauses/s) for {lo}-{hi} steps ({}-{} s, {duration})",
+        lo * step_s,
+        hi * step_s
+    ));
+    Ok(format!(
+        "\n[delays]\n# LoRR delayConfig: pDelay {p} per step, {lo}-{hi} steps, {events} events, {duration} lengths;\n\
+         # one kit step = {step_s} s (docs/interop.md).\n\
+         rate_per_s = {rate}\nmin_s = {}\nmax_s = {}\n{shape}",
+        lo * step_s,
+        hi * step_s
+    ))
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {

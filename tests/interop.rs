@@ -231,7 +231,7 @@ fn lorr_random_starts_replace_a_missing_agent_file_reproducibly() {
 }
 
 #[test]
-fn lorr_import_notes_count_what_was_kept_and_name_what_is_not_reproduced() {
+fn lorr_import_notes_count_what_was_kept_and_map_delays_or_refuse_them_by_name() {
     // The multi-errand task is the second: keeping one task drops no errand.
     let dir = scratch("lorrnotes");
     let p = lorr_problem(&dir, "3\n23,42\n33,36,6\n24\n");
@@ -243,7 +243,7 @@ fn lorr_import_notes_count_what_was_kept_and_name_what_is_not_reproduced() {
         stdout.contains("1 intermediate errands dropped"),
         "{stdout}"
     );
-    // The 2026 format's agentSize and delayConfig are named, not silently ignored.
+    // The 2026 format: agentSize is named as not used; delayConfig becomes [delays].
     let json = std::fs::read_to_string(&p).unwrap().replace(
         "\"numTasksReveal\": 1.5,",
         "\"numTasksReveal\": 1.5, \"agentSize\": 1.0, \"delayConfig\": {\"seed\": 0, \"minDelay\": 10, \"maxDelay\": 30, \"pDelay\": 0.01},",
@@ -255,9 +255,39 @@ fn lorr_import_notes_count_what_was_kept_and_name_what_is_not_reproduced() {
         "{stdout}"
     );
     assert!(
-        stdout.contains("delayConfig is not reproduced: LoRR pauses a robot for 10-30 steps with probability 0.01"),
+        stdout.contains(
+            "delayConfig mapped to [delays]: a robot pauses with probability 0.01 a kit step"
+        ),
         "{stdout}"
     );
+    assert!(
+        stdout.contains("for 10-30 steps (5-15 s, uniform)"),
+        "{stdout}"
+    );
+    // The scenario it wrote pauses robots at that rate and length, and runs.
+    let delays = Scenario::load(&dir.join("c.toml"), &Overrides::default())
+        .unwrap()
+        .file
+        .delays;
+    assert!(
+        (delays.rate_per_s - -(0.99f64.ln()) / 0.5).abs() < 1e-12,
+        "{delays:?}"
+    );
+    assert_eq!((delays.min_s, delays.max_s), (5.0, 15.0));
+    // What cannot be mapped is refused by name.
+    let bad = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("\"pDelay\": 0.01", "\"pDelay\": 1.5");
+    std::fs::write(&p, bad).unwrap();
+    let mut c = dcmrta();
+    c.args(["import", "lorr"])
+        .arg(&p)
+        .arg("--out")
+        .arg(dir.join("d.toml"));
+    let o = run_watched(c, Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("delayConfig.pDelay = 1.5"), "{err}");
 }
 
 #[test]

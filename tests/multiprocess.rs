@@ -53,6 +53,15 @@ fn lockstep_run_matches_sim_exactly_in_grid_navigation() {
     run_matches_sim("tests/data/grid/door.toml", "equiv-grid", &[]);
 }
 
+#[test]
+fn lockstep_run_with_pausing_robots_pauses_them_as_sim_does() {
+    let run = run_matches_sim("tests/data/delays.toml", "equiv-delays", &[]);
+    let s = summary(&run);
+    assert!(s["pauses"].as_u64().unwrap() > 0, "{s}");
+    assert!(s["paused_robot_s"].as_f64().unwrap() > 0.0, "{s}");
+    assert_eq!(s["tasks_delivered"], s["tasks_total"], "{s}");
+}
+
 /// `dcmrta run --mode lockstep` of `scenario` (with `extra` arguments) writes what
 /// `dcmrta sim` writes; returns the run's output folder.
 fn run_matches_sim(scenario: &str, name: &str, extra: &[&str]) -> std::path::PathBuf {
@@ -82,6 +91,8 @@ fn run_matches_sim(scenario: &str, name: &str, extra: &[&str]) -> std::path::Pat
         "pickup_delay_s",
         "collisions_agent_agent",
         "tasks_delivered",
+        "pauses",
+        "paused_robot_s",
     ] {
         assert_eq!(s[key], r[key], "{key}");
     }

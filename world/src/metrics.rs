@@ -106,6 +106,10 @@ pub struct Metrics {
     pub max_stall_s: f64,
     /// Robot-seconds busy robots spent slower than [`STALL_SPEED_MPS`], summed over robots.
     pub stalled_robot_s: f64,
+    /// Pauses robots started on their own (`[delays]`).
+    pub pauses: u64,
+    /// Robot-seconds robots stood paused (`[delays]`).
+    pub paused_robot_s: f64,
 }
 
 impl Default for Metrics {
@@ -124,6 +128,8 @@ impl Default for Metrics {
             decisions: 0,
             max_stall_s: 0.0,
             stalled_robot_s: 0.0,
+            pauses: 0,
+            paused_robot_s: 0.0,
         }
     }
 }

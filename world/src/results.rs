@@ -97,6 +97,14 @@ pub struct Summary {
     /// summaries written before it existed.
     #[serde(default)]
     pub stalled_robot_s: f64,
+    /// Pauses robots started on their own (`[delays]`; 0 when off). Absent (0) in summaries
+    /// written before it existed.
+    #[serde(default)]
+    pub pauses: u64,
+    /// Robot-seconds robots stood paused (`[delays]`). Absent (0) in summaries written before
+    /// it existed.
+    #[serde(default)]
+    pub paused_robot_s: f64,
     /// Agent answers that missed their deadline.
     pub deadline_misses: u64,
     /// Realtime ticks skipped after the world was stalled. Absent (0) in summaries written
@@ -161,6 +169,8 @@ impl Summary {
             max_obstacle_penetration_m: m.max_obstacle_penetration_m,
             max_stall_s: m.max_stall_s,
             stalled_robot_s: m.stalled_robot_s,
+            pauses: m.pauses,
+            paused_robot_s: m.paused_robot_s,
             deadline_misses: m.deadline_misses,
             ticks_skipped: m.ticks_skipped,
             violations: Violation::ALL
@@ -219,8 +229,17 @@ impl Summary {
         );
         let _ = writeln!(
             s,
-            "  flow      longest stall {:.1} s, {:.1} stalled robot-s (busy robots below 0.05 m/s)",
-            self.max_stall_s, self.stalled_robot_s
+            "  flow      longest stall {:.1} s, {:.1} stalled robot-s (busy robots below 0.05 m/s){}",
+            self.max_stall_s,
+            self.stalled_robot_s,
+            if self.pauses > 0 {
+                format!(
+                    "; {} pauses ([delays]), {:.1} paused robot-s",
+                    self.pauses, self.paused_robot_s
+                )
+            } else {
+                String::new()
+            }
         );
         let violations: u64 = self.violations.values().sum();
         let _ = write!(

@@ -174,6 +174,33 @@ pub(super) fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> 
             ),
         ));
     }
+    within(
+        "delays.rate_per_s",
+        f.delays.rate_per_s,
+        0.0,
+        1000.0,
+        " per s",
+    )?;
+    within("delays.min_s", f.delays.min_s, 0.0, 3600.0, " s")?;
+    within(
+        "delays.max_s",
+        f.delays.max_s,
+        f.delays.min_s,
+        3600.0,
+        " s (and >= delays.min_s)",
+    )?;
+    within("delays.mean_ratio", f.delays.mean_ratio, 0.0, 1.0, "")?;
+    within("delays.std_ratio", f.delays.std_ratio, 0.0, 100.0, "")?;
+    if f.delays.enabled() && f.delays.max_s <= 0.0 {
+        return Err(invalid(
+            path,
+            "delays.max_s",
+            format!(
+                "must be > 0 when delays.rate_per_s is {} (pauses of no length)",
+                f.delays.rate_per_s
+            ),
+        ));
+    }
     if f.tasks.generator == Generator::Hotspots
         && f.tasks.hotspots.is_empty()
         && f.tasks.file.as_os_str().is_empty()

@@ -30,6 +30,8 @@ pub struct ScenarioFile {
     pub policy: PolicySection,
     /// What happens when a robot fails.
     pub failure: FailureSection,
+    /// Robots that pause on their own (LoRR 2026's execution delays).
+    pub delays: DelaysSection,
 }
 
 /// `[map]`.
@@ -239,6 +241,62 @@ pub struct FailureSection {
     pub dead_body: DeadBody,
 }
 
+/// `[delays]`: robots that stop on their own for a while, as the League of Robot Runners 2026
+/// delays its agents (`delayConfig`). Every tick each active robot that is not paused starts a
+/// pause with probability `1 - exp(-rate_per_s * dt)`; the pause's length is drawn from
+/// `min_s..=max_s` (`duration`), and while it lasts the world holds the robot still whatever its
+/// agent commands. Draws come from the episode's seed on a stream of their own, in robot order,
+/// so lockstep `run` and `sim` pause the same robots at the same ticks. Off by default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DelaysSection {
+    /// Pauses a robot starts per second of simulated time (a Poisson rate); >= 0, 0 = off.
+    pub rate_per_s: f64,
+    /// Shortest pause; seconds, >= 0.
+    pub min_s: f64,
+    /// Longest pause; seconds, >= `min_s` (> 0 when `rate_per_s` > 0), at most 3600.
+    pub max_s: f64,
+    /// How a pause's length is drawn: `uniform` over `min_s..=max_s`, or `gaussian` (LoRR's
+    /// `durationModel`).
+    pub duration: PauseDuration,
+    /// `gaussian`: the mean, as a fraction of the way from `min_s` to `max_s`; 0..=1.
+    pub mean_ratio: f64,
+    /// `gaussian`: the standard deviation, as a fraction of `max_s - min_s`; >= 0. Draws are
+    /// clamped to `min_s..=max_s`.
+    pub std_ratio: f64,
+}
+
+/// How a pause's length is drawn (`[delays] duration`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PauseDuration {
+    /// Uniform over `min_s..=max_s`.
+    Uniform,
+    /// Normal around `min_s + mean_ratio * (max_s - min_s)` with standard deviation
+    /// `std_ratio * (max_s - min_s)`, clamped to `min_s..=max_s`.
+    Gaussian,
+}
+
+impl DelaysSection {
+    /// Whether robots pause at all.
+    pub fn enabled(&self) -> bool {
+        self.rate_per_s > 0.0
+    }
+}
+
+impl Default for DelaysSection {
+    fn default() -> Self {
+        Self {
+            rate_per_s: 0.0,
+            min_s: 0.0,
+            max_s: 0.0,
+            duration: PauseDuration::Uniform,
+            mean_ratio: 0.5,
+            std_ratio: 0.22,
+        }
+    }
+}
+
 impl Default for ScenarioFile {
     fn default() -> Self {
         Self {
@@ -252,6 +310,7 @@ impl Default for ScenarioFile {
             tasks: TasksSection::default(),
             policy: PolicySection::default(),
             failure: FailureSection::default(),
+            delays: DelaysSection::default(),
         }
     }
 }

@@ -177,3 +177,34 @@ fn a_weights_override_is_what_the_policy_check_sees() {
         "{e}"
     );
 }
+
+#[test]
+fn delays_out_of_range_are_refused_by_name() {
+    for (key, text) in [
+        (
+            "delays.rate_per_s",
+            "[delays]\nrate_per_s = -1.0\nmax_s = 1.0\n",
+        ),
+        (
+            "delays.max_s",
+            "[delays]\nrate_per_s = 0.1\nmin_s = 2.0\nmax_s = 1.0\n",
+        ),
+        ("delays.max_s", "[delays]\nrate_per_s = 0.1\n"),
+        ("delays.min_s", "[delays]\nmin_s = nan\n"),
+    ] {
+        let e = load(&format!("[map]\npath = \"../maps/tight_64.map\"\n{text}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{text}: {e}");
+    }
+    let on = load("[map]\npath = \"../maps/tight_64.map\"\n[delays]\nrate_per_s = 0.1\nmin_s = 1.0\nmax_s = 5.0\n")
+        .unwrap();
+    assert!(on.file.delays.enabled());
+    assert!(
+        !load("[map]\npath = \"../maps/tight_64.map\"\n")
+            .unwrap()
+            .file
+            .delays
+            .enabled()
+    );
+}

@@ -38,12 +38,12 @@ struct ProblemJson {
     /// 2026 format: the robots' size in cells (the import keeps the scenario's radius).
     #[serde(default)]
     agent_size: Option<f64>,
-    /// 2026 format: random pauses of the robots (not reproduced).
+    /// 2026 format: random pauses of the robots (mapped to `[delays]`).
     #[serde(default)]
     delay_config: Option<DelayConfig>,
 }
 
-/// The 2026 format's `delayConfig`, as far as the import reports it.
+/// The 2026 format's `delayConfig` (the import maps it to the scenario's `[delays]`).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(rename_all = "camelCase")]
 pub struct DelayConfig {
@@ -56,6 +56,19 @@ pub struct DelayConfig {
     /// Longest pause; steps.
     #[serde(default)]
     pub max_delay: Option<f64>,
+    /// `bernoulli` (each agent, each step, with `pDelay`) or `poisson` (a fleet-wide rate of
+    /// `teamSize * pDelay` per step).
+    #[serde(default)]
+    pub event_model: Option<String>,
+    /// `uniform` or `gaussian` pause lengths.
+    #[serde(default)]
+    pub duration_model: Option<String>,
+    /// `gaussian`: the mean's place in `[minDelay, maxDelay]`.
+    #[serde(default)]
+    pub gauss_mean_ratio: Option<f64>,
+    /// `gaussian`: the standard deviation as a fraction of `maxDelay - minDelay`.
+    #[serde(default)]
+    pub gauss_std_ratio: Option<f64>,
 }
 
 fn one() -> f64 {

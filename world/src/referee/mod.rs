@@ -7,12 +7,14 @@
 //! refills the open window and records metrics → [`World::write_snapshot`] publishes the result.
 //! Intent (the commanded velocity) and outcome (the integrated one) are kept apart.
 
+mod delays;
 mod slot;
 mod spawn;
 mod step;
 #[cfg(test)]
 mod tests;
 
+pub use delays::{DELAY_STREAM, Delays};
 pub use slot::{GridIntent, RobotSlot};
 pub use spawn::{NoRoom, SPAWN_STREAM};
 
@@ -91,6 +93,8 @@ pub struct World {
     last_contacts: ContactReport,
     reachable: Vec<Cell>,
     tick: u64,
+    /// Robots pausing on their own (`[delays]`); `None` when off.
+    delays: Option<Delays>,
 }
 
 impl World {
@@ -125,6 +129,7 @@ impl World {
                 dead_pid: 0,
                 spawn: p,
                 stall_s: 0.0,
+                pause_s: 0.0,
             })
             .collect::<Vec<_>>();
         let specs = match &scenario.task_list {
@@ -144,6 +149,7 @@ impl World {
             last_contacts: ContactReport::default(),
             reachable,
             tick: 0,
+            delays: Delays::new(&f.delays, f.seed, f.sim.dt_s),
         })
     }
 

@@ -62,4 +62,7 @@ pub struct RobotSlot {
     /// How long the robot has been busy (driving to a pickup or carrying) and slower than
     /// [`crate::metrics::STALL_SPEED_MPS`] without a break; seconds, 0 otherwise.
     pub stall_s: f64,
+    /// What is left of the robot's current pause (`[delays]`): while > 0 the world holds it
+    /// still; seconds.
+    pub pause_s: f64,
 }

@@ -122,9 +122,16 @@ impl World {
             }
         }
 
-        // 3. Integrate; a busy robot slower than the stall speed extends its stall.
+        // 3. Pauses (`[delays]`), then integrate; a busy robot slower than the stall speed
+        // extends its stall.
+        if let Some(delays) = self.delays.as_mut() {
+            self.metrics.pauses += delays.tick(&mut self.robots, dt);
+        }
         for slot in &mut self.robots {
-            if slot.status.is_active() {
+            if slot.pause_s > 0.0 {
+                slot.velocity = Vec2::ZERO;
+                self.metrics.paused_robot_s += dt as f64;
+            } else if slot.status.is_active() {
                 slot.velocity = slot.command;
                 slot.position += slot.velocity * dt;
             } else {

@@ -116,3 +116,81 @@ fn the_command_watchdog_brakes_a_silent_robot_after_its_timeout_and_flags_it_sta
     w.step();
     assert!(!w.robots()[0].stale);
 }
+
+/// Two robots commanded at 0.5 m/s along +x for `ticks` ticks with `[delays]` `d`: the world,
+/// and each robot's positions tick by tick.
+fn drive_with_delays(
+    d: scenario::DelaysSection,
+    seed: u64,
+    ticks: usize,
+) -> (World, Vec<[f32; 2]>) {
+    let mut w = world_of_two();
+    w.scenario.file.delays = d;
+    w.delays = Delays::new(&w.scenario.file.delays, seed, w.scenario.file.sim.dt_s);
+    let mut xs = Vec::new();
+    for _ in 0..ticks {
+        let tick = w.tick();
+        for (id, pid) in [(0, 4000), (1, 4001)] {
+            let a = AgentState {
+                cmd_velocity: [0.5, 0.0],
+                ..answer(id, pid, tick)
+            };
+            assert_eq!(w.receive(&a), Receipt::Accepted);
+        }
+        w.step();
+        xs.push([w.robots()[0].position.x, w.robots()[1].position.x]);
+    }
+    (w, xs)
+}
+
+#[test]
+fn paused_robots_stand_still_whatever_they_command_and_the_same_seed_pauses_the_same() {
+    let d = scenario::DelaysSection {
+        rate_per_s: 0.5,
+        min_s: 1.0,
+        max_s: 2.0,
+        ..Default::default()
+    };
+    let dt = 0.25;
+    let (w, xs) = drive_with_delays(d.clone(), 7, 200);
+    let m = w.metrics();
+    assert!(m.pauses > 0, "{m:?}");
+    // Each pause lasts 1-2 s and nothing else stops the robots: every tick a robot did not
+    // move is a paused one, and the paused time is what the pauses add up to.
+    let still: usize = (1..xs.len())
+        .map(|k| (0..2).filter(|&r| xs[k][r] == xs[k - 1][r]).count())
+        .sum();
+    assert!(still > 0);
+    assert!(
+        (m.paused_robot_s - still as f64 * dt).abs() < 1.5 * dt,
+        "{m:?}, still {still}"
+    );
+    assert!(
+        m.paused_robot_s >= m.pauses as f64 * (1.0 - dt) - 2.0 * 2.0,
+        "{m:?}"
+    );
+    assert!(m.paused_robot_s <= m.pauses as f64 * (2.0 + dt), "{m:?}");
+    // Reproducible from the seed; another seed pauses differently; off means never.
+    assert_eq!(drive_with_delays(d.clone(), 7, 200).1, xs);
+    assert_ne!(drive_with_delays(d, 8, 200).1, xs);
+    let (w, _) = drive_with_delays(scenario::DelaysSection::default(), 7, 200);
+    assert_eq!((w.metrics().pauses, w.metrics().paused_robot_s), (0, 0.0));
+}
+
+#[test]
+fn gaussian_pause_lengths_centre_on_their_mean_ratio_within_the_bounds() {
+    let d = scenario::DelaysSection {
+        rate_per_s: 1.0,
+        min_s: 2.0,
+        max_s: 10.0,
+        duration: scenario::PauseDuration::Gaussian,
+        mean_ratio: 0.25,
+        std_ratio: 0.1,
+    };
+    let mut delays = Delays::new(&d, 3, 0.25).unwrap();
+    let lengths: Vec<f64> = (0..4000).map(|_| delays.length()).collect();
+    assert!(lengths.iter().all(|l| (2.0..=10.0).contains(l)));
+    let mean = lengths.iter().sum::<f64>() / lengths.len() as f64;
+    // Mean 2 + 0.25 * 8 = 4, sd 0.8: the sample mean of 4000 is within 0.1 of it.
+    assert!((mean - 4.0).abs() < 0.1, "mean {mean}");
+}
