@@ -1,8 +1,9 @@
 //! Grid navigation (`navigation.mode = "grid"`) on small narrow maps written for these tests
 //! (`tests/data/grid/`): a door crossed both ways, a dead end whose end is the delivery point
 //! with idle robots parked in it, a forked pocket full of idle robots where every task
-//! delivers, a swap through a 1-cell corridor. Every episode must deliver
-//! every task with zero robot-robot contacts and no long stall.
+//! delivers, a swap through a 1-cell corridor, the door again with robots that pause on their own
+//! (`[delays]`). Every episode must deliver every task with zero robot-robot contacts and no long
+//! stall.
 
 mod common;
 
@@ -49,6 +50,16 @@ fn carriers_deliver_into_a_branched_pocket_full_of_idle_robots() {
     // out toward the carriers (an idle robot that a carrier wants to push deeper steps out
     // instead, `grid::make_way_out`), or every carrier waits at its mouth forever.
     assert_flows(&sim("branch"), 4);
+}
+
+#[test]
+fn robots_that_pause_on_their_own_are_neither_run_into_nor_jam_the_door() {
+    // door.toml with [delays]: a robot starts a pause of 0.5-3 s about every 10 s. A paused
+    // robot does not carry out the move the protocol gave it, so the others must see it as an
+    // obstacle over every cell it touches and their safety layer must stop them short of it.
+    let s = sim("door-delays");
+    assert!(s["pauses"].as_u64().unwrap() > 10, "{s}");
+    assert_flows(&s, 30);
 }
 
 #[test]

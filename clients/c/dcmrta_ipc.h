@@ -19,6 +19,7 @@
 #define DCMRTA_NO_ROBOT 0xffffffffu
 #define DCMRTA_NO_CELL 0xffffffffu
 #define DCMRTA_BODY_STALE 1u
+#define DCMRTA_BODY_PAUSED 2u
 
 /* iceoryx2 type name "dcmrta::AgentState::v6" */
 struct dcmrta_agent_state {

@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::mem::{offset_of, size_of};
 
 use crate::{
-    AgentState, BODY_STALE, Body, GridIndex, MAX_GRID_CELLS, MAX_OPEN_TASKS, MAX_ROBOTS, NO_CELL,
-    NO_ROBOT, NO_TASK, SCHEMA_VERSION, SnapshotHeader, TaskEntry,
+    AgentState, BODY_PAUSED, BODY_STALE, Body, GridIndex, MAX_GRID_CELLS, MAX_OPEN_TASKS,
+    MAX_ROBOTS, NO_CELL, NO_ROBOT, NO_TASK, SCHEMA_VERSION, SnapshotHeader, TaskEntry,
 };
 
 /// One field: its name, C type, array length (1 for a scalar) and offset.
@@ -130,6 +130,7 @@ pub fn c_header() -> String {
 #define DCMRTA_NO_ROBOT {NO_ROBOT:#010x}u
 #define DCMRTA_NO_CELL {NO_CELL:#010x}u
 #define DCMRTA_BODY_STALE {BODY_STALE}u
+#define DCMRTA_BODY_PAUSED {BODY_PAUSED}u
 "
     );
     for s in structs() {
@@ -208,6 +209,7 @@ NO_TASK = {NO_TASK:#010x}
 NO_ROBOT = {NO_ROBOT:#010x}
 NO_CELL = {NO_CELL:#010x}
 BODY_STALE = {BODY_STALE}
+BODY_PAUSED = {BODY_PAUSED}
 "
     );
     for s in structs() {

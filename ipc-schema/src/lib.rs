@@ -53,6 +53,9 @@ pub const NO_ROBOT: u32 = u32::MAX;
 /// its own (the last command, or braking once `sim.command_timeout_s` passed) and what the robot
 /// last published of its intent is stale.
 pub const BODY_STALE: u8 = 1;
+/// [`Body::flags`]: the robot is paused (`[delays]` of the scenario): the world holds it still
+/// whatever its agent commands, so what it published of its intent is not being carried out.
+pub const BODY_PAUSED: u8 = 2;
 
 /// "No cell" in map-cell fields (a robot that is not on the grid protocol).
 pub const NO_CELL: u32 = u32::MAX;
@@ -213,7 +216,7 @@ pub struct Body {
     pub id: u32,
     /// [`BodyStatus`] booked by the world.
     pub status: u8,
-    /// Bits the world sets: [`BODY_STALE`].
+    /// Bits the world sets: [`BODY_STALE`], [`BODY_PAUSED`].
     pub flags: u8,
     /// Reserved, zero.
     pub reserved: [u8; 2],

@@ -53,7 +53,12 @@ impl World {
             *b = Body {
                 id: id as u32,
                 status: r.status as u8,
-                flags: if r.stale { ipc_schema::BODY_STALE } else { 0 },
+                flags: if r.stale { ipc_schema::BODY_STALE } else { 0 }
+                    | if r.pause_s > 0.0 {
+                        ipc_schema::BODY_PAUSED
+                    } else {
+                        0
+                    },
                 reserved: [0; 2],
                 position: r.position.into(),
                 velocity: r.velocity.into(),

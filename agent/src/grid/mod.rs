@@ -33,7 +33,7 @@ mod step_cache;
 
 use allocator::rng::mix;
 use glam::Vec2;
-use ipc_schema::{BODY_STALE, Body, NO_CELL, WorldSnapshot};
+use ipc_schema::{BODY_PAUSED, BODY_STALE, Body, BodyStatus, NO_CELL, WorldSnapshot};
 
 pub use fields::{CellField, FieldCache, SharedCellField};
 pub use graph::{CellGraph, MOVES, Move, pack_moves, unpack_moves};
@@ -132,7 +132,7 @@ impl GridNav {
                 // is clear, else stop where we are.
                 if hold != NO_CELL && someone_at(graph, snap, me.id, hold) {
                     match graph.cell_at(pos) {
-                        Some(c) if c != hold && !someone_at(graph, snap, me.id, c) => c,
+                        Some(c) if c != hold && clear_to_back_into(graph, snap, me.id, c) => c,
                         _ => {
                             stop = true;
                             hold
@@ -239,7 +239,7 @@ fn make_way_out(
             return;
         };
         let wants_in = b.nav_priority > 0
-            && b.flags & BODY_STALE == 0
+            && b.flags & (BODY_STALE | BODY_PAUSED) == 0
             && graph.step(b.hold_cell, unpack_moves(b.moves)[0]) == Some(cell)
             && graph.is_dead_end(b.hold_cell, cell);
         if wants_in {
@@ -273,6 +273,26 @@ fn someone_at(graph: &CellGraph, snap: &WorldSnapshot, me: u32, cell: u32) -> bo
                 .is_some_and(|b| Vec2::from(b.position).distance(c) <= r);
     });
     found
+}
+
+/// Whether a robot may turn back into `cell`: no other body's disc reaches into it and no other
+/// active robot holds it (a follower granted the cell we are leaving drives into it now).
+fn clear_to_back_into(graph: &CellGraph, snap: &WorldSnapshot, me: u32, cell: u32) -> bool {
+    let c = graph.center(cell);
+    let half = 0.5 * graph.cell_size();
+    let bodies = snap.bodies();
+    let mut clear = true;
+    snap.for_each_near(c.into(), graph.cell_size(), |id| {
+        let Some(b) = bodies.get(id as usize).filter(|b| b.id != me) else {
+            return;
+        };
+        let d = (Vec2::from(b.position) - c).abs();
+        let overlaps = d.x < half + b.radius && d.y < half + b.radius;
+        let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
+        let entering = active && b.hold_cell == cell;
+        clear &= !(overlaps || entering);
+    });
+    clear
 }
 
 #[cfg(test)]
@@ -397,5 +417,32 @@ mod tests {
                 "round {round}: most robots are movers"
             );
         }
+    }
+
+    #[test]
+    fn a_paused_robot_across_a_cell_edge_takes_both_cells_from_the_movers() {
+        // One row of cells: robot 0 settled on cell 1 wants +x into cell 2; robot 1 paused on the
+        // edge between cells 2 and 3 (its centre in cell 3, its disc over cell 2 as well).
+        let map = GridMap::from_rows(&["........"], 0.5).unwrap();
+        let graph = CellGraph::new(&map);
+        let size = Vec2::new(4.0, 0.5);
+        let mut order = Move::ALL;
+        order.swap(0, 1); // +x first, then stay, ...
+        let plus_x = pack_moves(&order);
+        let robots = [
+            (0, graph.center(1), 1, plus_x, 5),
+            (1, Vec2::new(1.5, 0.25), 3, plus_x, 5),
+        ];
+        let next = |paused: bool| {
+            let mut snap = snapshot(&robots, 2.0, size);
+            if paused {
+                snap.bodies[1].flags = ipc_schema::BODY_PAUSED;
+            }
+            StepCache::default().next_cell(&graph, &snap.view(), 0, 1)
+        };
+        // In transit as granted (not paused) it only holds cell 3: robot 0 may follow into 2.
+        assert_eq!(next(false), Some(2));
+        // Paused, it stands over cell 2 too: robot 0 stays.
+        assert_ne!(next(true), Some(2));
     }
 }

@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 
 use allocator::rng::mix;
 use glam::Vec2;
-use ipc_schema::{BODY_STALE, BodyStatus, WorldSnapshot};
+use ipc_schema::{BODY_PAUSED, BODY_STALE, BodyStatus, WorldSnapshot};
 
 use super::graph::{CellGraph, unpack_moves};
 use super::ids::{CellSet, IdMap, IdSet};
@@ -107,9 +107,9 @@ impl Solved {
                 }
                 let active = BodyStatus::from_u8(b.status).is_some_and(|s| s.is_active());
                 // A robot whose agent missed its answer did not publish an intent for this
-                // step.
+                // step; a paused one will not carry out what it published.
                 let settled = active
-                    && b.flags & BODY_STALE == 0
+                    && b.flags & (BODY_STALE | BODY_PAUSED) == 0
                     && graph.is_free(b.hold_cell)
                     && p.distance(graph.center(b.hold_cell)) <= settle
                     && self.on[b.hold_cell as usize] == 0;
@@ -127,7 +127,20 @@ impl Solved {
                     }
                 } else {
                     let blocked = Arc::make_mut(&mut self.blocked);
-                    blocked.extend(graph.cell_at(p));
+                    if active && b.flags & (BODY_STALE | BODY_PAUSED) == 0 {
+                        // In transit as the protocol granted: its cell and the one it drives to.
+                        blocked.extend(graph.cell_at(p));
+                    } else {
+                        // Not carrying out an intent (paused, late, failed, not joined): it may
+                        // stand anywhere, across a cell edge too, so every cell its disc
+                        // touches is taken (the disc is less than a cell wide on the grid).
+                        let r = b.radius.clamp(0.0, graph.cell_size());
+                        for dx in [-r, 0.0, r] {
+                            for dy in [-r, 0.0, r] {
+                                blocked.extend(graph.cell_at(p + Vec2::new(dx, dy)));
+                            }
+                        }
+                    }
                     if active && graph.is_free(b.hold_cell) {
                         blocked.insert(b.hold_cell);
                     }

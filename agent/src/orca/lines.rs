@@ -103,8 +103,10 @@ pub fn agent_line(
         let unit_w = if w_length > RVO_EPSILON {
             w / w_length
         } else {
-            // Coincident with equal velocities: no geometric direction; use the fallback.
-            fallback
+            // The relative velocity would close the gap exactly in this step (w = 0): push
+            // apart, away from the other disc; coincident discs have no such direction, so the
+            // fallback.
+            (-relative_position).try_normalize().unwrap_or(fallback)
         };
         direction = Vec2::new(unit_w.y, -unit_w.x);
         u = (combined_radius * inv_time_step - w_length) * unit_w;
@@ -399,6 +401,27 @@ mod tests {
         let needed = line.violation(Vec2::ZERO);
         assert!((needed - 0.2).abs() < 1e-5, "{needed}");
         assert!(line.violation(Vec2::new(-0.2, 0.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn closing_the_gap_exactly_in_one_step_pushes_apart_not_along_the_fallback() {
+        // Overlapping (0.25 m apart, combined radius 0.35 m) and approaching at exactly
+        // 0.25 m per step: w = 0. The line must forbid going on toward the other disc and let
+        // the robot stop or back away, whatever the fallback says.
+        let p = Vec2::new(0.25, 0.0);
+        let v = Vec2::new(1.0, 0.0);
+        let line = agent_line(p, v, v, 0.35, TAU_INV, 4.0, Vec2::X);
+        assert!(line.point.is_finite() && line.direction.is_finite());
+        assert!(line.violation(v) > 0.0, "going on is forbidden");
+        // (Pushed along +x, the fallback, the line demanded more than full speed toward it.)
+        assert!(
+            line.violation(Vec2::ZERO) <= 0.0,
+            "standing still is allowed"
+        );
+        assert!(
+            line.violation(Vec2::new(-0.5, 0.0)) <= 0.0,
+            "backing away is allowed"
+        );
     }
 
     #[test]

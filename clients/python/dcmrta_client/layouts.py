@@ -15,6 +15,7 @@ NO_TASK = 0xffffffff
 NO_ROBOT = 0xffffffff
 NO_CELL = 0xffffffff
 BODY_STALE = 1
+BODY_PAUSED = 2
 
 
 class AgentState(ctypes.Structure):
