@@ -175,19 +175,25 @@ fn shared_memory_fits(robots: usize, free: u64) -> Result<()> {
 }
 
 /// Runs `scenario` (loaded from `scenario_path` with `overrides`, which every child gets again
-/// and checks by its digest) with world and agents as separate processes.
+/// and checks by its digest) with world and agents as separate processes; the robots in
+/// `external` get no agent process (their brains are started by the user, with the run id and
+/// secret printed on stderr).
 pub fn run(
     scenario: &Scenario,
     scenario_path: &Path,
     overrides: &Overrides,
     out: &Path,
     quiet: bool,
+    external: &[u32],
 ) -> Result<RunReport> {
     // What the world would refuse (no room for the robots) is refused before any process
     // starts, naming the scenario.
     world::referee::World::new(scenario)
         .with_context(|| format!("scenario {}", scenario_path.display()))?;
     let n = scenario.file.robots.count;
+    if let Some(&id) = external.iter().find(|&&id| id as usize >= n) {
+        bail!("--external {id}: the scenario has robots 0..{n} (robots.count = {n})");
+    }
     check_shared_memory(n)?;
     let run_id = RunSpace::fresh_id();
     let space = RunSpace::new(&run_id).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -233,8 +239,20 @@ pub fn run(
         usage: None,
     };
 
+    for &id in external {
+        // Needed even with --quiet: without it the external robot cannot join.
+        crate::progress::above_bars(|| {
+            eprintln!(
+                "dcmrta: robot {id} is external: start its brain with {}={secret} for run \
+                 {run_id}, e.g. `{}={secret} python clients/python/examples/brain.py {run_id} \
+                 {id}`",
+                ipc_transport::RUN_SECRET_ENV,
+                ipc_transport::RUN_SECRET_ENV,
+            )
+        });
+    }
     let mut agents: Vec<Proc> = Vec::with_capacity(n);
-    for id in 0..n {
+    for id in (0..n).filter(|&id| !external.contains(&(id as u32))) {
         let log = File::create(logs.join(format!("agent-{id}.log")))?;
         let mut agent = Command::new(&exe);
         stop_with_parent(&mut agent);

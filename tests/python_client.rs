@@ -200,4 +200,64 @@ fn a_python_brain_drives_one_of_ten_robots_and_lockstep_runs_repeat_exactly() {
         tasks_csv[0], tasks_csv[1],
         "two lockstep runs with the Python robot differ"
     );
+    // The same episode started by `dcmrta run --external 9`: it starts no agent for robot 9 and
+    // prints the run id and secret; the brain joins with the secret (the world admits no hello
+    // without it) and the episode is the hand-started one.
+    let out = dir.join("out-run");
+    let err_path = dir.join("run.err");
+    let mut run = dcmrta()
+        .args(["run", scn, "--external", "9", "--quiet", "--out"])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err_path).unwrap())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let line = loop {
+        let err = std::fs::read_to_string(&err_path).unwrap_or_default();
+        if let Some(l) = err.lines().find(|l| l.contains("robot 9 is external")) {
+            break l.to_string();
+        }
+        assert!(
+            started.elapsed() < WATCHDOG && run.try_wait().unwrap().is_none(),
+            "dcmrta run printed no external robot: {err}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let word_after = |key: &str| {
+        let at = line
+            .find(key)
+            .unwrap_or_else(|| panic!("no {key} in {line}"));
+        line[at + key.len()..]
+            .split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    let (secret, run_id) = (word_after("DCMRTA_RUN_SECRET="), word_after("for run "));
+    let mut c = Command::new(&python);
+    c.arg(repo("clients/python/examples/brain.py"))
+        .args([run_id.as_str(), "9"])
+        .env("DCMRTA_RUN_SECRET", &secret)
+        .env("PYTHONDONTWRITEBYTECODE", "1");
+    let brain = run_watched(c, WATCHDOG);
+    assert_ok(&brain, "python brain in dcmrta run");
+    let status = loop {
+        if let Some(s) = run.try_wait().unwrap() {
+            break s;
+        }
+        if started.elapsed() > WATCHDOG {
+            let _ = run.kill();
+            panic!("watchdog: dcmrta run --external still running");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "dcmrta run --external 9 exited {status}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("tasks.csv")).unwrap(),
+        tasks_csv[0],
+        "dcmrta run --external 9 and the hand-started run differ"
+    );
+    assert_eq!(shm_files_of(&run_id), Vec::<std::path::PathBuf>::new());
 }

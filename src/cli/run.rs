@@ -16,11 +16,20 @@ pub struct RunArgs {
     /// per dt of wall-clock time; late agents keep their last command).
     #[arg(long, value_parser = parse_mode)]
     mode: Option<Mode>,
+    /// Robots whose brains you start yourself (e.g. `clients/python/examples/brain.py`): no
+    /// agent process is started for them, the run id and secret they need are printed, and the
+    /// world waits for them as for any agent (`sim.join_timeout_s`). Comma-separated ids.
+    #[arg(long, value_delimiter = ',', value_name = "ID,...")]
+    external: Vec<u32>,
 }
 
 /// Runs the episode, prints its summary and warnings about what had to be cleaned up.
 pub fn command(a: RunArgs) -> anyhow::Result<ExitCode> {
-    let RunArgs { common, mode } = a;
+    let RunArgs {
+        common,
+        mode,
+        external,
+    } = a;
     // Loaded once here: checked before any process starts, and it names the default results
     // folder; every child loads it again and the world compares their digests.
     let (scenario, out) = common.load(mode)?;
@@ -30,6 +39,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<ExitCode> {
         &common.overrides(mode),
         &out,
         common.quiet,
+        &external,
     )?;
     println!("{}", report.summary.human());
     println!("  results   {}", out.display());
