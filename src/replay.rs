@@ -39,6 +39,10 @@ const POS_SLOT: &str = "__DCMRTA_POS__";
 pub(crate) const FLEET_JS: &str = include_str!("../assets/fleet.js");
 /// Where a page template takes [`FLEET_JS`].
 pub(crate) const FLEET_SLOT: &str = "__DCMRTA_FLEET_JS__";
+/// The page layout this page shares with `dcmrta watch` (`assets/fleet.css`).
+pub(crate) const FLEET_CSS: &str = include_str!("../assets/fleet.css");
+/// Where a page template takes [`FLEET_CSS`].
+pub(crate) const FLEET_CSS_SLOT: &str = "__DCMRTA_FLEET_CSS__";
 
 /// What [`build`] wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -217,6 +221,7 @@ pub fn build(dir: &Path) -> Result<ReplayReport> {
     // `<` only occurs inside JSON strings, where `\u003c` means the same: no `</script>`.
     let json = serde_json::to_string(&meta)?.replace('<', "\\u003c");
     let html = TEMPLATE
+        .replacen(FLEET_CSS_SLOT, FLEET_CSS, 1)
         .replacen(FLEET_SLOT, FLEET_JS, 1)
         .replacen(META_SLOT, &json, 1)
         .replacen(POS_SLOT, &base64(&pos), 1);
@@ -292,12 +297,22 @@ mod tests {
         assert_eq!(TEMPLATE.matches(META_SLOT).count(), 1);
         assert_eq!(TEMPLATE.matches(POS_SLOT).count(), 1);
         assert_eq!(TEMPLATE.matches(FLEET_SLOT).count(), 1);
+        assert_eq!(TEMPLATE.matches(FLEET_CSS_SLOT).count(), 1);
         for banned in ["http://", "https://", " src=", "@import", "url("] {
             assert!(!TEMPLATE.contains(banned), "template contains {banned:?}");
             assert!(!FLEET_JS.contains(banned), "fleet.js contains {banned:?}");
+            assert!(!FLEET_CSS.contains(banned), "fleet.css contains {banned:?}");
         }
-        for slot in [META_SLOT, POS_SLOT, FLEET_SLOT, "</script"] {
+        for slot in [
+            META_SLOT,
+            POS_SLOT,
+            FLEET_SLOT,
+            FLEET_CSS_SLOT,
+            "</script",
+            "</style",
+        ] {
             assert!(!FLEET_JS.contains(slot), "fleet.js contains {slot:?}");
+            assert!(!FLEET_CSS.contains(slot), "fleet.css contains {slot:?}");
         }
     }
 

@@ -127,13 +127,7 @@ fn ten_agent_processes_deliver_every_task_and_leave_nothing_behind_even_two_runs
         assert_eq!(s["tasks_delivered"], s["tasks_total"]);
         assert_eq!(s["tasks_lost"], 0);
         assert_eq!(s["deadline_misses"], 0);
-        let v: u64 = s["violations"]
-            .as_object()
-            .unwrap()
-            .values()
-            .map(|v| v.as_u64().unwrap())
-            .sum();
-        assert_eq!(v, 0, "violations in a clean run");
+        assert_eq!(violations(&s), 0, "violations in a clean run");
         let run_id = s["run_id"].as_str().unwrap();
         assert_eq!(
             shm_files_of(run_id),

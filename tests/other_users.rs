@@ -197,13 +197,7 @@ fn another_user_can_neither_read_write_rename_clean_nor_join_a_run() {
     }
     let s = summary(&out);
     assert_eq!(s["outcome"], "interrupted", "{s}");
-    let violations: u64 = s["violations"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|v| v.as_u64().unwrap())
-        .sum();
-    assert_eq!(violations, 0, "{s}");
+    assert_eq!(violations(&s), 0, "{s}");
     assert_eq!(s["robots_failed"], 0, "{s}");
     assert_eq!(shm_files_of(&run_id), Vec::<PathBuf>::new());
     let _ = std::fs::remove_dir_all(format!("/dev/shm/dcmrta-{OTHER}"));

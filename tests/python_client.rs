@@ -172,13 +172,7 @@ fn a_python_brain_drives_one_of_ten_robots_and_lockstep_runs_repeat_exactly() {
         let s = summary(&out);
         assert_eq!(s["tasks_delivered"], 40, "every task delivered: {s}");
         assert_eq!(s["tasks_lost"], 0, "{s}");
-        let violations: u64 = s["violations"]
-            .as_object()
-            .unwrap()
-            .values()
-            .map(|v| v.as_u64().unwrap())
-            .sum();
-        assert_eq!(violations, 0, "the Python robot keeps the rules: {s}");
+        assert_eq!(violations(&s), 0, "the Python robot keeps the rules: {s}");
         let csv = std::fs::read_to_string(out.join("tasks.csv")).unwrap();
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
         let (robot, delivery) = (

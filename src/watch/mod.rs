@@ -1,6 +1,6 @@
 //! `dcmrta watch [RUN_ID]`: a live view of a running fleet in the browser. It serves one page on
-//! 127.0.0.1 that draws the robots from the run's snapshots, with the drawing of `replay.html`
-//! (`assets/fleet.js`, shared by both pages).
+//! 127.0.0.1 that draws the robots from the run's snapshots, with the drawing and layout of
+//! `replay.html` (`assets/fleet.js` and `assets/fleet.css`, shared by both pages).
 //!
 //! - The map, every task's points and the robots' radius come from the run's view file
 //!   (`ipc_transport::VIEW_FILE`, written by the world before its first tick).
@@ -231,7 +231,9 @@ pub fn watch(opts: &WatchOptions) -> Result<()> {
     );
     eprintln!("Ctrl-C stops the server");
 
-    let page = PAGE.replacen(crate::replay::FLEET_SLOT, crate::replay::FLEET_JS, 1);
+    let page = PAGE
+        .replacen(crate::replay::FLEET_CSS_SLOT, crate::replay::FLEET_CSS, 1)
+        .replacen(crate::replay::FLEET_SLOT, crate::replay::FLEET_JS, 1);
     let view: Arc<str> = view.into();
     let page: Arc<str> = page.into();
     let mut said_ended = false;
@@ -277,6 +279,16 @@ pub fn watch(opts: &WatchOptions) -> Result<()> {
 mod tests {
     use super::*;
     use ipc_schema::{Body, TaskEntry};
+
+    #[test]
+    fn the_page_takes_the_shared_drawing_and_layout_once_and_loads_nothing() {
+        for slot in [crate::replay::FLEET_SLOT, crate::replay::FLEET_CSS_SLOT] {
+            assert_eq!(PAGE.matches(slot).count(), 1, "{slot}");
+        }
+        for banned in ["http://", "https://", " src=", "@import", "url("] {
+            assert!(!PAGE.contains(banned), "watch.html contains {banned:?}");
+        }
+    }
 
     #[test]
     fn the_scene_is_json_with_one_entry_per_robot_and_none_for_no_task() {

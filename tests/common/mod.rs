@@ -65,6 +65,16 @@ pub fn run_watched(mut cmd: Command, limit: Duration) -> Output {
     }
 }
 
+/// All violations a `summary.json` counts, every kind summed.
+pub fn violations(summary: &serde_json::Value) -> u64 {
+    summary["violations"]
+        .as_object()
+        .expect("summary.json has a violations table")
+        .values()
+        .map(|v| v.as_u64().expect("a violation count"))
+        .sum()
+}
+
 /// The parsed `summary.json` of a results folder.
 pub fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json"))
