@@ -24,6 +24,18 @@ pub fn ls() -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Replaces this process with `dcmrta-bridge ARGS` from beside this executable.
+pub fn bridge(args: &[String]) -> anyhow::Result<ExitCode> {
+    use std::os::unix::process::CommandExt;
+    let exe = std::env::current_exe()?;
+    let bridge = exe.with_file_name("dcmrta-bridge");
+    let err = std::process::Command::new(&bridge).args(args).exec();
+    anyhow::bail!(
+        "cannot start {}: {err} (build it: cargo build --release -p dcmrta-bridge)",
+        bridge.display()
+    )
+}
+
 /// Serves the live view of a run until SIGINT or SIGTERM.
 pub fn watch(run_id: Option<String>, port: u16) -> anyhow::Result<ExitCode> {
     crate::watch::watch(&crate::watch::WatchOptions { run_id, port })?;

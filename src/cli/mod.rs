@@ -59,6 +59,14 @@ pub enum Cmd {
         #[arg(long, default_value_t = 8765)]
         port: u16,
     },
+    /// Relay a run between this host and others over Zenoh: starts `dcmrta-bridge` (its own
+    /// binary, beside this one) with these arguments (`dcmrta bridge --help`; docs/multihost.md).
+    #[command(disable_help_flag = true)]
+    Bridge {
+        /// The bridge's arguments: `host ...` on the world's host, `join ...` on an agent host.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Remove shared memory left by crashed runs (all runs without live processes, or one).
     Clean {
         /// Only this run.
@@ -97,6 +105,7 @@ pub fn dispatch(cmd: Cmd) -> anyhow::Result<ExitCode> {
         Cmd::Agent(a) => roles::agent(a),
         Cmd::Clean { run_id } => maintenance::clean(run_id),
         Cmd::Ls => maintenance::ls(),
+        Cmd::Bridge { args } => maintenance::bridge(&args),
         Cmd::Watch { run_id, port } => maintenance::watch(run_id, port),
         Cmd::Replay { dir } => maintenance::replay(dir),
         Cmd::Train(a) => train::command(a),

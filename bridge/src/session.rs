@@ -1,0 +1,45 @@
+//! The Zenoh session of a bridge: peer mode, multicast scouting off (hosts find each other only
+//! through the endpoints given, so two fleets on one network never meet by accident), and the
+//! endpoints to listen on and to connect to, e.g. `tcp/10.0.0.1:7447`. A Zenoh configuration
+//! file (`--zenoh-config`, JSON5) replaces these defaults whole: that is where TLS and access
+//! control are set up (docs/multihost.md).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use zenoh::{Config, Session, Wait};
+
+/// Opens a session listening on `listen` and connecting to `connect`, or as `config_file` says.
+pub fn open(listen: &[String], connect: &[String], config_file: Option<&Path>) -> Result<Session> {
+    let config = match config_file {
+        Some(path) => Config::from_file(path)
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("--zenoh-config {}", path.display()))?,
+        None => {
+            let mut c = Config::default();
+            let set = |c: &mut Config, key: &str, value: String| {
+                c.insert_json5(key, &value)
+                    .map_err(|e| anyhow::anyhow!("{e}"))
+                    .with_context(|| format!("zenoh config {key} = {value}"))
+            };
+            set(&mut c, "mode", "\"peer\"".into())?;
+            set(&mut c, "scouting/multicast/enabled", "false".into())?;
+            let list = |v: &[String]| {
+                format!(
+                    "[{}]",
+                    v.iter()
+                        .map(|e| format!("\"{e}\""))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
+            };
+            set(&mut c, "listen/endpoints", list(listen))?;
+            set(&mut c, "connect/endpoints", list(connect))?;
+            c
+        }
+    };
+    zenoh::open(config)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .context("cannot open the Zenoh session")
+}

@@ -1,0 +1,114 @@
+//! Robots on another host over Zenoh (`dcmrta-bridge`, docs/multihost.md), end to end through
+//! `scripts/two-hosts`: two network namespaces joined by a veth pair, each with a private
+//! `/dev/shm`, the world and its bridge in one, the agents and theirs in the other. A lockstep
+//! episode gives `sim`'s `tasks.csv`; a link cut for longer than the bridge's timeout fails the
+//! remote robots (their tasks re-open, none is lost) and they rejoin when the link is back.
+//!
+//! Needs root, `ip` and `unshare`. Without them the tests say so and pass, unless
+//! `DCMRTA_REQUIRE_NETNS` is set (as `.ci/run` does), where they fail.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use common::*;
+
+const WATCHDOG: Duration = Duration::from_secs(300);
+
+/// Whether network namespaces can be made here; `false` after saying the test is skipped.
+fn netns_or_skip(test: &str) -> bool {
+    // SAFETY: geteuid has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    let tools = ["ip", "unshare"].iter().all(|t| {
+        Command::new(t)
+            .arg("-V")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    });
+    if root && tools {
+        return true;
+    }
+    assert!(
+        std::env::var_os("DCMRTA_REQUIRE_NETNS").is_none(),
+        "DCMRTA_REQUIRE_NETNS is set but this is not root with ip and unshare"
+    );
+    eprintln!("SKIPPED {test}: needs root, ip (iproute2) and unshare");
+    false
+}
+
+/// `scripts/two-hosts SCENARIO OUT EXTRA...` under the watchdog; its output.
+fn two_hosts(scenario: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut c = Command::new(repo("scripts/two-hosts"));
+    c.arg(scenario)
+        .arg(out)
+        .args(extra)
+        .env("DCMRTA_BIN", env!("CARGO_BIN_EXE_dcmrta"));
+    let o = run_watched(c, WATCHDOG);
+    assert_ok(&o, "scripts/two-hosts");
+    o
+}
+
+#[test]
+fn a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode() {
+    if !netns_or_skip("a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode") {
+        return;
+    }
+    let dir = scratch("two-hosts-lockstep");
+    let scn = repo("scenarios/quick.toml");
+    let sim = dir.join("sim");
+    let mut c = dcmrta();
+    c.arg("sim").arg(&scn).arg("--quiet").arg("--out").arg(&sim);
+    assert_ok(&run_watched(c, WATCHDOG), "sim");
+    let out = dir.join("two");
+    let o = two_hosts(&scn, &out, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("10 remote agents on host b"), "{stdout}");
+    let s = summary(&out);
+    assert_eq!(s["mode"], "lockstep", "{s}");
+    assert_eq!(s["tasks_delivered"], s["tasks_total"], "{s}");
+    assert_eq!(s["tasks_lost"], 0, "{s}");
+    assert_eq!(s["deadline_misses"], 0, "{s}");
+    assert_eq!(violations(&s), 0, "{s}");
+    for file in ["tasks.csv", "positions.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(sim.join(file)).unwrap(),
+            std::fs::read_to_string(out.join(file)).unwrap(),
+            "{file}: two hosts against sim"
+        );
+    }
+}
+
+#[test]
+fn a_cut_link_fails_the_remote_robots_and_they_rejoin_when_it_is_back() {
+    if !netns_or_skip("a_cut_link_fails_the_remote_robots_and_they_rejoin_when_it_is_back") {
+        return;
+    }
+    let dir = scratch("two-hosts-cut");
+    // Realtime at 8x: the 8 s cut is longer than the bridge's 5 s link timeout. Robots 4 and 5
+    // stay on the world's host, so the episode goes on through the cut.
+    let scn = scenario(&dir, 6, 40, 10, "realtime_factor = 8.0");
+    let out = dir.join("two");
+    let o = two_hosts(&scn, &out, &["--agents", "4", "--cut", "3:8"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("link down for 8 s"), "{stderr}");
+    let s = summary(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert!(
+        s["robots_failed"].as_u64().unwrap() >= 4,
+        "every remote robot failed: {s}"
+    );
+    assert_eq!(
+        s["tasks_delivered"], s["tasks_total"],
+        "they rejoined and delivered: {s}"
+    );
+    assert_eq!(s["tasks_lost"], 0, "{s}");
+    let host_log = std::fs::read_to_string(out.join("logs/bridge-host.log")).unwrap();
+    assert!(host_log.contains("host b silent"), "{host_log}");
+    // Back after the cut: a robot that never rejoined would end as Failed.
+    let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
+    for line in positions.lines().skip(1).take(4) {
+        assert!(!line.contains(",Failed,"), "a remote robot did not rejoin: {line}");
+    }
+}
