@@ -38,16 +38,58 @@ fn netns_or_skip(test: &str) -> bool {
     false
 }
 
-/// `scripts/two-hosts SCENARIO OUT EXTRA...` under the watchdog; its output.
-fn two_hosts(scenario: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+/// `scripts/two-hosts SCENARIO OUT EXTRA...` under the watchdog; its output, whatever its exit.
+fn two_hosts_output(scenario: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let mut c = Command::new(repo("scripts/two-hosts"));
     c.arg(scenario)
         .arg(out)
         .args(extra)
         .env("DCMRTA_BIN", env!("CARGO_BIN_EXE_dcmrta"));
-    let o = run_watched(c, WATCHDOG);
+    run_watched(c, WATCHDOG)
+}
+
+/// `scripts/two-hosts SCENARIO OUT EXTRA...`, which must succeed; its output.
+fn two_hosts(scenario: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let o = two_hosts_output(scenario, out, extra);
     assert_ok(&o, "scripts/two-hosts");
     o
+}
+
+/// A certificate authority in `dir` (`ca.crt`) and, signed by it, `world.crt`/`world.key`
+/// (subjectAltName IP:10.231.0.1, the world host's address in scripts/two-hosts) and
+/// `agents.crt`/`agents.key`, made with openssl.
+fn certificates(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    let script = r#"set -e
+openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.crt -days 2 -subj /CN=dcmrta-test-ca
+for who in world agents; do
+  openssl req -newkey rsa:2048 -nodes -keyout $who.key -out $who.csr -subj /CN=$who
+  printf "subjectAltName=IP:10.231.0.1,DNS:$who\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth,clientAuth\n" > $who.ext
+  openssl x509 -req -in $who.csr -CA ca.crt -CAkey ca.key -CAcreateserial -out $who.crt -days 2 -extfile $who.ext
+done"#;
+    let mut c = Command::new("bash");
+    c.args(["-c", script]).current_dir(dir);
+    assert_ok(&run_watched(c, Duration::from_secs(60)), "openssl");
+}
+
+/// `scenarios/quick.toml` copied into `dir`, patient with a loaded machine: lockstep equals sim
+/// only while every answer meets `sim.deadline_ms`, so it is 20 s here; the world gives up on
+/// agents that do not join within 15 s.
+fn quick(dir: &Path) -> std::path::PathBuf {
+    let path = dir.join("quick.toml");
+    let text = std::fs::read_to_string(repo("scenarios/quick.toml"))
+        .unwrap()
+        .replace("../maps/", &format!("{}/", repo("maps").display()))
+        .replace(
+            "[sim]\n",
+            "[sim]\ndeadline_ms = 20000\njoin_timeout_s = 15.0\n",
+        );
+    assert!(
+        text.contains("deadline_ms = 20000"),
+        "quick.toml has no [sim] table"
+    );
+    std::fs::write(&path, text).unwrap();
+    path
 }
 
 #[test]
@@ -56,7 +98,7 @@ fn a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode() {
         return;
     }
     let dir = scratch("two-hosts-lockstep");
-    let scn = repo("scenarios/quick.toml");
+    let scn = quick(&dir);
     let sim = dir.join("sim");
     let mut c = dcmrta();
     c.arg("sim").arg(&scn).arg("--quiet").arg("--out").arg(&sim);
@@ -109,6 +151,61 @@ fn a_cut_link_fails_the_remote_robots_and_they_rejoin_when_it_is_back() {
     // Back after the cut: a robot that never rejoined would end as Failed.
     let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
     for line in positions.lines().skip(1).take(4) {
-        assert!(!line.contains(",Failed,"), "a remote robot did not rejoin: {line}");
+        assert!(
+            !line.contains(",Failed,"),
+            "a remote robot did not rejoin: {line}"
+        );
     }
+}
+
+#[test]
+fn mutual_tls_runs_the_episode_and_keeps_a_host_of_another_authority_out() {
+    if !netns_or_skip("mutual_tls_runs_the_episode_and_keeps_a_host_of_another_authority_out") {
+        return;
+    }
+    let dir = scratch("two-hosts-tls");
+    let (ours, theirs) = (dir.join("ours"), dir.join("theirs"));
+    certificates(&ours);
+    certificates(&theirs);
+    let tls = ours.to_str().unwrap();
+    let scn = quick(&dir);
+
+    // Both bridges' certificates signed by one authority: the episode runs over TLS as it does
+    // in one process.
+    let out = dir.join("tls");
+    two_hosts(&scn, &out, &["--tls", tls]);
+    let s = summary(&out);
+    assert_eq!(s["tasks_delivered"], s["tasks_total"], "{s}");
+    let sim = dir.join("sim");
+    let mut c = dcmrta();
+    c.arg("sim").arg(&scn).arg("--quiet").arg("--out").arg(&sim);
+    assert_ok(&run_watched(c, WATCHDOG), "sim");
+    assert_eq!(
+        std::fs::read_to_string(sim.join("tasks.csv")).unwrap(),
+        std::fs::read_to_string(out.join("tasks.csv")).unwrap()
+    );
+    let host_config = std::fs::read_to_string(out.join("zenoh-host.json5")).unwrap();
+    assert!(
+        host_config.contains("tls/10.231.0.1:7447") && host_config.contains("enable_mtls: true")
+    );
+
+    // An agent host whose certificate another authority signed gets no snapshot, and no robot
+    // of it joins.
+    let out = dir.join("outsider");
+    let o = two_hosts_output(
+        &scn,
+        &out,
+        &["--tls", tls, "--join-tls", theirs.to_str().unwrap()],
+    );
+    assert!(!o.status.success(), "the outsider's run completed");
+    let join_log = std::fs::read_to_string(out.join("logs/bridge-join.log")).unwrap();
+    assert!(
+        join_log.contains("no snapshot from the world's host"),
+        "{join_log}"
+    );
+    let world_log = std::fs::read_to_string(out.join("logs/world.log")).unwrap();
+    assert!(
+        world_log.contains("only 0 of 10 agents joined"),
+        "{world_log}"
+    );
 }
