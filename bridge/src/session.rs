@@ -1,6 +1,7 @@
 //! The Zenoh session of a bridge: peer mode, multicast scouting off (hosts find each other only
-//! through the endpoints given, so two fleets on one network never meet by accident), and the
-//! endpoints to listen on and to connect to, e.g. `tcp/10.0.0.1:7447`. A Zenoh configuration
+//! through the endpoints given, so two fleets on one network never meet by accident),
+//! compressed links (both sides must agree), and the endpoints to listen on and to connect to,
+//! e.g. `tcp/10.0.0.1:7447`. A Zenoh configuration
 //! file (`--zenoh-config`, JSON5) replaces these defaults whole: that is where TLS and access
 //! control are set up (docs/multihost.md).
 
@@ -24,6 +25,8 @@ pub fn open(listen: &[String], connect: &[String], config_file: Option<&Path>) -
             };
             set(&mut c, "mode", "\"peer\"".into())?;
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
+            // Snapshots are mostly an empty grid index: compressed, a fraction crosses.
+            set(&mut c, "transport/unicast/compression/enabled", "true".into())?;
             let list = |v: &[String]| {
                 format!(
                     "[{}]",
