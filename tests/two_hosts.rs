@@ -146,6 +146,8 @@ fn a_cut_link_fails_the_remote_robots_and_they_rejoin_when_it_is_back() {
         "they rejoined and delivered: {s}"
     );
     assert_eq!(s["tasks_lost"], 0, "{s}");
+    // Nothing the cut held back reaches the world as a stranger's message.
+    assert_eq!(violations(&s), 0, "{s}");
     let host_log = std::fs::read_to_string(out.join("logs/bridge-host.log")).unwrap();
     assert!(host_log.contains("host b silent"), "{host_log}");
     // Back after the cut: a robot that never rejoined would end as Failed.

@@ -126,7 +126,7 @@ pub fn host(o: &HostOptions) -> Result<()> {
     let zerr = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let snapshots = z
         .declare_publisher(format!("{prefix}/snapshot"))
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(CongestionControl::Drop)
         .express(true)
         .wait()
         .map_err(zerr)?;
@@ -178,6 +178,11 @@ pub fn host(o: &HostOptions) -> Result<()> {
             };
             let id = state.robot_id;
             if id as usize >= robots {
+                continue;
+            }
+            // Only a hello starts a relay: states a cut link held back, from before its
+            // robot failed, are dropped (the world would count them from a stranger).
+            if !relays.contains_key(&id) && state.status != ipc_schema::BodyStatus::Waiting as u8 {
                 continue;
             }
             let r = match relays.entry(id) {

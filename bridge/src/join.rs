@@ -55,7 +55,7 @@ pub fn join(o: &JoinOptions) -> Result<()> {
         .map_err(zerr)?;
     let put = |key: String| {
         z.declare_publisher(key)
-            .congestion_control(CongestionControl::Block)
+            .congestion_control(CongestionControl::Drop)
             .express(true)
             .wait()
             .map_err(zerr)

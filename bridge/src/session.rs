@@ -26,7 +26,19 @@ pub fn open(listen: &[String], connect: &[String], config_file: Option<&Path>) -
             set(&mut c, "mode", "\"peer\"".into())?;
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
             // Snapshots are mostly an empty grid index: compressed, a fraction crosses.
-            set(&mut c, "transport/unicast/compression/enabled", "true".into())?;
+            set(
+                &mut c,
+                "transport/unicast/compression/enabled",
+                "true".into(),
+            )?;
+            // A lockstep tick sends every robot's state at once: a deep queue, and a message
+            // waits up to 100 ms for room before it is dropped (only a dead link keeps it full).
+            set(&mut c, "transport/link/tx/queue/size/data", "16".into())?;
+            set(
+                &mut c,
+                "transport/link/tx/queue/congestion_control/drop/wait_before_drop",
+                "100000".into(),
+            )?;
             let list = |v: &[String]| {
                 format!(
                     "[{}]",

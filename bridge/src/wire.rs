@@ -9,6 +9,11 @@
 //! | `dcmrta/<domain>/<run-id>/alive/<host>` | agent host `<host>` → world host | empty, every [`HEARTBEAT`] |
 //!
 //! The domain keeps fleets apart like a ROS 2 domain id; the run id keeps runs apart.
+//!
+//! Every publication is reliable but drops rather than blocks when Zenoh's queue is full
+//! (`CongestionControl::Drop`): that happens only while a link is down, and a bridge blocked in
+//! a send could not tell that its peer has gone silent. A snapshot lost that way is a missed
+//! tick for the robots behind that link, counted by the world as any late answer.
 
 use std::mem::size_of;
 use std::time::Duration;
