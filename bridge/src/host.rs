@@ -26,16 +26,8 @@ use crate::{session, wire};
 
 /// What `host` needs.
 pub struct HostOptions {
-    /// The run.
-    pub run_id: String,
-    /// The fleet's domain (key prefix).
-    pub domain: String,
-    /// Endpoints to listen on.
-    pub listen: Vec<String>,
-    /// Endpoints to connect to.
-    pub connect: Vec<String>,
-    /// A Zenoh configuration file replacing the defaults.
-    pub zenoh_config: Option<std::path::PathBuf>,
+    /// The run and the network.
+    pub net: session::Net,
     /// An agent host silent this long loses its robots.
     pub link_timeout: Duration,
 }
@@ -106,7 +98,7 @@ fn host_of(key: &str) -> &str {
 pub fn host(o: &HostOptions) -> Result<()> {
     ipc_transport::quiet_logs();
     ipc_transport::install_stop_handler();
-    let space = RunSpace::new(&o.run_id)?;
+    let space = RunSpace::new(&o.net.run_id)?;
     // The world comes up first: wait for its card and its snapshot service.
     let started = Instant::now();
     let (card, watcher) = loop {
@@ -116,13 +108,13 @@ pub fn host(o: &HostOptions) -> Result<()> {
             break (card, w);
         }
         if started.elapsed() > Duration::from_secs(60) || ipc_transport::stop_requested() {
-            bail!("run {}: no world came up within 60 s", o.run_id);
+            bail!("run {}: no world came up within 60 s", o.net.run_id);
         }
         std::thread::sleep(Duration::from_millis(50));
     };
     let robots = card.robots;
-    let z = session::open(&o.listen, &o.connect, o.zenoh_config.as_deref())?;
-    let prefix = wire::prefix(&o.domain, &o.run_id);
+    let z = o.net.open()?;
+    let prefix = o.net.prefix();
     let zerr = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let snapshots = z
         .declare_publisher(format!("{prefix}/snapshot"))
@@ -130,21 +122,15 @@ pub fn host(o: &HostOptions) -> Result<()> {
         .express(true)
         .wait()
         .map_err(zerr)?;
-    let states = z
-        .declare_subscriber(format!("{prefix}/state/*"))
-        .wait()
-        .map_err(zerr)?;
-    let alive_sub = z
-        .declare_subscriber(format!("{prefix}/alive/*"))
-        .wait()
-        .map_err(zerr)?;
-    let gone = z
-        .declare_subscriber(format!("{prefix}/gone/*"))
-        .wait()
-        .map_err(zerr)?;
+    let subscribe = |what: &str| {
+        z.declare_subscriber(format!("{prefix}/{what}/*"))
+            .wait()
+            .map_err(zerr)
+    };
+    let (states, alive_sub, gone) = (subscribe("state")?, subscribe("alive")?, subscribe("gone")?);
     eprintln!(
         "dcmrta-bridge: run {} ({} robots, world pid {}) on {prefix}, listening on {:?}",
-        o.run_id, robots, card.pid, o.listen
+        o.net.run_id, robots, card.pid, o.net.listen
     );
 
     let mut buf = SnapshotBuffer::new(0);
@@ -188,7 +174,7 @@ pub fn host(o: &HostOptions) -> Result<()> {
             let r = match relays.entry(id) {
                 std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
                 std::collections::hash_map::Entry::Vacant(e) => {
-                    e.insert(start_relay(&o.run_id, robots, &host, id)?)
+                    e.insert(start_relay(&o.net.run_id, robots, &host, id)?)
                 }
             };
             if r.stdin.write_all(&bytes).is_err() {

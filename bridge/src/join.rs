@@ -23,18 +23,10 @@ use crate::{session, wire};
 
 /// What `join` needs.
 pub struct JoinOptions {
-    /// The run.
-    pub run_id: String,
-    /// The fleet's domain (key prefix).
-    pub domain: String,
+    /// The run and the network (connect to the world host's bridge).
+    pub net: session::Net,
     /// This host's name in the keys.
     pub host: String,
-    /// Endpoints to listen on.
-    pub listen: Vec<String>,
-    /// Endpoints to connect to (the world host's bridge).
-    pub connect: Vec<String>,
-    /// A Zenoh configuration file replacing the defaults.
-    pub zenoh_config: Option<std::path::PathBuf>,
     /// Give up when no snapshot came this long after starting; seconds.
     pub wait_for_world: Duration,
 }
@@ -46,8 +38,8 @@ pub fn join(o: &JoinOptions) -> Result<()> {
     if o.host.is_empty() || o.host.contains(['/', '*', '$', '?', '#']) {
         bail!("--host {:?}: a non-empty name without / * $ ? #", o.host);
     }
-    let z = session::open(&o.listen, &o.connect, o.zenoh_config.as_deref())?;
-    let prefix = wire::prefix(&o.domain, &o.run_id);
+    let z = o.net.open()?;
+    let prefix = o.net.prefix();
     let zerr = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let snapshots = z
         .declare_subscriber(format!("{prefix}/snapshot"))
@@ -77,14 +69,14 @@ pub fn join(o: &JoinOptions) -> Result<()> {
         if started.elapsed() > o.wait_for_world || ipc_transport::stop_requested() {
             bail!(
                 "run {}: no snapshot from the world's host within {:?} (is its bridge up, the endpoint right?)",
-                o.run_id,
+                o.net.run_id,
                 o.wait_for_world
             );
         }
     }
     let robots = buf.bodies.len();
-    let space = RunSpace::new(&o.run_id)?;
-    let bell = TickBell::create(&space).with_context(|| format!("run {}", o.run_id))?;
+    let space = RunSpace::new(&o.net.run_id)?;
+    let bell = TickBell::create(&space).with_context(|| format!("run {}", o.net.run_id))?;
     let node = space.node("bridge-join")?;
     let services = Services::open(&space, &node, robots)?;
     let ports = WorldPorts::new(&services, bell)?;
@@ -99,7 +91,7 @@ pub fn join(o: &JoinOptions) -> Result<()> {
     space.write_config_file()?;
     eprintln!(
         "dcmrta-bridge: run {} ({robots} robots) joined as host {} on {prefix}",
-        o.run_id, o.host
+        o.net.run_id, o.host
     );
 
     let mut reported = BTreeSet::new();

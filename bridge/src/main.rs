@@ -92,6 +92,18 @@ enum Cmd {
     },
 }
 
+impl From<Net> for session::Net {
+    fn from(n: Net) -> Self {
+        Self {
+            run_id: n.run_id,
+            domain: n.domain,
+            listen: n.listen,
+            connect: n.connect,
+            zenoh_config: n.zenoh_config,
+        }
+    }
+}
+
 /// The hostname, or `host`.
 fn hostname() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
@@ -111,11 +123,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             net,
             link_timeout_s,
         } => host::host(&host::HostOptions {
-            run_id: net.run_id,
-            domain: net.domain,
-            listen: net.listen,
-            connect: net.connect,
-            zenoh_config: net.zenoh_config,
+            net: net.into(),
             link_timeout: seconds(link_timeout_s, "--link-timeout-s")?,
         }),
         Cmd::Join {
@@ -123,12 +131,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             host,
             wait_for_world_s,
         } => join::join(&join::JoinOptions {
-            run_id: net.run_id,
-            domain: net.domain,
+            net: net.into(),
             host: host.unwrap_or_else(hostname),
-            listen: net.listen,
-            connect: net.connect,
-            zenoh_config: net.zenoh_config,
             wait_for_world: seconds(wait_for_world_s, "--wait-for-world-s")?,
         }),
         Cmd::Relay {

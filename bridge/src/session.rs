@@ -10,6 +10,32 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use zenoh::{Config, Session, Wait};
 
+/// Which run a bridge relays and how it reaches the other hosts.
+pub struct Net {
+    /// The run (its id on every host).
+    pub run_id: String,
+    /// The fleet's domain (key prefix).
+    pub domain: String,
+    /// Endpoints to listen on.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// A Zenoh configuration file replacing the defaults.
+    pub zenoh_config: Option<std::path::PathBuf>,
+}
+
+impl Net {
+    /// The session of `open` for these endpoints.
+    pub fn open(&self) -> Result<Session> {
+        open(&self.listen, &self.connect, self.zenoh_config.as_deref())
+    }
+
+    /// The key prefix of the run ([`crate::wire::prefix`]).
+    pub fn prefix(&self) -> String {
+        crate::wire::prefix(&self.domain, &self.run_id)
+    }
+}
+
 /// Opens a session listening on `listen` and connecting to `connect`, or as `config_file` says.
 pub fn open(listen: &[String], connect: &[String], config_file: Option<&Path>) -> Result<Session> {
     let config = match config_file {
