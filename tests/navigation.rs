@@ -6,7 +6,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{assert_ok, dcmrta, repo, run_watched, scratch, summary};
+use common::{assert_ok, dcmrta, repo, run_watched, scratch, shipped_scenario, summary};
 
 fn sim(scenario: &str, extra: &[&str], name: &str) -> serde_json::Value {
     let out = scratch(name);
@@ -94,13 +94,10 @@ fn separation_guard_keeps_warehouse_robots_apart() {
     // tight-100 with `orca.separation_guard = true`: the same 100 robots and 500 tasks, and no
     // two live bodies ever overlap (without the guard this seed has 6 robot-robot contacts).
     let dir = scratch("guard");
-    let text = std::fs::read_to_string(repo("scenarios/tight-100.toml"))
-        .unwrap()
-        .replace("\"../maps/", &format!("\"{}/", repo("maps").display()))
-        .replace(
-            "safety_margin_m = 0.05",
-            "safety_margin_m = 0.05\nseparation_guard = true",
-        );
+    let text = shipped_scenario("tight-100").replace(
+        "safety_margin_m = 0.05",
+        "safety_margin_m = 0.05\nseparation_guard = true",
+    );
     assert!(text.contains("separation_guard = true"));
     let path = dir.join("tight-guard.toml");
     std::fs::write(&path, text).unwrap();

@@ -77,13 +77,10 @@ done"#;
 /// agents that do not join within 15 s.
 fn quick(dir: &Path) -> std::path::PathBuf {
     let path = dir.join("quick.toml");
-    let text = std::fs::read_to_string(repo("scenarios/quick.toml"))
-        .unwrap()
-        .replace("../maps/", &format!("{}/", repo("maps").display()))
-        .replace(
-            "[sim]\n",
-            "[sim]\ndeadline_ms = 20000\njoin_timeout_s = 15.0\n",
-        );
+    let text = shipped_scenario("quick").replace(
+        "[sim]\n",
+        "[sim]\ndeadline_ms = 20000\njoin_timeout_s = 15.0\n",
+    );
     assert!(
         text.contains("deadline_ms = 20000"),
         "quick.toml has no [sim] table"

@@ -65,6 +65,14 @@ pub fn run_watched(mut cmd: Command, limit: Duration) -> Output {
     }
 }
 
+/// The text of `scenarios/{name}.toml` with its map path made absolute, to write a variant of it
+/// anywhere.
+pub fn shipped_scenario(name: &str) -> String {
+    std::fs::read_to_string(repo(&format!("scenarios/{name}.toml")))
+        .unwrap()
+        .replace("\"../maps/", &format!("\"{}/", repo("maps").display()))
+}
+
 /// All violations a `summary.json` counts, every kind summed.
 pub fn violations(summary: &serde_json::Value) -> u64 {
     summary["violations"]
