@@ -108,7 +108,13 @@ fn read_snapshots(watcher: Watcher, world_pid: u32, live: &Mutex<Live>, stop: &A
                 let finished = buffer.header.episode == EpisodeState::Finished as u8;
                 let mut l = live.lock().unwrap();
                 l.received += 1;
-                l.snapshot = Some(buffer.clone());
+                // Hand the copy over and take the older one back to fill next time.
+                match l.snapshot.as_mut() {
+                    Some(shown) => std::mem::swap(shown, &mut buffer),
+                    None => {
+                        l.snapshot = Some(std::mem::replace(&mut buffer, SnapshotBuffer::new(0)))
+                    }
+                }
                 if finished {
                     break Some("finished");
                 }

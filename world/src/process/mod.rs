@@ -21,9 +21,11 @@ use ipc_transport::iceoryx2::waitset::WaitSetRunResult;
 use ipc_transport::{PidWatch, RunSpace, Services, TickBell, WorldPorts};
 
 mod admission;
+mod view;
 mod watchers;
 
 use admission::{Owner, drain, fail_robot};
+use view::RunView;
 use watchers::{Janitor, NodeWatch};
 
 use crate::Error;
@@ -464,39 +466,6 @@ pub fn run_world(scenario: &Scenario, opts: &WorldOptions) -> Result<WorldReport
         leftovers: space.leftovers(),
         notify_mismatches,
     })
-}
-
-/// The run's view file (`ipc_transport::VIEW_FILE`): what viewers (`dcmrta watch`) and
-/// robots written in other languages (the Python example brain) need beside the snapshots: the
-/// trajectory log's header (map rows, every task's points by id, radius, dt, scenario, seed)
-/// and the limits a robot must keep.
-#[derive(serde::Serialize)]
-struct RunView {
-    #[serde(flatten)]
-    header: crate::trajectory::Header,
-    /// `robots.max_speed_mps`: a faster command is clamped and counted as a violation.
-    max_speed_mps: f32,
-    /// `tasks.arrival_tolerance_m`: how close a robot's centre must come to a task's point.
-    arrival_tolerance_m: f32,
-    /// `robots.sensing_radius_m`.
-    sensing_radius_m: f32,
-}
-
-impl RunView {
-    fn of(world: &World, mode: &str) -> Self {
-        let f = &world.scenario().file;
-        let stride = crate::trajectory::default_stride(world.robots().len());
-        Self {
-            header: crate::trajectory::header_of(world, mode, stride),
-            max_speed_mps: f.robots.max_speed_mps,
-            arrival_tolerance_m: f.tasks.arrival_tolerance_m,
-            sensing_radius_m: f.robots.sensing_radius_m,
-        }
-    }
-
-    fn json(&self) -> String {
-        serde_json::to_string(self).expect("the view is plain data")
-    }
 }
 
 /// Removes a run's space when the world returns early (an error, or interrupted while agents
