@@ -1,6 +1,7 @@
 //! Latency of one task-allocation decision, single thread: `Policy::choose` on an observation
 //! of the paper's window (10 open tasks, 100 robots) and of the largest the runtime allows
-//! (64 tasks, 1000 robots), for every policy; the attention policy with the shipped weights.
+//! (64 tasks, 1000 robots), for every policy; the attention policy with the shipped weights,
+//! also where the decider is a candidate and the network runs (`attention_candidate`).
 //!
 //! `cargo bench --bench decision` (set `RAYON_NUM_THREADS=1`, as every agent process has). The
 //! allocator is tuned as in every `dcmrta` process (`dcmrta::malloc`); `DCMRTA_MALLOC=system`
@@ -65,10 +66,25 @@ fn tasks64_robots1000(bencher: divan::Bencher, name: &str) {
     decide(bencher, name, 64, 1000);
 }
 
+/// The learned policy where the decider is a candidate (it stands on an available task's
+/// origin, so it may not wait): the network runs every time. In the cases above the decider
+/// stands in the middle of the crowd and the attention policy may answer without it
+/// (`attention::CANDIDATES`).
+#[divan::bench(args = [(10, 100), (64, 1000)], sample_count = 100)]
+fn attention_candidate(bencher: divan::Bencher, (n_tasks, n_robots): (usize, usize)) {
+    let (tasks, _) = case(n_tasks, n_robots);
+    let at = tasks[0].origin;
+    decide_at(bencher, "attention", n_tasks, n_robots, at);
+}
+
 fn decide(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize) {
+    decide_at(bencher, name, n_tasks, n_robots, [16.0, 16.0]);
+}
+
+fn decide_at(bencher: divan::Bencher, name: &str, n_tasks: usize, n_robots: usize, at: [f32; 2]) {
     let (tasks, others) = case(n_tasks, n_robots);
     let mut policy = by_name(name).expect("policy");
-    let me = RobotView::idle(0, [16.0, 16.0]);
+    let me = RobotView::idle(0, at);
     // A policy that wants paths gets the host's table (here 1.3 × the straight lines;
     // the host's distance-field lookups are not part of the decision).
     let table: Vec<f32> = tasks

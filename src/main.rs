@@ -12,6 +12,7 @@ fn main() -> ExitCode {
     // SAFETY: called first, before any thread exists; SIG_DFL is a valid disposition.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     dcmrta::malloc::tune();
+    dcmrta::policies::single_threaded_candle();
     match dcmrta::cli::main() {
         Ok(code) => code,
         Err(e) => {

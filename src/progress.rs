@@ -185,7 +185,7 @@ impl Drop for Reporter {
 
 /// The status of an episode (`sim`, `run`): tasks delivered of all, with tick, simulated time,
 /// speed and, for `run`, the robots alive; the plain line reads
-/// `[NAME] tick 1078 t=269.5s delivered 500/500 alive 100 307 ticks/s`.
+/// `[NAME] tick 1078 t=269.5s delivered 500/500 alive 100 late 0 307 ticks/s`.
 pub fn episode_status(name: &str, p: &world::progress::EpisodeProgress) -> Status {
     let with_alive = name != "sim";
     let mut message = format!(
@@ -197,8 +197,8 @@ pub fn episode_status(name: &str, p: &world::progress::EpisodeProgress) -> Statu
         p.tick, p.time_s, p.delivered, p.total
     );
     if with_alive {
-        message += &format!(" · {} robots alive", p.alive);
-        line += &format!(" alive {}", p.alive);
+        message += &format!(" · {} robots alive · {} answers late", p.alive, p.late);
+        line += &format!(" alive {} late {}", p.alive, p.late);
     }
     line += &format!(" {:.0} ticks/s", p.ticks_per_s);
     Status {

@@ -130,6 +130,24 @@ impl Observation<'_> {
     pub fn someone_sooner(&self, t: &TaskView) -> bool {
         distance(self.me.position, t.origin) - self.soonest_other_m(t.origin) > 0.0
     }
+
+    /// True when fewer than `k` other robots would reach `t`'s origin sooner than the decider's
+    /// straight line to it (each by [`Observation::reach_m`], sooner as in
+    /// [`Observation::someone_sooner`]): the decider is among the `k` robots soonest there.
+    /// Stops counting at `k`, so a robot far behind others answers after a few of them.
+    pub fn among_soonest(&self, t: &TaskView, k: usize) -> bool {
+        let mine = distance(self.me.position, t.origin);
+        let mut sooner = 0;
+        for r in self.others {
+            if mine - self.reach_m(r, t.origin) > 0.0 {
+                sooner += 1;
+                if sooner >= k {
+                    return false;
+                }
+            }
+        }
+        true
+    }
 }
 
 impl<'a> Observation<'a> {
@@ -198,5 +216,42 @@ mod tests {
         let alone = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &[]);
         assert_eq!(alone.soonest_other_m(origin), f32::INFINITY);
         assert!(!alone.someone_sooner(&task));
+    }
+
+    #[test]
+    fn among_soonest_counts_the_robots_strictly_sooner_and_stops_at_k() {
+        let task = TaskView {
+            id: 1,
+            origin: [0.0, 0.0],
+            destination: [0.0, 4.0],
+            pickup_distance_m: 5.0,
+            length_m: 4.0,
+            claimed: false,
+        };
+        // The decider is 5 m away. Sooner: 1, 2 and 4 m idle, 3 m + 1 m busy; as soon (5 m)
+        // and later (6 m, 3 m + 3 m busy) do not count.
+        let others = [
+            RobotView::idle(1, [1.0, 0.0]),
+            RobotView::idle(2, [0.0, 2.0]),
+            RobotView::idle(3, [4.0, 0.0]),
+            RobotView {
+                busy_s: 1.0,
+                ..RobotView::idle(4, [3.0, 0.0])
+            },
+            RobotView::idle(5, [0.0, -5.0]),
+            RobotView::idle(6, [6.0, 0.0]),
+            RobotView {
+                busy_s: 3.0,
+                ..RobotView::idle(7, [0.0, 3.0])
+            },
+        ];
+        let o = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &others);
+        assert!(!o.among_soonest(&task, 4));
+        assert!(o.among_soonest(&task, 5));
+        assert!(!o.among_soonest(&task, 1));
+        // k = 1 is the wait test's negation; nobody else: among the soonest for any k >= 1.
+        assert_eq!(o.among_soonest(&task, 1), !o.someone_sooner(&task));
+        let alone = Observation::for_test(0, [3.0, 4.0], 0.0, &[], &[]);
+        assert!(alone.among_soonest(&task, 1));
     }
 }

@@ -24,7 +24,7 @@ use std::path::Path;
 pub use allocator::policy::POLICY_NAMES;
 use allocator::{Policy, PolicyError};
 pub use error::Error;
-pub use policy::{Attention, Decoding};
+pub use policy::{Attention, CANDIDATES, Decoding};
 
 /// Builds the policy called `name` (any of [`POLICY_NAMES`]). `attention` gets the model at
 /// `weights` (a `.safetensors` file with its `.json` config beside it), or the shipped model

@@ -7,6 +7,14 @@
 //! choose to claim nothing this time, only where every available task has another robot that
 //! would reach it sooner ([`Policy::may_wait`]); the robot then decides again on its next step.
 //!
+//! **Candidates.** With a wait slot, the robot runs the network only where it is a
+//! *candidate*: among the [`CANDIDATES`] robots soonest at some available task
+//! ([`Observation::among_soonest`], straight line plus busy time). Elsewhere it waits without
+//! the network; that is a case where the network may wait anyway (others are sooner at every
+//! available task), and the soonest robot at each task always decides, so no task is passed
+//! by all. With 1000 robots and 64 open tasks a few dozen robots decide instead of every idle
+//! one, and a far robot's answer costs a few straight lines.
+//!
 //! Guards: no available task → `None` without running the network; one available task and no
 //! wait open → that task; a network error (which would be a bug) falls back to the nearest
 //! available task, since a robot must never stop because of its policy.
@@ -17,10 +25,17 @@ use std::sync::{Arc, OnceLock};
 use candle_core::Device;
 
 use crate::model::{AttentionModel, Encoded, WAIT, batch, encode};
-use allocator::observation::Observation;
+use allocator::observation::{Observation, RobotView, TaskView};
 use allocator::policy::argmin_by_key;
 use allocator::rng::{SplitMix64, sample_index};
 use allocator::{Policy, PolicyError};
+
+/// How many robots decide with the network at each available task: a robot with this many
+/// others sooner at every available task waits without running it (module doc). With 8 the
+/// paper's layouts keep their figures within the runs' spread (10 robots: the same episodes
+/// but one; 100 robots: makespan −4 … +5 % over ten seeds; docs/allocation.md); with 1 or 2 the
+/// 100-robot makespans grow by up to 11 %, since the soonest robot often goes for another task.
+pub const CANDIDATES: usize = 8;
 
 /// How a task is picked from the network's distribution.
 #[derive(Clone, Debug)]
@@ -36,6 +51,8 @@ pub enum Decoding {
 pub struct Attention {
     model: Arc<AttentionModel>,
     decoding: Decoding,
+    /// Decisions that ran the network.
+    network_runs: u64,
 }
 
 impl Attention {
@@ -61,12 +78,22 @@ impl Attention {
 
     /// A policy around an existing model.
     pub fn new(model: Arc<AttentionModel>, decoding: Decoding) -> Self {
-        Self { model, decoding }
+        Self {
+            model,
+            decoding,
+            network_runs: 0,
+        }
     }
 
     /// The network.
     pub fn model(&self) -> &Arc<AttentionModel> {
         &self.model
+    }
+
+    /// How many of this policy's decisions ran the network (the others were decided by the
+    /// guards, the candidates or a standing wait).
+    pub fn network_runs(&self) -> u64 {
+        self.network_runs
     }
 
     /// Index (into `enc.ids`) of the chosen task, [`WAIT`] to wait, `None` when none is
@@ -76,6 +103,7 @@ impl Attention {
         if forced && matches!(self.decoding, Decoding::Greedy) {
             return (0..enc.n_tasks()).find(|&i| enc.available[i]);
         }
+        self.network_runs += 1;
         let logits = batch(&[enc], &Device::Cpu)
             .and_then(|b| self.model.forward(&b))
             .and_then(|l| l.squeeze(0)?.to_vec1::<f32>())
@@ -118,8 +146,37 @@ impl Policy for Attention {
         self.model.has_wait()
     }
 
+    /// One pass of the network over the largest window (64 tasks) and 256 robots, spread over
+    /// a 32 m square; not counted in [`Attention::network_runs`].
+    fn warm_up(&mut self) {
+        let mut rng = SplitMix64::new(1);
+        let mut p = move || [rng.uniform(0.0, 32.0) as f32, rng.uniform(0.0, 32.0) as f32];
+        let tasks: Vec<TaskView> = (0..64) // the largest window (`ipc_schema::MAX_OPEN_TASKS`)
+            .map(|i| {
+                let (origin, destination) = (p(), p());
+                TaskView {
+                    id: i as u32,
+                    origin,
+                    destination,
+                    pickup_distance_m: 10.0,
+                    length_m: 10.0,
+                    claimed: false,
+                }
+            })
+            .collect();
+        let others: Vec<RobotView> = (1..256).map(|i| RobotView::idle(i, p())).collect();
+        let obs = Observation::for_test(0, [16.0, 16.0], 0.0, &tasks, &others);
+        let enc = encode(&obs, self.model.config().distance_scale_m);
+        let runs = self.network_runs;
+        let _ = self.pick(&enc);
+        self.network_runs = runs;
+    }
+
     fn choose(&mut self, obs: &Observation) -> Option<u32> {
         obs.available().next()?;
+        if self.model.has_wait() && !obs.available().any(|t| obs.among_soonest(t, CANDIDATES)) {
+            return None; // a candidate nowhere: wait, without the network
+        }
         let cfg = self.model.config();
         let enc = encode(obs, cfg.distance_scale_m);
         match self.pick(&enc) {
@@ -127,5 +184,65 @@ impl Policy for Attention {
             Some(i) => Some(enc.ids[i]),
             None => argmin_by_key(obs, |t| t.pickup_distance_m),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn task(id: u32, x: f32) -> TaskView {
+        TaskView {
+            id,
+            origin: [x, 0.0],
+            destination: [x, 5.0],
+            pickup_distance_m: 20.0,
+            length_m: 5.0,
+            claimed: false,
+        }
+    }
+
+    /// `n` idle robots around each origin, all nearer than the decider, 20 m away.
+    fn crowd(tasks: &[TaskView], n: usize) -> Vec<RobotView> {
+        let mut id = 10;
+        let mut out = Vec::new();
+        for t in tasks {
+            for j in 0..n {
+                id += 1;
+                out.push(RobotView::idle(id, [t.origin[0] + 0.1 * j as f32, -1.0]));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_robot_that_is_no_candidate_anywhere_waits_and_a_candidate_gets_the_networks_pick() {
+        let mut policy = Attention::shipped();
+        assert!(policy.model().has_wait());
+        let tasks = [task(1, 0.0), task(2, 10.0)];
+        let me = [5.0, -20.0];
+        // CANDIDATES robots sooner at both tasks: the decider waits.
+        let others = crowd(&tasks, CANDIDATES);
+        let o = Observation::for_test(0, me, 0.0, &tasks, &others);
+        assert!(o.available().all(|t| !o.among_soonest(t, CANDIDATES)));
+        assert_eq!(policy.choose(&o), None);
+        // One fewer at task 2: a candidate there, and what it does is the network's own
+        // decision on the same features.
+        let mut fewer = others.clone();
+        fewer.pop();
+        let o = Observation::for_test(0, me, 0.0, &tasks, &fewer);
+        let enc = encode(&o, policy.model().config().distance_scale_m);
+        let expected = policy
+            .pick(&enc)
+            .and_then(|i| (i != WAIT).then(|| enc.ids[i]));
+        assert_eq!(policy.choose(&o), expected);
+        // The candidate's decisions above and below ran the network; the first did not.
+        assert_eq!(policy.network_runs(), 1);
+        // Without a wait slot nothing is gated: the network must claim.
+        let nowait = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../models/attention-nowait.safetensors");
+        let mut nowait = Attention::load(&nowait).unwrap();
+        let o = Observation::for_test(0, me, 0.0, &tasks, &others);
+        assert!(nowait.choose(&o).is_some());
     }
 }

@@ -177,7 +177,7 @@ fn run_status(row: &RunRow, n: usize, total: usize, started: Instant) -> Status 
 
 /// Runs the grid; returns every run's row and the summary.
 pub fn run(opts: &EvalOptions) -> Result<(Vec<RunRow>, Vec<SummaryRow>)> {
-    crate::train::single_threaded_candle();
+    crate::policies::single_threaded_candle();
     if opts.scenarios.is_empty() || opts.policies.is_empty() || opts.seeds.is_empty() {
         bail!("eval: needs at least one scenario, policy and seed");
     }

@@ -92,13 +92,6 @@ fn load_scenario(path: &Path, tasks: usize) -> Result<Scenario> {
     s2.source = s.source;
     Ok(s2)
 }
-/// candle runs single-threaded inside each of our rollout threads.
-pub(crate) fn single_threaded_candle() {
-    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        // SAFETY: called at the start of a command, before this process starts any thread.
-        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
-    }
-}
 
 const CURVE_HEADER: &str = "step,wall_s,cost_sample,cost_greedy,ttd_greedy_s,makespan_greedy_s,advantage,loss,grad_norm,decisions,distance_prior,val_ttd_s,val_nearest_ttd_s,val_makespan_s,val_nearest_makespan_s,val_delivered,val_nearest_delivered,val_score,wait_greedy_s,val_wait_s";
 
@@ -148,7 +141,7 @@ fn bar(done: usize, total: usize) -> String {
 
 /// Runs a training session as `opts` says.
 pub fn run(opts: &TrainOptions) -> Result<TrainReport> {
-    single_threaded_candle();
+    crate::policies::single_threaded_candle();
     if opts.scenarios.is_empty() {
         bail!("train: give at least one scenario file");
     }

@@ -23,6 +23,9 @@ pub struct EpisodeProgress {
     pub alive: usize,
     /// Ticks per wall-clock second since the first tick.
     pub ticks_per_s: f64,
+    /// Answers that missed their tick so far (`deadline_misses` in the summary).
+    #[serde(default)]
+    pub late: u64,
 }
 
 impl EpisodeProgress {
@@ -42,6 +45,7 @@ impl EpisodeProgress {
             } else {
                 0.0
             },
+            late: world.metrics().deadline_misses,
         }
     }
 
@@ -70,6 +74,7 @@ mod tests {
             total: 50,
             alive: 9,
             ticks_per_s: 250.5,
+            late: 3,
         };
         assert_eq!(EpisodeProgress::parse(&(p.line() + "\n")), Some(p));
         assert_eq!(

@@ -1,5 +1,5 @@
 //! Deciding beside the tick ([`Beside`]): in a realtime agent process the robot's decisions run
-//! in a thread of their own, at the lowest CPU priority (`SCHED_IDLE`), so that the tick's
+//! in a thread of their own, at the lowest normal CPU priority (nice 19), so that the tick's
 //! answer never waits for the policy longer than a small budget.
 //!
 //! A decision of the learned policy over the largest window (64 tasks, 1000 robots) takes about
@@ -88,14 +88,16 @@ pub(super) struct Beside {
 }
 
 impl Beside {
-    /// Moves `decider` into a new thread of the lowest priority; the tick waits at most `budget`
-    /// for a decision.
+    /// Moves `decider` into a new thread, which warms its policy up and then lowers its own
+    /// priority; the tick waits at most `budget` for a decision it started.
     pub(super) fn start(mut decider: Decider, budget: Duration) -> std::io::Result<Self> {
         let (to_worker, requests) = channel::<Request>();
         let (replies, from_worker) = channel::<Reply>();
         let thread = std::thread::Builder::new()
             .name("decide".into())
             .spawn(move || {
+                // At the process's own priority while the robot joins, then the lowest.
+                decider.warm_up();
                 lower_own_priority();
                 for Request { snap, pos } in requests {
                     let (started, cpu) = (Instant::now(), thread_cpu());
@@ -143,10 +145,14 @@ impl Beside {
     /// still claim; starts a decision on `snap` when none runs, and waits for it up to the
     /// budget.
     pub(super) fn poll(&mut self, snap: &WorldSnapshot, pos: Vec2, me: u32) -> Option<Job> {
-        if !self.pending {
+        // A decision started now gets the budget; one still running from an earlier tick has
+        // had its budget: waiting again every tick would only make the answers later.
+        let fresh = !self.pending;
+        if fresh {
             self.send(snap, pos);
         }
-        let reply = match self.from_worker.recv_timeout(self.budget) {
+        let wait = if fresh { self.budget } else { Duration::ZERO };
+        let reply = match self.from_worker.recv_timeout(wait) {
             Ok(r) => r,
             Err(RecvTimeoutError::Timeout) => {
                 self.stats.ticks_waited += 1;
@@ -210,15 +216,17 @@ fn claimable(snap: &WorldSnapshot, task: u32, me: u32) -> bool {
             .any(|b| claimed_before(b, me, snap.tick) == Some(task))
 }
 
-/// Makes the calling thread run only when no other thread wants the CPU (`SCHED_IDLE`; where
-/// that is refused, nice 19): the tick's thread, and every other agent's, go first.
+/// Gives the calling thread the lowest priority of the normal class (nice 19): the tick's
+/// thread, and every other agent's, go first by a factor of about 70 in CPU share. Not
+/// `SCHED_IDLE`, which until this revision ran the decisions: an idle-class thread runs only
+/// when nothing else wants the CPU, so with a thousand agents on two cores one preempted while
+/// it held a lock its own tick needs (the allocator's, the address space's while it maps
+/// memory) held it for as long as the cores stayed busy, and the tick came late
+/// (docs/performance.md).
 fn lower_own_priority() {
-    let param = libc::sched_param { sched_priority: 0 };
-    // SAFETY: these calls only change the calling thread's scheduling; `param` is valid.
+    // SAFETY: the call only changes the calling thread's nice value.
     unsafe {
-        if libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) != 0 {
-            libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 19);
-        }
+        libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 19);
     }
 }
 

@@ -66,6 +66,11 @@ impl Decider {
         }
     }
 
+    /// Warms the policy up before the first tick ([`Policy::warm_up`]).
+    pub(super) fn warm_up(&mut self) {
+        self.policy.warm_up();
+    }
+
     /// Asks the policy for a task, from `snap` with the robot at `pos`: the job to claim, or
     /// `None` (nothing available, or the policy waits).
     pub(super) fn decide(&mut self, snap: &WorldSnapshot, pos: Vec2) -> Option<Job> {

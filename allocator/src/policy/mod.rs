@@ -52,6 +52,11 @@ pub trait Policy: Send {
         false
     }
 
+    /// Runs the policy once on a made-up observation and forgets it, so that a process's first
+    /// real decision does not pay for first use (the learned policy's lazy set-up and its
+    /// buffers' first pages). A host calls it before its robot's first tick. Default: nothing.
+    fn warm_up(&mut self) {}
+
     /// True when the policy wants the host's path distances from every robot it hears about
     /// to every open origin ([`Observation::paths`], asked for on demand). Default: false.
     fn wants_paths(&self) -> bool {
