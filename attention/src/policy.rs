@@ -32,9 +32,9 @@ use allocator::{Policy, PolicyError};
 
 /// How many robots decide with the network at each available task: a robot with this many
 /// others sooner at every available task waits without running it (module doc). With 8 the
-/// paper's layouts keep their figures within the runs' spread (10 robots: the same episodes
-/// but one; 100 robots: makespan −4 … +5 % over ten seeds; docs/allocation.md); with 1 or 2 the
-/// 100-robot makespans grow by up to 11 %, since the soonest robot often goes for another task.
+/// paper's layouts keep their figures within the runs' spread (10 robots: all 40 episodes the
+/// same; 100 robots: makespan −4 … +5 % over ten seeds; docs/allocation.md); with 1 or 2 the
+/// 100-robot makespans grow by up to 19 %, since the soonest robot often goes for another task.
 pub const CANDIDATES: usize = 8;
 
 /// How a task is picked from the network's distribution.
