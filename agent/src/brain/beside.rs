@@ -279,21 +279,42 @@ mod tests {
         Decider::new(cfg, Arc::clone(nav), allocator::by_name("nearest").unwrap())
     }
 
-    /// Polls (each poll waits up to the budget) until a decision comes back.
+    /// Polls, a millisecond apart (a poll waits only for a decision it starts), until a
+    /// decision comes back; watchdog 10 s.
     fn poll_until_back(b: &mut Beside, snap: &SnapshotBuffer, me: Vec2) -> Option<Job> {
-        for _ in 0..50 {
+        let until = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < until {
             let before = b.stats().decisions;
             let job = b.poll(&snap.view(), me, 0);
             if b.stats().decisions > before {
                 return job;
             }
+            std::thread::sleep(Duration::from_millis(1));
         }
-        panic!("no decision came back in 50 polls");
+        panic!("no decision came back in 10 s");
     }
 
-    /// Polls (each poll waits up to the budget) until a job comes back, at most 50 times.
+    /// Polls, a millisecond apart, until a job comes back; `None` after 10 s.
     fn poll_until_job(b: &mut Beside, snap: &SnapshotBuffer, me: Vec2) -> Option<Job> {
-        (0..50).find_map(|_| b.poll(&snap.view(), me, 0))
+        let until = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < until {
+            if let Some(job) = b.poll(&snap.view(), me, 0) {
+                return Some(job);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        None
+    }
+
+    #[test]
+    fn a_poll_that_starts_a_decision_waits_for_it_within_the_budget() {
+        let (nav, origins) = setup();
+        let snap = world(&nav, 1, &origins);
+        let me = Vec2::from(snap.bodies[0].position);
+        let mut b = Beside::start(decider(&nav), Duration::from_secs(10)).unwrap();
+        // The first poll starts a decision and waits for it: it comes back within the budget.
+        assert!(b.poll(&snap.view(), me, 0).is_some());
+        assert_eq!((b.stats().decisions, b.stats().ticks_waited), (1, 0));
     }
 
     #[test]
