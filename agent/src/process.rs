@@ -105,10 +105,10 @@ pub fn run_agent(
         policy,
     );
     if f.sim.mode == scenario::Mode::Realtime {
-        // In real time a tick waits for no decision longer than a tenth of itself; lockstep
-        // decides in the tick, as `sim` does, so that it writes what `sim` writes.
+        // In real time a tick does not wait for a decision; lockstep decides in the tick, as
+        // `sim` does, so that it writes what `sim` writes.
         brain
-            .decide_beside_the_tick(crate::brain::decision_budget(f.sim.dt_s))
+            .decide_beside_the_tick(crate::brain::DECISION_WAIT)
             .map_err(|source| Error::DecisionThread { source })?;
     }
     let pid = std::process::id();

@@ -1,14 +1,17 @@
 //! Deciding beside the tick ([`Beside`]): in a realtime agent process the robot's decisions run
-//! in a thread of their own, at the lowest normal CPU priority (nice 19), so that the tick's
-//! answer never waits for the policy longer than a small budget.
+//! in a thread of their own, at the lowest normal CPU priority (nice 19), and the tick's answer
+//! never waits for the policy.
 //!
 //! A decision of the learned policy over the largest window (64 tasks, 1000 robots) takes about
-//! a millisecond of CPU on a warm core, 2.5 ms in an agent among a thousand; at the start of a run every robot is idle and decides at once, and a
-//! robot that lost its claim decides again the next tick. In the tick, a thousand such
-//! decisions on two cores made every answer late for seconds, and a late answer is a robot
-//! driving on its last command. Beside the tick, a robot whose decision has not come back
-//! within the budget answers as an idle robot (it stands, or makes way) and claims when the
-//! decision is in; every such tick is counted ([`BesideStats::ticks_waited`]).
+//! a millisecond of CPU on a warm core, 2.5 ms in an agent among a thousand; at the start of a
+//! run every robot is idle and decides at once, and a robot that lost its claim decides again
+//! the next tick. In the tick, a thousand such decisions on two cores made every answer late
+//! for seconds, and a late answer is a robot driving on its last command. Beside the tick, a
+//! robot whose decision has not come back answers as an idle robot (it stands, or makes way)
+//! and claims on the first tick after the decision is in; every tick answered while one runs
+//! is counted ([`BesideStats::ticks_waited`]). Waiting for it in the tick, up to 10 ms (as
+//! until this revision), made 1000 agents' answers later, not the claims sooner
+//! ([`DECISION_WAIT`], docs/performance.md).
 //!
 //! The decision was made on an earlier snapshot: its task may be gone or claimed meanwhile, so
 //! a job comes back only if its task is still open and no robot claimed it earlier; otherwise it
@@ -28,10 +31,11 @@ use ipc_schema::{SnapshotBuffer, WorldSnapshot};
 use super::decision::Decider;
 use super::tasks::{Job, claimed_before};
 
-/// The longest a tick waits for a decision it started: a tenth of the tick, at most 10 ms.
-pub fn decision_budget(dt_s: f32) -> Duration {
-    Duration::from_secs_f32((dt_s.max(0.0) / 10.0).min(0.010))
-}
+/// How long an agent's tick waits for a decision it started: not at all. With 1000 agents in
+/// real time on two cores, `attention`, 60 s: 1.17 % and 1.30 % of agent-ticks late without the
+/// wait, 1.96 % and 1.57–2.57 % with up to 10 ms, 2.48 % with 1 ms; `nearest` 0.46 % without,
+/// 0.37 % with 10 ms (docs/performance.md).
+pub const DECISION_WAIT: Duration = Duration::ZERO;
 
 /// What deciding beside the tick did, for the agent's log.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

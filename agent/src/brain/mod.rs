@@ -48,7 +48,7 @@ use allocator::Policy;
 use glam::Vec2;
 use ipc_schema::{AgentState, BodyStatus, SCHEMA_VERSION, WorldSnapshot};
 
-pub use beside::{BesideStats, decision_budget};
+pub use beside::{BesideStats, DECISION_WAIT};
 pub use config::BrainConfig;
 pub use motion::{PERTURB_TICKS, PROGRESS_EPS_M, STUCK_TICKS, YIELD_GAP_M, YIELD_MIN_SPEED};
 pub use nav_context::{NavContext, PLANNING_MARGIN_M, PlannerLease, SharedField};
