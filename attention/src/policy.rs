@@ -91,7 +91,7 @@ impl Attention {
     }
 
     /// How many of this policy's decisions ran the network (the others were decided by the
-    /// guards, the candidates or a standing wait).
+    /// guards or the candidates' rule).
     pub fn network_runs(&self) -> u64 {
         self.network_runs
     }

@@ -224,9 +224,10 @@ fn claimable(snap: &WorldSnapshot, task: u32, me: u32) -> bool {
 /// thread, and every other agent's, go first by a factor of about 70 in CPU share. Not
 /// `SCHED_IDLE`, which until this revision ran the decisions: an idle-class thread runs only
 /// when nothing else wants the CPU, so with a thousand agents on two cores one preempted while
-/// it held a lock its own tick needs (the allocator's, the address space's while it maps
-/// memory) held it for as long as the cores stayed busy, and the tick came late
-/// (docs/performance.md).
+/// it holds a lock its own tick needs (the allocator's, the address space's while it maps
+/// memory) may hold it as long as the cores stay busy. That is the likely reason, not a
+/// measured one; measured, one run each, 1000 agents, 60 s: 6 289 late agent-ticks at nice 19
+/// against 10 027–10 896 at `SCHED_IDLE` (docs/performance.md).
 fn lower_own_priority() {
     // SAFETY: the call only changes the calling thread's nice value.
     unsafe {
