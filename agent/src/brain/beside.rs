@@ -93,16 +93,19 @@ pub(super) struct Beside {
 
 impl Beside {
     /// Moves `decider` into a new thread, which warms its policy up and then lowers its own
-    /// priority; the tick waits at most `budget` for a decision it started.
+    /// priority; returns once the warm-up is done, so that a robot joins with a warm policy
+    /// (warm-ups of the last agents to start ran into the first ticks and made half the fleet
+    /// late there). The tick waits at most `budget` for a decision it started.
     pub(super) fn start(mut decider: Decider, budget: Duration) -> std::io::Result<Self> {
         let (to_worker, requests) = channel::<Request>();
         let (replies, from_worker) = channel::<Reply>();
+        let (warm, warmed) = channel::<()>();
         let thread = std::thread::Builder::new()
             .name("decide".into())
             .spawn(move || {
-                // At the process's own priority while the robot joins, then the lowest.
                 decider.warm_up();
                 lower_own_priority();
+                let _ = warm.send(());
                 for Request { snap, pos } in requests {
                     let (started, cpu) = (Instant::now(), thread_cpu());
                     let job = decider.decide(&snap.view(), pos);
@@ -121,6 +124,8 @@ impl Beside {
                     }
                 }
             })?;
+        // An error here is a warm-up that panicked: the thread is gone, and `poll` finds it so.
+        let _ = warmed.recv();
         Ok(Self {
             to_worker: Some(to_worker),
             from_worker,
