@@ -202,7 +202,7 @@ mod tests {
         }
     }
 
-    /// `n` idle robots around each origin, all nearer than the decider, 20 m away.
+    /// `n` idle robots beside each origin, 1 m from it.
     fn crowd(tasks: &[TaskView], n: usize) -> Vec<RobotView> {
         let mut id = 10;
         let mut out = Vec::new();
@@ -219,8 +219,9 @@ mod tests {
     fn a_robot_that_is_no_candidate_anywhere_waits_and_a_candidate_gets_the_networks_pick() {
         let mut policy = Attention::shipped();
         assert!(policy.model().has_wait());
-        let tasks = [task(1, 0.0), task(2, 10.0)];
-        let me = [5.0, -20.0];
+        // Two tasks 100 m apart, each crowd sooner at its own task only.
+        let tasks = [task(1, 0.0), task(2, 100.0)];
+        let me = [50.0, -20.0];
         // CANDIDATES robots sooner at both tasks: the decider waits.
         let others = crowd(&tasks, CANDIDATES);
         let o = Observation::for_test(0, me, 0.0, &tasks, &others);
@@ -231,13 +232,15 @@ mod tests {
         let mut fewer = others.clone();
         fewer.pop();
         let o = Observation::for_test(0, me, 0.0, &tasks, &fewer);
+        assert!(!o.among_soonest(&tasks[0], CANDIDATES) && o.among_soonest(&tasks[1], CANDIDATES));
         let enc = encode(&o, policy.model().config().distance_scale_m);
         let expected = policy
             .pick(&enc)
             .and_then(|i| (i != WAIT).then(|| enc.ids[i]));
         assert_eq!(policy.choose(&o), expected);
-        // The candidate's decisions above and below ran the network; the first did not.
-        assert_eq!(policy.network_runs(), 1);
+        // The candidate's decision ran the network, as `pick` did for the expected answer; the
+        // first decision did not.
+        assert_eq!(policy.network_runs(), 2);
         // Without a wait slot nothing is gated: the network must claim.
         let nowait = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../models/attention-nowait.safetensors");
