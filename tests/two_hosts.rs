@@ -89,6 +89,13 @@ fn quick(dir: &Path) -> std::path::PathBuf {
     path
 }
 
+/// `dcmrta sim` of `scn` into `out`.
+fn sim(scn: &Path, out: &Path) {
+    let mut c = dcmrta();
+    c.arg("sim").arg(scn).arg("--quiet").arg("--out").arg(out);
+    assert_ok(&run_watched(c, WATCHDOG), "sim");
+}
+
 #[test]
 fn a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode() {
     if !netns_or_skip("a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode") {
@@ -96,10 +103,8 @@ fn a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode() {
     }
     let dir = scratch("two-hosts-lockstep");
     let scn = quick(&dir);
-    let sim = dir.join("sim");
-    let mut c = dcmrta();
-    c.arg("sim").arg(&scn).arg("--quiet").arg("--out").arg(&sim);
-    assert_ok(&run_watched(c, WATCHDOG), "sim");
+    let sim_out = dir.join("sim");
+    sim(&scn, &sim_out);
     let out = dir.join("two");
     let o = two_hosts(&scn, &out, &[]);
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -112,7 +117,7 @@ fn a_lockstep_run_with_every_robot_on_the_other_host_is_the_sim_episode() {
     assert_eq!(violations(&s), 0, "{s}");
     for file in ["tasks.csv", "positions.csv"] {
         assert_eq!(
-            std::fs::read_to_string(sim.join(file)).unwrap(),
+            std::fs::read_to_string(sim_out.join(file)).unwrap(),
             std::fs::read_to_string(out.join(file)).unwrap(),
             "{file}: two hosts against sim"
         );
@@ -175,12 +180,10 @@ fn mutual_tls_runs_the_episode_and_keeps_a_host_of_another_authority_out() {
     two_hosts(&scn, &out, &["--tls", tls]);
     let s = summary(&out);
     assert_eq!(s["tasks_delivered"], s["tasks_total"], "{s}");
-    let sim = dir.join("sim");
-    let mut c = dcmrta();
-    c.arg("sim").arg(&scn).arg("--quiet").arg("--out").arg(&sim);
-    assert_ok(&run_watched(c, WATCHDOG), "sim");
+    let sim_out = dir.join("sim");
+    sim(&scn, &sim_out);
     assert_eq!(
-        std::fs::read_to_string(sim.join("tasks.csv")).unwrap(),
+        std::fs::read_to_string(sim_out.join("tasks.csv")).unwrap(),
         std::fs::read_to_string(out.join("tasks.csv")).unwrap()
     );
     let host_config = std::fs::read_to_string(out.join("zenoh-host.json5")).unwrap();

@@ -165,7 +165,14 @@ impl Policy for Attention {
             })
             .collect();
         let others: Vec<RobotView> = (1..256).map(|i| RobotView::idle(i, p())).collect();
-        let obs = Observation::for_test(0, [16.0, 16.0], 0.0, &tasks, &others);
+        let obs = Observation {
+            me: RobotView::idle(0, [16.0, 16.0]),
+            max_speed: 1.0,
+            time_s: 0.0,
+            tasks: &tasks,
+            others: &others,
+            paths: None,
+        };
         let enc = encode(&obs, self.model.config().distance_scale_m);
         let runs = self.network_runs;
         let _ = self.pick(&enc);

@@ -95,7 +95,8 @@ impl Beside {
     /// Moves `decider` into a new thread, which warms its policy up and then lowers its own
     /// priority; returns once the warm-up is done, so that a robot joins with a warm policy
     /// (warm-ups of the last agents to start ran into the first ticks and made half the fleet
-    /// late there). The tick waits at most `budget` for a decision it started.
+    /// late there). A poll waits at most `budget` for the decision ([`DECISION_WAIT`] in an
+    /// agent process).
     pub(super) fn start(mut decider: Decider, budget: Duration) -> std::io::Result<Self> {
         let (to_worker, requests) = channel::<Request>();
         let (replies, from_worker) = channel::<Reply>();
@@ -154,14 +155,10 @@ impl Beside {
     /// still claim; starts a decision on `snap` when none runs, and waits for it up to the
     /// budget.
     pub(super) fn poll(&mut self, snap: &WorldSnapshot, pos: Vec2, me: u32) -> Option<Job> {
-        // A decision started now gets the budget; one still running from an earlier tick has
-        // had its budget: waiting again every tick would only make the answers later.
-        let fresh = !self.pending;
-        if fresh {
+        if !self.pending {
             self.send(snap, pos);
         }
-        let wait = if fresh { self.budget } else { Duration::ZERO };
-        let reply = match self.from_worker.recv_timeout(wait) {
+        let reply = match self.from_worker.recv_timeout(self.budget) {
             Ok(r) => r,
             Err(RecvTimeoutError::Timeout) => {
                 self.stats.ticks_waited += 1;
@@ -289,8 +286,8 @@ mod tests {
         Decider::new(cfg, Arc::clone(nav), allocator::by_name("nearest").unwrap())
     }
 
-    /// Polls, a millisecond apart (a poll waits only for a decision it starts), until a
-    /// decision comes back; watchdog 10 s.
+    /// Polls, a millisecond apart (each poll waits up to the budget), until a decision comes
+    /// back; watchdog 10 s.
     fn poll_until_back(b: &mut Beside, snap: &SnapshotBuffer, me: Vec2) -> Option<Job> {
         let until = Instant::now() + Duration::from_secs(10);
         while Instant::now() < until {
